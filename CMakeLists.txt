@@ -1,0 +1,38 @@
+cmake_minimum_required(VERSION 3.25)
+project(facebox VERSION 0.1.0 LANGUAGES CXX)
+
+# facebox: headless facial motion capture appliance. See README.md and docs/.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(FACEBOX_PIPELINE_ONLY "Build only pipeline/ and its tests (cross builds)" OFF)
+option(FACEBOX_WERROR "Treat warnings as errors" OFF)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
+if(FACEBOX_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(GTest REQUIRED)
+enable_testing()
+
+add_subdirectory(pipeline)
+if(NOT FACEBOX_PIPELINE_ONLY)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(spdlog REQUIRED)
+  find_package(CLI11 REQUIRED)
+  include(cmake/FaceboxOpenCV.cmake)
+  find_package(benchmark REQUIRED)
+  find_package(Threads REQUIRED)
+  add_subdirectory(hal)
+  add_subdirectory(firmware-app)
+endif()
+add_subdirectory(tests)

@@ -1,0 +1,94 @@
+// facebox.toml (SPEC section 3) as typed structs, parsed with toml++ and checked in one
+// validation pass. Every error names the file, the line and the key, e.g.
+//   facebox.toml:42: marker "brow_l_1": unknown key "colour"
+// and is thrown as facebox::ConfigError (a facebox::Error).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "pipeline/error.hpp"
+#include "pipeline/layout.hpp"
+#include "pipeline/pipeline.hpp"
+
+namespace facebox {
+
+class ConfigError : public Error {
+public:
+    using Error::Error;
+};
+
+struct CameraConfig {
+    std::string source = "demo:";
+    int width = 1280;
+    int height = 720;
+    double fps = 30.0;
+    std::string pixel_format = "YUYV";  // "YUYV" | "MJPG"
+    // [camera.controls], in file order: V4L2 control name -> value.
+    std::vector<std::pair<std::string, std::int64_t>> controls;
+    int controls_line = 0;  // line of [camera.controls], for errors raised when applying them
+};
+
+struct CalibrationConfig {
+    int capture_frames = 15;
+    std::string profile_dir = "/var/lib/facebox/profiles";
+};
+
+struct HttpConfig {
+    std::string listen = "0.0.0.0:8080";
+    std::string token;
+    int preview_fps = 15;
+    int preview_width = 640;
+};
+
+enum class OutputType { Vmc, Osc, LiveLink };
+enum class NameStyle { Camel, Pascal, Underscore };  // jawOpen | JawOpen | eyeBlink_L
+
+struct OutputConfig {
+    OutputType type = OutputType::Vmc;
+    std::string target;          // host:port
+    NameStyle names = NameStyle::Camel;
+    std::string prefix = "/facebox";       // osc
+    std::string subject = "iPhoneXFaceAR"; // livelink
+    bool mirror = false;         // livelink: swap Left/Right
+    int line = 0;
+};
+
+struct GpioConfig {
+    std::string chip = "gpiochip0";
+    int rest_line = 17;
+    int pose_line = 27;
+    int record_line = 22;
+    int led_line = 23;
+    bool active_low = true;
+    int debounce_ms = 30;
+};
+
+struct RecordingConfig {
+    std::string dir = "/var/lib/facebox/takes";
+};
+
+struct Config {
+    std::string path;  // file it came from ("" for built-in)
+    CameraConfig camera;
+    PipelineParams pipeline;
+    CalibrationConfig calibration;
+    Layout layout;
+    HttpConfig http;
+    std::vector<OutputConfig> outputs;
+    std::optional<GpioConfig> gpio;  // absent section: no buttons
+    RecordingConfig recording;
+};
+
+// Parses and validates a config file. Throws ConfigError.
+Config loadConfig(const std::string& path);
+// Same, from text (tests); `name` is used in messages in place of the file name.
+Config parseConfig(const std::string& text, const std::string& name);
+
+// The summary `facebox check-config` prints: markers per region, groups, blendshapes.
+std::string configSummary(const Config& config);
+
+}  // namespace facebox

@@ -1,0 +1,80 @@
+// Synthetic helmet-camera sessions with ground truth: the generator behind `facebox synth`
+// and the `demo:` camera.
+//
+// A session renders the layout's markers as anti-aliased blue and green dots of realistic
+// size on a skin-toned, shaded face with sensor noise and slight camera shake, as YUYV
+// (BT.601 limited range). Its timeline has a calibration segment (rest, then each group in
+// layout order: ramp up, hold, ramp down) whose hold ranges are written out, then a
+// performance segment of smooth random blendshape activity with speech-like ~3 Hz jaw motion.
+//
+// Ground truth per frame: every blendshape weight and every marker's true centre in the image
+// (shake included). The face model is linear in the weights (marker = rest + sum_j w_j D_j,
+// with D_j = the group's displacement field times the blendshape's influence), so a correct
+// tracker + calibration + solver can recover the weights up to noise.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "pipeline/layout.hpp"
+#include "pipeline/types.hpp"
+
+namespace facebox {
+
+struct SynthOptions {
+    int width = 1280;
+    int height = 720;
+    double fps = 30.0;
+    std::uint64_t seed = 1;
+    double noise_sigma = 3.0;       // Gaussian noise on every YUYV byte, 8-bit units
+    double shake_px = 0.3;          // camera shake amplitude, pixels
+    double dot_radius_px = 5.0;     // painted dot radius at 1280x720 (scaled with width)
+    int performance_frames = 600;   // length of the performance segment
+    // Calibration segment timing, frames: per pose ramp up, hold, ramp down; rest hold.
+    int rest_frames = 30;
+    int ramp_frames = 10;
+    int hold_frames = 20;
+};
+
+struct FrameRange {
+    int first = 0;  // inclusive
+    int last = 0;   // inclusive
+};
+
+struct SynthSchedule {
+    FrameRange rest;                 // frames to average for the rest pose
+    std::vector<FrameRange> groups;  // per layout group: frames of the held pose
+    int performance_start = 0;       // first frame of the performance segment
+    int total_frames = 0;
+};
+
+class SynthSession {
+public:
+    SynthSession(const Layout& layout, const SynthOptions& options);
+    ~SynthSession();
+    SynthSession(const SynthSession&) = delete;
+    SynthSession& operator=(const SynthSession&) = delete;
+
+    [[nodiscard]] const SynthSchedule& schedule() const;
+    [[nodiscard]] const SynthOptions& options() const;
+    [[nodiscard]] int frameCount() const;
+
+    // Ground truth of frame i (0 <= i < frameCount()): weights per blendshape (layout order)
+    // and marker centres (layout order), shake included.
+    void truth(int frame, std::span<float> weights, std::span<Vec2> markers) const;
+
+    // Renders frame i as YUYV into dst (width * height * 2 bytes). Deterministic for a seed.
+    void render(int frame, std::span<std::uint8_t> dst);
+
+    // Renders arbitrary marker centres (for tests that need poses the timeline lacks).
+    void renderMarkers(std::span<const Vec2> centres, int noise_frame, std::span<std::uint8_t> dst);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace facebox

@@ -1,0 +1,64 @@
+// Chroma key: how blue or green a pixel is, straight from its BT.601 chroma samples.
+//
+// The thesis' distances are d_blue = 2B - R - G and d_green = 2G - R - B (R, G, B in [0, 1]),
+// remapped as (d - low) / (high - low) and clamped to [0, 1]. With BT.601 limited range,
+// R, G and B are Y' plus a linear function of (U - 128, V - 128), and the Y' terms cancel in
+// both distances (2 - 1 - 1 = 0), so the keyed weight is clamp(a*U + b*V + c, 0, 1): one
+// multiply-add pair per chroma sample, no RGB conversion. (The thesis clamped R, G, B to
+// [0, 1] first; we do not, which only differs for out-of-gamut pixels.)
+//
+// In 4:2:2 and 4:2:0 frames one chroma sample covers 2 (or 2x2) pixels; each pixel uses the
+// chroma sample that covers it (no interpolation), so the weight of a pixel pair is shared.
+//
+// Kernels compute the moments of the keyed weight image inside a window: sum w, sum w*x,
+// sum w*y, in absolute pixel coordinates. The scalar kernel is the reference; vectorised
+// kernels (later) slot in beside it through the same function-pointer type.
+#pragma once
+
+#include <cstdint>
+
+#include "pipeline/types.hpp"
+
+namespace facebox {
+
+// weight = clamp(a*U + b*V + c, 0, 1)
+struct ChromaKey {
+    float a = 0.0F;
+    float b = 0.0F;
+    float c = 0.0F;
+};
+
+ChromaKey makeChromaKey(MarkerColor color, float threshold_low, float threshold_high);
+
+inline float keyWeight(const ChromaKey& k, std::uint8_t u, std::uint8_t v) {
+    const float w = k.a * static_cast<float>(u) + k.b * static_cast<float>(v) + k.c;
+    return w < 0.0F ? 0.0F : (w > 1.0F ? 1.0F : w);
+}
+
+struct WindowMoments {
+    double mass = 0.0;   // sum of weights (units: fully keyed pixels)
+    double sum_x = 0.0;  // sum of weight * x
+    double sum_y = 0.0;  // sum of weight * y
+};
+
+using MomentsKernel = WindowMoments (*)(const FrameView& frame, const Rect& window,
+                                        const ChromaKey& key);
+
+// Reference implementation, one pixel at a time. `window` must lie inside the frame.
+WindowMoments windowMomentsScalar(const FrameView& frame, const Rect& window,
+                                  const ChromaKey& key);
+
+// Keyed weights of every pixel of `window` into out[row * out_stride + col] (row, col relative
+// to the window). Used by re-acquisition and by the preview overlay; not on the fast path.
+void keyWindow(const FrameView& frame, const Rect& window, const ChromaKey& key, float* out,
+               int out_stride);
+
+struct ChromaKernels {
+    const char* name = "scalar";
+    MomentsKernel moments = &windowMomentsScalar;
+};
+
+// The kernels picked for this CPU (chosen once, on first use).
+const ChromaKernels& activeChromaKernels();
+
+}  // namespace facebox

@@ -1,0 +1,83 @@
+// The validated description of a face layout and the per-stage parameters, as the pipeline
+// sees them. The config parser (firmware-app/config.cpp) fills these from TOML once, after
+// one validation pass; the pipeline trusts them (indices in range, names unique).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "pipeline/types.hpp"
+
+namespace facebox {
+
+struct MarkerDef {
+    std::string name;
+    MarkerColor color = MarkerColor::Blue;
+    Vec2 at;             // nominal position in pixels (initial acquisition without a profile)
+    int window_w = 28;   // search window size in pixels
+    int window_h = 28;
+    int region = 0;      // index into Layout::regions
+};
+
+struct GroupDef {
+    std::string name;
+    int region = 0;      // index into Layout::regions
+};
+
+struct BlendshapeDef {
+    std::string name;    // ARKit spelling where one fits (protocols.md section 4)
+    int group = 0;       // index into Layout::groups
+    // Per-marker multiplier applied to the group's pose offset, indexed by marker index over
+    // the whole layout (size == markers.size()); 0 outside the group's region.
+    std::vector<float> influence;
+};
+
+struct Layout {
+    std::vector<std::string> regions;   // in order of first appearance in the config
+    std::vector<MarkerDef> markers;     // config order
+    std::vector<GroupDef> groups;       // config order (= live calibration order)
+    std::vector<BlendshapeDef> blendshapes;  // config order (= output column order)
+
+    [[nodiscard]] int markerIndex(const std::string& name) const;
+    [[nodiscard]] int groupIndex(const std::string& name) const;
+    [[nodiscard]] int blendshapeIndex(const std::string& name) const;
+    // Marker indices belonging to a region, ascending.
+    [[nodiscard]] std::vector<int> regionMarkers(int region) const;
+    // Blendshape indices whose group belongs to a region, ascending.
+    [[nodiscard]] std::vector<int> regionBlendshapes(int region) const;
+};
+
+enum class Prediction { None, Velocity, Acceleration };
+
+struct TrackingParams {
+    float threshold_low = 0.10F;   // chroma distance mapped to weight 0
+    float threshold_high = 0.50F;  // chroma distance mapped to weight 1
+    Prediction prediction = Prediction::Acceleration;
+    // A window whose keyed mass (sum of weights, in fully-keyed-pixel units) is below this is
+    // empty: the marker keeps its last position and is flagged lost.
+    float min_mass = 3.0F;
+    // Centre-of-mass passes per frame: the 2nd re-centres the window on the 1st result, which
+    // removes the bias of a dot cut by the window edge when the prediction was off.
+    int iterations = 2;
+    // Re-acquisition of lost markers: search this many times the marker's window around the
+    // position the rest layout and the tracked markers predict.
+    float reacquire_scale = 3.0F;
+};
+
+enum class SmoothingFilter { None, MovingAverage, OneEuro };
+
+struct SmoothingParams {
+    SmoothingFilter filter = SmoothingFilter::MovingAverage;
+    int samples = 4;               // moving average window (thesis: 4)
+    double min_cutoff_hz = 1.0;    // One Euro: cutoff at rest
+    double beta = 0.01;            // One Euro: cutoff increase per px/s of speed
+    double d_cutoff_hz = 1.0;      // One Euro: cutoff of the speed estimate
+};
+
+struct SolverParams {
+    // Tikhonov (ridge) term, relative: lambda^2 = regularization * trace(B^T B) / n per region.
+    // Keeps opposing blendshapes (jawLeft vs jawRight) from growing large weights that cancel.
+    double regularization = 1e-3;
+};
+
+}  // namespace facebox

@@ -1,0 +1,68 @@
+// The per-frame pipeline in SPEC order: chroma key + tracking -> smoothing -> solve.
+// One instance per camera; process() is the hot path: it allocates nothing and touches only
+// the pixels inside the search windows. Without a profile it tracks and smooths only.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "pipeline/layout.hpp"
+#include "pipeline/profile.hpp"
+#include "pipeline/smoothing.hpp"
+#include "pipeline/solver.hpp"
+#include "pipeline/tracker.hpp"
+
+namespace facebox {
+
+struct PipelineParams {
+    TrackingParams tracking;
+    SmoothingParams smoothing;
+    SolverParams solver;
+};
+
+// Everything one frame produced. Sized once by Pipeline::makeResult() and reused.
+struct FrameResult {
+    std::uint64_t frame = 0;              // source sequence number
+    std::int64_t timestamp_ns = 0;        // capture timestamp
+    std::vector<MarkerObservation> markers;  // tracked, unsmoothed
+    std::vector<Vec2> smoothed;
+    std::vector<float> weights;           // [0, 1], layout order; zeros without a profile
+    std::vector<float> residuals;         // per region, RMS px; zeros without a profile
+    int lost = 0;                         // markers lost this frame
+    bool solved = false;                  // weights come from a solve
+    // Time spent per stage, nanoseconds (steady clock), filled by process().
+    std::int64_t track_ns = 0, smooth_ns = 0, solve_ns = 0;
+};
+
+class Pipeline {
+public:
+    Pipeline(const Layout& layout, const PipelineParams& params);
+
+    [[nodiscard]] FrameResult makeResult() const;
+
+    // Install a calibration (nullptr: none). Re-seeds the tracker from the profile's rest pose
+    // if `reseed` (used at start-up; live calibration keeps tracking where it is).
+    void setProfile(std::shared_ptr<const Profile> profile, bool reseed);
+    [[nodiscard]] const std::shared_ptr<const Profile>& profile() const { return profile_; }
+
+    // Restart tracking from the nominal layout (or the profile's rest pose) and clear filters.
+    void reset();
+
+    void process(const FrameView& frame, FrameResult& out);
+
+    [[nodiscard]] const Layout& layout() const { return layout_; }
+    [[nodiscard]] Tracker& tracker() { return tracker_; }
+
+private:
+    Layout layout_;
+    PipelineParams params_;
+    Tracker tracker_;
+    Smoother smoother_;
+    std::shared_ptr<const Profile> profile_;
+    std::optional<BlendshapeSolver> solver_;
+};
+
+}  // namespace facebox

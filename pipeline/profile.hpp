@@ -1,0 +1,51 @@
+// A calibration profile: the actor's rest pose and each group's captured pose, the layout it
+// was made for, and the quality report of the basis derived from it. Serialised to JSON by
+// firmware-app/profile_io.cpp; this header is pure data.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "pipeline/types.hpp"
+
+namespace facebox {
+
+// A pair of blendshape vectors of one region with |cosine| above the reporting threshold.
+// cosine > 0: nearly parallel, the solver cannot tell them apart (warning for the actor).
+// cosine < 0: nearly opposite ("opposing", e.g. jawLeft/jawRight), expected and fine.
+struct BasisPair {
+    std::string region;
+    std::string a;
+    std::string b;
+    double cosine = 0.0;
+    [[nodiscard]] bool opposing() const { return cosine < 0.0; }
+};
+
+struct RegionQuality {
+    std::string region;
+    int markers = 0;
+    int blendshapes = 0;
+    double condition = 0.0;  // sigma_max / sigma_min of the region's basis (inf if singular)
+    double sigma_min = 0.0;  // smallest singular value, pixels
+};
+
+struct QualityReport {
+    std::vector<RegionQuality> regions;
+    std::vector<BasisPair> pairs;
+    // Human-readable lines an actor or operator must see (parallel pairs, ill-conditioned or
+    // zero-motion blendshapes). Opposing pairs are not warnings.
+    std::vector<std::string> warnings;
+};
+
+struct Profile {
+    std::string name;                       // e.g. actor name or file stem
+    std::string created_utc;                // ISO 8601, set by whoever saves it
+    std::string layout_fingerprint;         // layoutFingerprint() of the layout it was made for
+    std::vector<std::string> markers;       // marker names, layout order
+    std::vector<std::string> groups;        // group names, layout order
+    std::vector<Vec2> rest;                 // [marker]
+    std::vector<std::vector<Vec2>> poses;   // [group][marker]
+    QualityReport quality;
+};
+
+}  // namespace facebox

@@ -1,0 +1,60 @@
+// Blendshape solve (thesis 3.6.2, 4.5): per region, w = argmin ||O - B w||^2 + lambda^2 ||w||^2
+// with w >= 0, where O is the smoothed marker positions minus the rest pose and B the region's
+// calibrated basis. Regions are solved independently.
+//
+// The ridge term lambda^2 = regularization * trace(B^T B) / n keeps opposing pairs stable:
+// with jawRight ~ -jawLeft, plain NNLS can add t to both weights for free; the ridge makes
+// the smallest such t (zero) the unique optimum. Normal equations G = B^T B + lambda^2 I are
+// precomputed per region; markers that are lost this frame drop out of the solve (their rows
+// are removed and G recomputed, only when the set of lost markers changes).
+// Output weights are clamped to [0, 1]; each region's residual ||O - B w|| / sqrt(rows) (RMS
+// pixels, before clamping) is kept as a solve-quality figure.
+//
+// Allocation-free after construction.
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+#include <vector>
+
+#include "pipeline/layout.hpp"
+#include "pipeline/nnls.hpp"
+#include "pipeline/profile.hpp"
+#include "pipeline/tracker.hpp"
+
+namespace facebox {
+
+class BlendshapeSolver {
+public:
+    BlendshapeSolver(const Layout& layout, const SolverParams& params, const Profile& profile);
+
+    // positions: smoothed marker positions (all markers); observations: for the lost flags.
+    // weights: one per blendshape (layout order), clamped to [0, 1].
+    // residuals: one per region (layout order), RMS pixels.
+    void solve(std::span<const Vec2> positions, std::span<const MarkerObservation> observations,
+               std::span<float> weights, std::span<float> residuals);
+
+    [[nodiscard]] std::size_t regionCount() const { return regions_.size(); }
+
+private:
+    struct Region {
+        std::vector<int> markers;      // layout marker indices
+        std::vector<int> blendshapes;  // layout blendshape indices
+        Eigen::MatrixXd basis;         // 2m x n
+        Eigen::MatrixXd gram;          // n x n, B^T B + lambda^2 I over tracked rows
+        double lambda2 = 0.0;
+        std::vector<char> lost_mask;   // the lost set gram was built for
+        Eigen::VectorXd offset;        // 2m, O
+        Eigen::VectorXd rhs;           // n, B^T O
+        Eigen::VectorXd w;             // n
+        Eigen::VectorXd fit;           // 2m, B w
+        Nnls nnls;
+        explicit Region(int n) : nnls(n) {}
+    };
+    void rebuildGram(Region& r, std::span<const MarkerObservation> observations);
+
+    std::vector<Vec2> rest_;
+    std::vector<Region> regions_;
+};
+
+}  // namespace facebox

@@ -1,0 +1,28 @@
+include(GoogleTest)
+
+# facebox_test(NAME SOURCES... LIBS ...): one GoogleTest binary, its cases registered in ctest.
+function(facebox_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    FACEBOX_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FACEBOX_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+endfunction()
+
+facebox_test(pipeline_tests LABELS unit
+  SOURCES unit/test_chroma_key.cpp unit/test_tracker.cpp unit/test_smoothing.cpp
+          unit/test_nnls.cpp unit/test_solver.cpp unit/test_calibration.cpp
+  LIBS facebox_pipeline)
+
+if(NOT FACEBOX_PIPELINE_ONLY)
+  facebox_test(app_tests LABELS unit
+    SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
+            unit/test_synth.cpp unit/test_layout.cpp
+    LIBS facebox_app)
+  facebox_test(e2e_tests LABELS e2e
+    SOURCES e2e/test_cli.cpp e2e/test_end_to_end.cpp
+    LIBS facebox_app)
+  add_dependencies(e2e_tests facebox)
+  target_compile_definitions(e2e_tests PRIVATE FACEBOX_BIN="$<TARGET_FILE:facebox>")
+endif()
