@@ -63,8 +63,8 @@ std::unique_ptr<FrameSource> openSource(const std::string& spec, const SourceOpt
 std::unique_ptr<FrameSource> openYuyvFile(const std::string& path, int width, int height,
                                           double fps);
 
-// Converts an 8-bit BGR image (OpenCV's order) to YUYV, BT.601 limited range, chroma of each
-// pixel pair averaged. dst holds width*height*2 bytes; width must be even.
+// Converts an 8-bit BGR image (OpenCV's order) to YUYV, BT.601 limited range, chroma co-sited
+// with the even pixel ([1 2 1] / 4 filter). dst holds width*height*2 bytes; width even.
 void bgrToYuyv(const std::uint8_t* bgr, int bgr_stride, int width, int height,
                std::uint8_t* dst);
 

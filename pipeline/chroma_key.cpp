@@ -1,1 +1,108 @@
-// placeholder: being written
+// Chroma key coefficients and the scalar reference kernels (see chroma_key.hpp).
+#include "pipeline/chroma_key.hpp"
+
+namespace facebox {
+namespace {
+
+// BT.601 limited range to R'G'B' in [0, 1]: each of R, G, B is 255/219 (Y - 16) plus
+// these multiples of (U - 128) and (V - 128), divided by 255.
+constexpr double kRv = 1.596027;   // 2 (1 - Kr) 255/224
+constexpr double kGu = -0.391762;  // -2 (1 - Kb) Kb / Kg 255/224
+constexpr double kGv = -0.812968;  // -2 (1 - Kr) Kr / Kg 255/224
+constexpr double kBu = 2.017232;   // 2 (1 - Kb) 255/224
+
+// Pointers to chroma row `y` of a frame: U of sample k at u[k * step], V at v[k * step].
+struct ChromaRow {
+    const std::uint8_t* u;
+    const std::uint8_t* v;
+    int step;
+    int samples;  // chroma samples in the row (width / 2)
+};
+
+inline ChromaRow chromaRow(const FrameView& f, int y) {
+    const int n = f.width / 2;
+    switch (f.format) {
+        case PixelFormat::Yuyv: {
+            const std::uint8_t* p = f.plane[0] + static_cast<std::ptrdiff_t>(y) * f.stride[0];
+            return {p + 1, p + 3, 4, n};
+        }
+        case PixelFormat::Yuv422p:
+            return {f.plane[1] + static_cast<std::ptrdiff_t>(y) * f.stride[1],
+                    f.plane[2] + static_cast<std::ptrdiff_t>(y) * f.stride[2], 1, n};
+        case PixelFormat::Yuv420p:
+            return {f.plane[1] + static_cast<std::ptrdiff_t>(y >> 1) * f.stride[1],
+                    f.plane[2] + static_cast<std::ptrdiff_t>(y >> 1) * f.stride[2], 1, n};
+        case PixelFormat::Nv12: {
+            const std::uint8_t* p = f.plane[1] + static_cast<std::ptrdiff_t>(y >> 1) * f.stride[1];
+            return {p, p + 1, 2, n};
+        }
+    }
+    return {nullptr, nullptr, 0, 0};
+}
+
+// Unclamped weight of chroma sample k.
+inline float sampleValue(const ChromaKey& key, const ChromaRow& r, int k) {
+    const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(k) * r.step;
+    return key.a * static_cast<float>(r.u[i]) + key.b * static_cast<float>(r.v[i]) + key.c;
+}
+
+// Clamped weight of pixel x (co-sited chroma, linear interpolation for odd pixels).
+inline float pixelWeight(const ChromaKey& key, const ChromaRow& r, int x) {
+    const int k = x >> 1;
+    float d = sampleValue(key, r, k);
+    if ((x & 1) != 0 && k + 1 < r.samples) d = 0.5F * (d + sampleValue(key, r, k + 1));
+    return d < 0.0F ? 0.0F : (d > 1.0F ? 1.0F : d);
+}
+
+}  // namespace
+
+ChromaKey makeChromaKey(MarkerColor color, float threshold_low, float threshold_high) {
+    // d = (ku * (U - 128) + kv * (V - 128)) / 255; weight = (d - low) / (high - low).
+    double ku = 0.0;
+    double kv = 0.0;
+    if (color == MarkerColor::Blue) {  // 2B - R - G
+        ku = 2.0 * kBu - kGu;
+        kv = -kRv - kGv;
+    } else {  // 2G - R - B
+        ku = 2.0 * kGu - kBu;
+        kv = 2.0 * kGv - kRv;
+    }
+    const double span = static_cast<double>(threshold_high) - threshold_low;
+    const double s = 1.0 / (255.0 * span);
+    ChromaKey k;
+    k.a = static_cast<float>(ku * s);
+    k.b = static_cast<float>(kv * s);
+    k.c = static_cast<float>((-128.0 * (ku + kv) / 255.0 - threshold_low) / span);
+    return k;
+}
+
+WindowMoments windowMomentsScalar(const FrameView& frame, const Rect& window,
+                                  const ChromaKey& key) {
+    WindowMoments m;
+    for (int y = window.y0; y < window.y1; ++y) {
+        const ChromaRow row = chromaRow(frame, y);
+        for (int x = window.x0; x < window.x1; ++x) {
+            const double w = pixelWeight(key, row, x);
+            m.mass += w;
+            m.sum_x += w * x;
+            m.sum_y += w * y;
+        }
+    }
+    return m;
+}
+
+void keyWindow(const FrameView& frame, const Rect& window, const ChromaKey& key, float* out,
+               int out_stride) {
+    for (int y = window.y0; y < window.y1; ++y) {
+        float* dst = out + static_cast<std::ptrdiff_t>(y - window.y0) * out_stride;
+        const ChromaRow row = chromaRow(frame, y);
+        for (int x = window.x0; x < window.x1; ++x) dst[x - window.x0] = pixelWeight(key, row, x);
+    }
+}
+
+const ChromaKernels& activeChromaKernels() {
+    static const ChromaKernels kernels{};  // SIMD variants are chosen here once they exist.
+    return kernels;
+}
+
+}  // namespace facebox

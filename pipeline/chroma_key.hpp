@@ -7,8 +7,14 @@
 // multiply-add pair per chroma sample, no RGB conversion. (The thesis clamped R, G, B to
 // [0, 1] first; we do not, which only differs for out-of-gamut pixels.)
 //
-// In 4:2:2 and 4:2:0 frames one chroma sample covers 2 (or 2x2) pixels; each pixel uses the
-// chroma sample that covers it (no interpolation), so the weight of a pixel pair is shared.
+// In 4:2:2 and 4:2:0 frames one chroma sample covers 2 (or 2x2) pixels. Chroma is taken as
+// co-sited with the even pixels (BT.601 / MPEG-2 siting): pixel 2k uses sample k, pixel 2k+1
+// the mean of samples k and k+1 (the last pixel of a row repeats its sample). Interpolating
+// matters: with one sample per pixel pair the keyed image of a 9 px dot is a staircase of
+// 2 px steps and its centroid wobbles by up to 0.3 px as the dot moves; interpolated, the
+// wobble is under 0.1 px. Since the weight is linear in (U, V) before the clamp, the
+// interpolation is done on the unclamped weight. 4:2:0 rows use the sample row covering
+// them (no vertical interpolation).
 //
 // Kernels compute the moments of the keyed weight image inside a window: sum w, sum w*x,
 // sum w*y, in absolute pixel coordinates. The scalar kernel is the reference; vectorised

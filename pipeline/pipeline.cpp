@@ -1,1 +1,81 @@
-// placeholder: being written
+// The per-frame pipeline: tracking -> smoothing -> solve (see pipeline.hpp).
+#include "pipeline/pipeline.hpp"
+
+#include <chrono>
+
+namespace facebox {
+namespace {
+
+std::vector<Vec2> nominalPositions(const Layout& layout) {
+    std::vector<Vec2> p;
+    p.reserve(layout.markers.size());
+    for (const MarkerDef& m : layout.markers) p.push_back(m.at);
+    return p;
+}
+
+std::int64_t nowNs() {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+}
+
+}  // namespace
+
+Pipeline::Pipeline(const Layout& layout, const PipelineParams& params)
+    : layout_(layout),
+      params_(params),
+      tracker_(layout_, params.tracking),
+      smoother_(params.smoothing, layout.markers.size()),
+      positions_(layout.markers.size()) {}
+
+FrameResult Pipeline::makeResult() const {
+    FrameResult r;
+    r.markers.resize(layout_.markers.size());
+    r.smoothed.resize(layout_.markers.size());
+    r.weights.assign(layout_.blendshapes.size(), 0.0F);
+    r.residuals.assign(layout_.regions.size(), 0.0F);
+    return r;
+}
+
+void Pipeline::setProfile(std::shared_ptr<const Profile> profile, bool reseed) {
+    profile_ = std::move(profile);
+    solver_.reset();
+    if (profile_) solver_.emplace(layout_, params_.solver, *profile_);
+    if (reseed) reset();
+}
+
+void Pipeline::reset() {
+    tracker_.reset(profile_ ? std::span<const Vec2>(profile_->rest)
+                            : std::span<const Vec2>(nominalPositions(layout_)));
+    smoother_.reset();
+}
+
+void Pipeline::process(const FrameView& frame, FrameResult& out) {
+    out.frame = frame.sequence;
+    out.timestamp_ns = frame.timestamp_ns;
+    const std::int64_t t0 = nowNs();
+    tracker_.track(frame, out.markers);
+    const std::int64_t t1 = nowNs();
+    int lost = 0;
+    for (std::size_t i = 0; i < out.markers.size(); ++i) {
+        positions_[i] = out.markers[i].pos;
+        lost += out.markers[i].lost ? 1 : 0;
+    }
+    out.lost = lost;
+    smoother_.apply(positions_, frame.timestamp_ns, out.smoothed);
+    const std::int64_t t2 = nowNs();
+    if (solver_) {
+        solver_->solve(out.smoothed, out.markers, out.weights, out.residuals);
+        out.solved = true;
+    } else {
+        std::fill(out.weights.begin(), out.weights.end(), 0.0F);
+        std::fill(out.residuals.begin(), out.residuals.end(), 0.0F);
+        out.solved = false;
+    }
+    const std::int64_t t3 = nowNs();
+    out.track_ns = t1 - t0;
+    out.smooth_ns = t2 - t1;
+    out.solve_ns = t3 - t2;
+}
+
+}  // namespace facebox

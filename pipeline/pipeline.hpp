@@ -63,6 +63,7 @@ private:
     Smoother smoother_;
     std::shared_ptr<const Profile> profile_;
     std::optional<BlendshapeSolver> solver_;
+    std::vector<Vec2> positions_;  // tracked positions, scratch for the smoother
 };
 
 }  // namespace facebox

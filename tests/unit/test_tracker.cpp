@@ -1,1 +1,224 @@
-// placeholder: being written
+// Tracker: sub-pixel accuracy, prediction modes, windows cut by the frame edge, lost flag,
+// re-acquisition, and two markers never sharing one dot.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "pipeline/tracker.hpp"
+#include "test_frames.hpp"
+
+namespace facebox {
+namespace {
+
+using testing::Dot;
+using testing::TestFrame;
+
+Layout layoutOf(std::vector<std::pair<Vec2, MarkerColor>> markers, int window = 20) {
+    Layout l;
+    l.regions = {"all"};
+    int i = 0;
+    for (auto [at, color] : markers) {
+        l.markers.push_back(MarkerDef{"m" + std::to_string(i++), color, at, window, window, 0});
+    }
+    return l;
+}
+
+testing::Rgb paint(MarkerColor c) {
+    return c == MarkerColor::Blue ? testing::kBluePaint : testing::kGreenPaint;
+}
+
+float dist(Vec2 a, Vec2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+TEST(Tracker, StaticDotsSubPixel) {
+    const Layout l = layoutOf({{{30.4F, 40.2F}, MarkerColor::Blue}, {{70.0F, 41.7F}, MarkerColor::Green}});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(120, 80);
+    f.draw({{31.3F, 39.6F}, 4.5, testing::kBluePaint});
+    f.draw({{68.8F, 42.1F}, 4.5, testing::kGreenPaint});
+    std::vector<MarkerObservation> out(2);
+    t.track(f.view(), out);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[0].pos.x, 31.3F, 0.1F);
+    EXPECT_NEAR(out[0].pos.y, 39.6F, 0.1F);
+    EXPECT_NEAR(out[1].pos.x, 68.8F, 0.1F);
+    EXPECT_NEAR(out[1].pos.y, 42.1F, 0.1F);
+}
+
+// A dot accelerating to 14 px/frame with a 14 px window: without prediction the window
+// falls behind and the dot is lost; velocity and acceleration prediction keep it.
+TEST(Tracker, PredictionKeepsUpWithFastMotion) {
+    for (Prediction p : {Prediction::None, Prediction::Velocity, Prediction::Acceleration}) {
+        const Layout l = layoutOf({{{20.0F, 40.0F}, MarkerColor::Blue}}, 14);
+        TrackingParams tp;
+        tp.prediction = p;
+        tp.reacquire_scale = 1.0F;  // no help from re-acquisition here
+        Tracker t(l, tp);
+        TestFrame f(400, 80);
+        std::vector<MarkerObservation> out(1);
+        double worst = 0;
+        int lost = 0;
+        for (int i = 0; i < 13; ++i) {
+            const Vec2 truth{20.0F + 0.6F * static_cast<float>(i * i), 40.0F};
+            f.clear();
+            f.draw({truth, 4.0, testing::kBluePaint});
+            t.track(f.view(i), out);
+            worst = std::max<double>(worst, dist(out[0].pos, truth));
+            lost += out[0].lost ? 1 : 0;
+        }
+        if (p == Prediction::None) {
+            EXPECT_GT(lost, 0) << "a window left behind loses the dot";
+        } else {
+            EXPECT_EQ(lost, 0) << static_cast<int>(p);
+            EXPECT_LT(worst, 0.1) << static_cast<int>(p);
+        }
+    }
+}
+
+// A dot half outside the search window: one pass is pulled toward the window centre, the
+// second pass (window re-centred) recovers the true centre.
+TEST(Tracker, SecondPassRemovesWindowCutBias) {
+    for (int iterations : {1, 2}) {
+        const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Green}}, 16);
+        TrackingParams tp;
+        tp.prediction = Prediction::None;
+        tp.iterations = iterations;
+        Tracker t(l, tp);
+        TestFrame f(100, 80);
+        f.draw({{46.0F, 40.0F}, 4.0, testing::kGreenPaint});
+        std::vector<MarkerObservation> out(1);
+        t.track(f.view(), out);
+        ASSERT_FALSE(out[0].lost);
+        if (iterations == 1) {
+            EXPECT_LT(out[0].pos.x, 45.5F);
+        } else {
+            EXPECT_NEAR(out[0].pos.x, 46.0F, 0.05F);
+        }
+    }
+}
+
+TEST(Tracker, WindowClippedAtFrameEdge) {
+    const Layout l = layoutOf({{{1.0F, 2.0F}, MarkerColor::Blue}, {{62.0F, 46.0F}, MarkerColor::Blue}});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(64, 48);
+    f.draw({{2.0F, 3.0F}, 4.0, testing::kBluePaint});
+    f.draw({{61.0F, 45.0F}, 4.0, testing::kBluePaint});
+    std::vector<MarkerObservation> out(2);
+    t.track(f.view(), out);
+    for (const auto& o : out) {
+        ASSERT_FALSE(o.lost);
+        EXPECT_GE(o.pos.x, 0.0F);
+        EXPECT_LE(o.pos.x, 63.0F);
+        EXPECT_GE(o.pos.y, 0.0F);
+        EXPECT_LE(o.pos.y, 47.0F);
+    }
+    // Cut by the frame edge, the visible part's centre is inward of the true centre.
+    EXPECT_GT(out[0].pos.x, 2.0F);
+    EXPECT_LT(out[1].pos.x, 61.0F);
+}
+
+TEST(Tracker, LostHoldsPositionThenReacquires) {
+    const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Blue},
+                               {{80.0F, 40.0F}, MarkerColor::Green},
+                               {{120.0F, 40.0F}, MarkerColor::Blue}});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 100);
+    std::vector<MarkerObservation> out(3);
+    auto frame = [&](Vec2 a, bool show_a) {
+        f.clear();
+        if (show_a) f.draw({a, 4.0, testing::kBluePaint});
+        f.draw({{80.0F, 40.0F}, 4.0, testing::kGreenPaint});
+        f.draw({{120.0F, 40.0F}, 4.0, testing::kBluePaint});
+        t.track(f.view(), out);
+    };
+    frame({41.0F, 40.0F}, true);
+    ASSERT_FALSE(out[0].lost);
+    frame({41.0F, 40.0F}, false);  // covered (a hand, a blink of the light)
+    EXPECT_TRUE(out[0].lost);
+    EXPECT_NEAR(out[0].pos.x, 41.0F, 0.05F);
+    EXPECT_FALSE(out[1].lost);
+    frame({41.0F, 40.0F}, false);
+    EXPECT_EQ(t.lostFrames(0), 2);
+    // Comes back 22 px away: outside its own window, inside the re-acquisition area.
+    frame({41.0F, 62.0F}, true);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_NEAR(out[0].pos.y, 62.0F, 0.05F);
+    EXPECT_EQ(t.lostFrames(0), 0);
+}
+
+// After a jump the lost marker must not take the dot of a tracked neighbour of its colour.
+TEST(Tracker, ReacquisitionIgnoresClaimedNeighbour) {
+    const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Blue}, {{70.0F, 40.0F}, MarkerColor::Blue}});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(160, 100);
+    std::vector<MarkerObservation> out(2);
+    f.draw({{40.0F, 40.0F}, 4.0, testing::kBluePaint});
+    f.draw({{70.0F, 40.0F}, 4.0, testing::kBluePaint});
+    t.track(f.view(), out);
+    f.clear();
+    f.draw({{70.0F, 40.0F}, 4.0, testing::kBluePaint});  // marker 0's dot gone
+    t.track(f.view(), out);
+    EXPECT_TRUE(out[0].lost);
+    EXPECT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[1].pos.x, 70.0F, 0.05F);
+    f.draw({{40.0F, 65.0F}, 4.0, testing::kBluePaint});  // marker 0's dot returns elsewhere
+    t.track(f.view(), out);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_NEAR(out[0].pos.x, 40.0F, 0.05F);
+    EXPECT_NEAR(out[0].pos.y, 65.0F, 0.1F);
+    EXPECT_NEAR(out[1].pos.x, 70.0F, 0.05F);
+}
+
+// The whole face jumps (helmet knocked) beyond every window: all markers come back.
+TEST(Tracker, RecoversFromGlobalJump) {
+    std::vector<std::pair<Vec2, MarkerColor>> pts;
+    for (int i = 0; i < 6; ++i) {
+        pts.push_back({{40.0F + 30.0F * i, 50.0F}, i % 2 ? MarkerColor::Green : MarkerColor::Blue});
+    }
+    const Layout l = layoutOf(pts);
+    Tracker t(l, TrackingParams{});
+    TestFrame f(300, 120);
+    std::vector<MarkerObservation> out(pts.size());
+    auto show = [&](Vec2 shift) {
+        f.clear();
+        for (auto [p, c] : pts) f.draw({p + shift, 4.0, paint(c)});
+        t.track(f.view(), out);
+    };
+    show({0, 0});
+    show({24, 14});  // beyond the 20 px windows
+    show({24, 14});
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        EXPECT_FALSE(out[i].lost) << i;
+        EXPECT_NEAR(out[i].pos.x, pts[i].first.x + 24, 0.05F) << i;
+        EXPECT_NEAR(out[i].pos.y, pts[i].first.y + 14, 0.05F) << i;
+    }
+}
+
+// Two markers of one colour whose windows both catch one dot: only one keeps it.
+TEST(Tracker, TwoMarkersNeverShareADot) {
+    const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Blue}, {{52.0F, 40.0F}, MarkerColor::Blue}}, 30);
+    TrackingParams tp;
+    tp.reacquire_scale = 1.0F;
+    Tracker t(l, tp);
+    TestFrame f(120, 80);
+    f.draw({{41.0F, 40.0F}, 4.0, testing::kBluePaint});  // only marker 0's dot is painted
+    std::vector<MarkerObservation> out(2);
+    t.track(f.view(), out);
+    t.track(f.view(), out);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_NEAR(out[0].pos.x, 41.0F, 0.05F);
+    EXPECT_TRUE(out[1].lost);
+}
+
+TEST(Tracker, MassBelowMinimumIsLost) {
+    const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Blue}});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(80, 80);
+    f.draw({{40.0F, 40.0F}, 0.6, testing::kBluePaint});  // a speck, not a dot
+    std::vector<MarkerObservation> out(1);
+    t.track(f.view(), out);
+    EXPECT_TRUE(out[0].lost);
+}
+
+}  // namespace
+}  // namespace facebox

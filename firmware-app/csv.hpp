@@ -1,0 +1,52 @@
+// CSV outputs of replay and of takes (SPEC section 2):
+//   weights  frame,time_s,<blendshape>...          (layout order)
+//   markers  frame,time_s,<marker>_x,<marker>_y,... (layout order, tracked positions)
+// A writer formats rows into a preallocated buffer (no allocation per row once warm). In
+// atomic mode it writes PATH.partial and commit() fsyncs and renames it, so PATH exists only
+// when complete; a writer destroyed without commit() removes its partial file.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "pipeline/layout.hpp"
+#include "pipeline/tracker.hpp"
+
+namespace facebox {
+
+std::vector<std::string> weightColumns(const Layout& layout);
+std::vector<std::string> markerColumns(const Layout& layout);
+
+class CsvWriter {
+public:
+    CsvWriter(std::string path, bool atomic);
+    ~CsvWriter();
+    CsvWriter(const CsvWriter&) = delete;
+    CsvWriter& operator=(const CsvWriter&) = delete;
+
+    void header(std::span<const std::string> columns);
+    void weightsRow(std::uint64_t frame, double time_s, std::span<const float> weights);
+    void markersRow(std::uint64_t frame, double time_s, std::span<const MarkerObservation> markers);
+    void flush();   // to the kernel (fflush)
+    void commit();  // flush, fsync, rename into place (atomic mode), close
+
+    [[nodiscard]] const std::string& path() const { return path_; }
+
+private:
+    void begin(std::uint64_t frame, double time_s);
+    void append(const char* s, std::size_t n);
+    void appendNumber(double v, int decimals);
+    void endRow();
+
+    std::string path_;
+    std::string write_path_;
+    bool atomic_;
+    std::FILE* file_ = nullptr;
+    std::vector<char> line_;
+    std::size_t len_ = 0;
+};
+
+}  // namespace facebox

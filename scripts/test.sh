@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# One command from a fresh Debian 12 machine to every facebox test: installs what it needs,
+# builds the release preset and runs the whole suite with ctest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/deps.sh --test
+cmake --preset release >/dev/null
+cmake --build --preset release
+ctest --preset release "$@"
