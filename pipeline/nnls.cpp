@@ -1,1 +1,208 @@
-// placeholder: being written
+// Lawson-Hanson NNLS on the normal equations, with a warm-started passive set (see nnls.hpp).
+#include "pipeline/nnls.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+namespace facebox {
+namespace {
+
+// passive_ states. Rejected: the variable's gradient said "add me" but its solve said
+// otherwise (round-off at the optimum); it is skipped until the passive set next grows.
+constexpr char kActive = 0;
+constexpr char kPassive = 1;
+constexpr char kRejected = 2;
+
+// A Cholesky pivot this small relative to its diagonal entry means the passive columns are
+// linearly dependent (only possible without a ridge term).
+constexpr double kPivotTolerance = 1e-12;
+// Gradient entries below this (relative to the problem's scale) count as zero.
+constexpr double kGradientTolerance = 1e-12;
+
+}  // namespace
+
+Nnls::Nnls(int max_n)
+    : max_n_(std::max(max_n, 0)),
+      passive_(static_cast<std::size_t>(max_n_), kActive),
+      index_(static_cast<std::size_t>(max_n_), 0),
+      chol_(max_n_, max_n_),
+      z_(max_n_),
+      rhs_(max_n_),
+      grad_(max_n_) {}
+
+void Nnls::reset() {
+    std::fill(passive_.begin(), passive_.end(), kActive);
+    last_n_ = -1;
+}
+
+// Solves G_PP z_P = g_P by Cholesky into z_ (zero outside P). False if G_PP is not
+// numerically positive definite.
+bool Nnls::solvePassive(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                        const Eigen::Ref<const Eigen::VectorXd>& g, int n) {
+    int k = 0;
+    for (int i = 0; i < n; ++i) {
+        z_[i] = 0.0;
+        if (passive_[i] == kPassive) index_[k++] = i;
+    }
+    for (int c = 0; c < k; ++c) {
+        const int ic = index_[c];
+        for (int r = c; r < k; ++r) {
+            double s = G(index_[r], ic);
+            for (int p = 0; p < c; ++p) s -= chol_(r, p) * chol_(c, p);
+            if (r == c) {
+                if (!(s > kPivotTolerance * std::abs(G(ic, ic)))) return false;
+                chol_(c, c) = std::sqrt(s);
+            } else {
+                chol_(r, c) = s / chol_(c, c);
+            }
+        }
+    }
+    for (int r = 0; r < k; ++r) {  // L y = g_P
+        double s = g[index_[r]];
+        for (int p = 0; p < r; ++p) s -= chol_(r, p) * rhs_[p];
+        rhs_[r] = s / chol_(r, r);
+    }
+    for (int r = k - 1; r >= 0; --r) {  // L^T z = y
+        double s = rhs_[r];
+        for (int p = r + 1; p < k; ++p) s -= chol_(p, r) * rhs_[p];
+        rhs_[r] = s / chol_(r, r);
+        z_[index_[r]] = rhs_[r];
+    }
+    return true;
+}
+
+NnlsStats Nnls::solve(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                      const Eigen::Ref<const Eigen::VectorXd>& g, Eigen::Ref<Eigen::VectorXd> w,
+                      bool warm_start) {
+    NnlsStats stats;
+    const int n = static_cast<int>(g.size());
+    assert(n <= max_n_ && G.rows() == n && G.cols() == n && w.size() == n);
+    if (n > max_n_ || G.rows() != n || G.cols() != n || w.size() != n) {
+        w.setZero();
+        stats.converged = false;
+        return stats;
+    }
+    if (!warm_start || n != last_n_) std::fill(passive_.begin(), passive_.end(), kActive);
+    last_n_ = n;
+    for (int i = 0; i < n; ++i) {
+        if (passive_[i] == kRejected) passive_[i] = kActive;
+        w[i] = 0.0;
+    }
+    warmStart(G, g, n, w, stats);
+    mainLoop(G, g, n, w, stats);
+    return stats;
+}
+
+// From the previous passive set to a feasible point: solve on it and drop every variable whose
+// solution is not positive until none is. Starts cold if the set does not factorise.
+void Nnls::warmStart(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                     const Eigen::Ref<const Eigen::VectorXd>& g, int n,
+                     Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats) {
+    for (;;) {
+        if (std::find(passive_.begin(), passive_.begin() + n, kPassive) == passive_.begin() + n) {
+            return;
+        }
+        ++stats.solves;
+        if (!solvePassive(G, g, n)) {
+            std::fill(passive_.begin(), passive_.begin() + n, kActive);
+            return;
+        }
+        bool feasible = true;
+        for (int i = 0; i < n; ++i) {
+            if (passive_[i] == kPassive && z_[i] <= 0.0) {
+                passive_[i] = kActive;
+                feasible = false;
+            }
+        }
+        if (feasible) break;
+    }
+    for (int i = 0; i < n; ++i) w[i] = z_[i];
+}
+
+void Nnls::mainLoop(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                    const Eigen::Ref<const Eigen::VectorXd>& g, int n,
+                    Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats) {
+    double scale = 0.0;
+    for (int i = 0; i < n; ++i) scale = std::max({scale, std::abs(g[i]), std::abs(G(i, i))});
+    const double tolerance = kGradientTolerance * scale;
+    const int max_iterations = 3 * n;
+    for (;;) {
+        // grad = g - G w; w is zero outside the passive set.
+        int t = -1;
+        for (int i = 0; i < n; ++i) {
+            double s = g[i];
+            for (int j = 0; j < n; ++j) {
+                if (passive_[j] == kPassive) s -= G(i, j) * w[j];
+            }
+            grad_[i] = s;
+            if (passive_[i] == kActive && s > tolerance && (t < 0 || s > grad_[t])) t = i;
+        }
+        if (t < 0) return;
+        if (stats.iterations >= max_iterations) {
+            stats.converged = false;
+            return;
+        }
+        ++stats.iterations;
+        passive_[t] = kPassive;
+        if (!innerLoop(G, g, n, t, w, stats)) passive_[t] = kRejected;
+    }
+}
+
+// Lawson-Hanson's inner loop after variable t joined the passive set: step from w towards the
+// passive solution z as far as feasibility allows, drop the variables that hit zero, repeat
+// until z is feasible. False (and w unchanged) if t cannot join: its column is dependent on
+// the passive ones, or round-off made its gradient look positive.
+bool Nnls::innerLoop(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                     const Eigen::Ref<const Eigen::VectorXd>& g, int n, int t,
+                     Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats) {
+    ++stats.solves;
+    if (!solvePassive(G, g, n) || z_[t] <= 0.0) return false;
+    for (int i = 0; i < n; ++i) {
+        if (passive_[i] == kRejected) passive_[i] = kActive;
+    }
+    for (;;) {
+        int blocking = -1;
+        double step = 1.0;
+        for (int i = 0; i < n; ++i) {
+            if (passive_[i] != kPassive || z_[i] > 0.0) continue;
+            const double denom = w[i] - z_[i];
+            const double a = denom > 0.0 ? w[i] / denom : 0.0;
+            if (blocking < 0 || a < step) {
+                step = a;
+                blocking = i;
+            }
+        }
+        if (blocking < 0) break;
+        for (int i = 0; i < n; ++i) {
+            if (passive_[i] != kPassive) continue;
+            w[i] += step * (z_[i] - w[i]);
+            if (i == blocking || w[i] <= 0.0) {
+                w[i] = 0.0;
+                passive_[i] = kActive;
+            }
+        }
+        ++stats.solves;
+        // A subset of a factorisable set has pivots at least as large, so this cannot fail
+        // short of round-off; w is feasible, let the main loop carry on from it.
+        if (!solvePassive(G, g, n)) {
+            stats.converged = false;
+            return true;
+        }
+    }
+    for (int i = 0; i < n; ++i) w[i] = passive_[i] == kPassive ? z_[i] : 0.0;
+    return true;
+}
+
+Eigen::VectorXd nnlsSolve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double ridge) {
+    const Eigen::Index n = A.cols();
+    Eigen::MatrixXd G = A.transpose() * A;
+    G.diagonal().array() += ridge;
+    const Eigen::VectorXd g = A.transpose() * b;
+    Eigen::VectorXd w(n);
+    Nnls nnls(static_cast<int>(n));
+    nnls.solve(G, g, w, false);
+    return w;
+}
+
+}  // namespace facebox

@@ -39,9 +39,19 @@ public:
 private:
     bool solvePassive(const Eigen::Ref<const Eigen::MatrixXd>& G,
                       const Eigen::Ref<const Eigen::VectorXd>& g, int n);
+    void warmStart(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                   const Eigen::Ref<const Eigen::VectorXd>& g, int n,
+                   Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats);
+    void mainLoop(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                  const Eigen::Ref<const Eigen::VectorXd>& g, int n,
+                  Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats);
+    bool innerLoop(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                   const Eigen::Ref<const Eigen::VectorXd>& g, int n, int t,
+                   Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats);
 
     int max_n_;
-    std::vector<char> passive_;     // 1 if the variable is in the passive (free) set
+    int last_n_ = -1;               // n of the previous solve (the warm start's size)
+    std::vector<char> passive_;     // 1 passive (free), 0 active (at zero), 2 rejected (nnls.cpp)
     std::vector<int> index_;        // passive indices, compacted
     Eigen::MatrixXd chol_;          // max_n x max_n scratch for the Cholesky factor
     Eigen::VectorXd z_;             // solution on the passive set (full length, 0 elsewhere)

@@ -1,1 +1,117 @@
-// placeholder: being written
+// Per-region ridge-regularised NNLS blendshape solve (see solver.hpp).
+#include "pipeline/solver.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+#include "pipeline/calibration.hpp"
+
+namespace facebox {
+namespace {
+
+// Without observations (offline tools, tests) every marker counts as tracked.
+bool isLost(std::span<const MarkerObservation> observations, int marker) {
+    return static_cast<std::size_t>(marker) < observations.size() && observations[marker].lost;
+}
+
+}  // namespace
+
+BlendshapeSolver::BlendshapeSolver(const Layout& layout, const SolverParams& params,
+                                   const Profile& profile)
+    : rest_(profile.rest) {
+    regions_.reserve(layout.regions.size());
+    for (std::size_t index = 0; index < layout.regions.size(); ++index) {
+        const int region = static_cast<int>(index);
+        std::vector<int> shapes = layout.regionBlendshapes(region);
+        Region& r = regions_.emplace_back(static_cast<int>(shapes.size()));
+        r.markers = layout.regionMarkers(region);
+        r.blendshapes = std::move(shapes);
+        r.basis = regionBasis(layout, profile, region);  // throws if the profile does not fit
+        const auto rows = r.basis.rows();
+        const auto n = r.basis.cols();
+        const double trace = r.basis.squaredNorm();  // trace(B^T B)
+        r.lambda2 = n > 0 && trace > 0.0 ? std::max(params.regularization, 0.0) * trace / n : 0.0;
+        r.gram = r.basis.transpose() * r.basis;
+        r.gram.diagonal().array() += r.lambda2;
+        r.lost_mask.assign(r.markers.size(), 0);
+        r.offset = Eigen::VectorXd::Zero(rows);
+        r.rhs = Eigen::VectorXd::Zero(n);
+        r.w = Eigen::VectorXd::Zero(n);
+        r.fit = Eigen::VectorXd::Zero(rows);
+    }
+}
+
+void BlendshapeSolver::rebuildGram(Region& r, std::span<const MarkerObservation> observations) {
+    for (std::size_t i = 0; i < r.markers.size(); ++i) {
+        r.lost_mask[i] = isLost(observations, r.markers[i]) ? 1 : 0;
+    }
+    const Eigen::Index n = r.basis.cols();
+    for (Eigen::Index a = 0; a < n; ++a) {
+        for (Eigen::Index b = a; b < n; ++b) {
+            double s = a == b ? r.lambda2 : 0.0;
+            for (std::size_t i = 0; i < r.markers.size(); ++i) {
+                if (r.lost_mask[i]) continue;
+                const auto row = static_cast<Eigen::Index>(2 * i);
+                s += r.basis(row, a) * r.basis(row, b) + r.basis(row + 1, a) * r.basis(row + 1, b);
+            }
+            r.gram(a, b) = s;
+            r.gram(b, a) = s;
+        }
+    }
+}
+
+void BlendshapeSolver::solve(std::span<const Vec2> positions,
+                             std::span<const MarkerObservation> observations,
+                             std::span<float> weights, std::span<float> residuals) {
+    assert(positions.size() >= rest_.size());
+    for (std::size_t ri = 0; ri < regions_.size(); ++ri) {
+        Region& r = regions_[ri];
+        const std::size_t m = r.markers.size();
+        const Eigen::Index n = r.basis.cols();
+        bool changed = false;
+        for (std::size_t i = 0; i < m && !changed; ++i) {
+            changed = (r.lost_mask[i] != 0) != isLost(observations, r.markers[i]);
+        }
+        if (changed) rebuildGram(r, observations);
+
+        // O over tracked rows; lost rows are zero so they drop out of B^T O and the residual.
+        int rows = 0;
+        for (std::size_t i = 0; i < m; ++i) {
+            const auto row = static_cast<Eigen::Index>(2 * i);
+            const int mk = r.markers[i];
+            const bool lost = r.lost_mask[i] != 0;
+            r.offset(row) = lost ? 0.0 : static_cast<double>(positions[mk].x) - rest_[mk].x;
+            r.offset(row + 1) = lost ? 0.0 : static_cast<double>(positions[mk].y) - rest_[mk].y;
+            rows += lost ? 0 : 2;
+        }
+        for (Eigen::Index k = 0; k < n; ++k) {
+            double s = 0.0;
+            for (Eigen::Index row = 0; row < r.basis.rows(); ++row) {
+                s += r.basis(row, k) * r.offset(row);
+            }
+            r.rhs(k) = s;
+        }
+        r.nnls.solve(r.gram, r.rhs, r.w);
+
+        double sq = 0.0;
+        for (std::size_t i = 0; i < m; ++i) {
+            if (r.lost_mask[i]) continue;
+            for (Eigen::Index row = 2 * static_cast<Eigen::Index>(i), e = row + 2; row < e; ++row) {
+                double f = 0.0;
+                for (Eigen::Index k = 0; k < n; ++k) f += r.basis(row, k) * r.w(k);
+                r.fit(row) = f;
+                sq += (r.offset(row) - f) * (r.offset(row) - f);
+            }
+        }
+        if (ri < residuals.size()) {
+            residuals[ri] = rows > 0 ? static_cast<float>(std::sqrt(sq / rows)) : 0.0F;
+        }
+        for (Eigen::Index k = 0; k < n; ++k) {
+            const auto j = static_cast<std::size_t>(r.blendshapes[k]);
+            if (j < weights.size()) weights[j] = static_cast<float>(std::clamp(r.w(k), 0.0, 1.0));
+        }
+    }
+}
+
+}  // namespace facebox

@@ -18,7 +18,7 @@ Layout layoutOf(std::vector<std::pair<Vec2, MarkerColor>> markers, int window = 
     l.regions = {"all"};
     int i = 0;
     for (auto [at, color] : markers) {
-        l.markers.push_back(MarkerDef{"m" + std::to_string(i++), color, at, window, window, 0});
+        l.markers.push_back(MarkerDef{std::string("m").append(std::to_string(i++)), color, at, window, window, 0});
     }
     return l;
 }
