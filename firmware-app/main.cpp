@@ -1,4 +1,5 @@
 // facebox: one binary, subcommands (SPEC section 2).
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
@@ -8,6 +9,8 @@
 #include "pipeline/error.hpp"
 
 int main(int argc, char** argv) {
+    // Logs go to stderr (journald keeps them); stdout carries command output only.
+    spdlog::set_default_logger(spdlog::stderr_color_mt("facebox"));
     CLI::App app{"facebox - headless facial motion capture appliance"};
     app.require_subcommand(1);
     int exit_code = facebox::kExitOk;

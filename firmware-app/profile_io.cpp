@@ -1,1 +1,440 @@
-// placeholder: being written
+// Profile <-> JSON, and the atomic save (temp file, fsync, rename, directory fsync): the box
+// must never lose a saved profile to a crash or a power cut (SPEC section 6).
+#include "firmware-app/profile_io.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <utility>
+
+#include "pipeline/calibration.hpp"
+#include "pipeline/error.hpp"
+
+namespace facebox {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+constexpr const char* kFormat = "facebox-profile";
+constexpr int kVersion = 1;
+
+std::mutex hook_mutex;
+std::function<void(const std::string&)> save_hook;
+
+// The shortest decimal that reads back as the same float, so files say 512.5, not
+// 512.5000610351562.
+double tidy(float value) {
+    char buf[32];
+    const auto result = std::to_chars(buf, buf + sizeof buf, value);
+    *result.ptr = '\0';
+    return std::strtod(buf, nullptr);
+}
+
+Json pointsToJson(const std::vector<Vec2>& points, const std::string& what) {
+    Json array = Json::array();
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        if (!std::isfinite(points[i].x) || !std::isfinite(points[i].y)) {
+            throw Error("cannot save profile: " + what + " position " + std::to_string(i) +
+                        " is not a number (marker never tracked?)");
+        }
+        array.push_back(Json::array({tidy(points[i].x), tidy(points[i].y)}));
+    }
+    return array;
+}
+
+Json qualityToJson(const QualityReport& quality) {
+    Json regions = Json::array();
+    for (const RegionQuality& r : quality.regions) {
+        // JSON has no infinity: a singular basis has condition null.
+        const Json condition = std::isfinite(r.condition) ? Json(r.condition) : Json(nullptr);
+        regions.push_back({{"region", r.region},
+                           {"markers", r.markers},
+                           {"blendshapes", r.blendshapes},
+                           {"condition", condition},
+                           {"sigma_min", r.sigma_min}});
+    }
+    Json pairs = Json::array();
+    for (const BasisPair& p : quality.pairs) {
+        pairs.push_back({{"region", p.region},
+                         {"a", p.a},
+                         {"b", p.b},
+                         {"cosine", p.cosine},
+                         {"kind", p.opposing() ? "opposing" : "parallel"}});
+    }
+    return {{"regions", regions}, {"pairs", pairs}, {"warnings", quality.warnings}};
+}
+
+std::string nowUtc() {
+    const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    return buf;
+}
+
+// Containers holding only scalars go on one line; others one child per line. Keeps a point
+// or a region's quality on one line, and the file diffable.
+void writePretty(std::ostringstream& out, const Json& value, std::size_t depth) {
+    const bool leaf = std::none_of(value.begin(), value.end(),
+                                   [](const Json& child) { return child.is_structured(); });
+    if (!value.is_structured() || value.empty() || leaf) {
+        out << value.dump();
+        return;
+    }
+    const std::string indent(2 * (depth + 1), ' ');
+    out << (value.is_object() ? "{\n" : "[\n");
+    std::size_t i = 0;
+    for (auto it = value.begin(); it != value.end(); ++it, ++i) {
+        out << indent;
+        if (value.is_object()) out << Json(it.key()).dump() << ": ";
+        writePretty(out, *it, depth + 1);
+        out << (i + 1 < value.size() ? ",\n" : "\n");
+    }
+    out << std::string(2 * depth, ' ') << (value.is_object() ? "}" : "]");
+}
+
+// mkstemp() in RAII form: the file is closed and unlinked unless it was renamed into place.
+class TempFile {
+  public:
+    explicit TempFile(std::string path_template)
+        : path_(std::move(path_template)), fd_(::mkstemp(path_.data())), created_(fd_ >= 0) {}
+    ~TempFile() {
+        if (fd_ >= 0) ::close(fd_);
+        if (created_ && !committed_) ::unlink(path_.c_str());
+    }
+    TempFile(const TempFile&) = delete;
+    TempFile& operator=(const TempFile&) = delete;
+
+    [[nodiscard]] bool created() const { return created_; }
+    [[nodiscard]] int fd() const { return fd_; }
+    [[nodiscard]] const std::string& path() const { return path_; }
+    int close() { return ::close(std::exchange(fd_, -1)); }
+    void commit() { committed_ = true; }
+
+  private:
+    std::string path_;
+    int fd_;
+    bool created_;
+    bool committed_ = false;
+};
+
+// Throws `message(): strerror(errno)` unless `ok`; errno is read before the message is built.
+template <typename Message>
+void check(bool ok, Message&& message) {
+    if (ok) return;
+    const int err = errno;
+    throw Error(message() + ": " + std::strerror(err));
+}
+
+void writeAll(const TempFile& file, const std::string& data, const std::string& path) {
+    std::size_t done = 0;
+    while (done < data.size()) {
+        const ssize_t n = ::write(file.fd(), data.data() + done, data.size() - done);
+        if (n < 0 && errno == EINTR) continue;
+        check(n >= 0, [&] { return path + ": cannot write " + file.path(); });
+        done += static_cast<std::size_t>(n);
+    }
+}
+
+// Without this the rename may not survive a power cut; say so rather than pretend.
+void syncDirectory(const std::string& dir, const std::string& path) {
+    const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    check(fd >= 0, [&] { return path + ": saved, but cannot open " + dir + " to sync it"; });
+    const int rc = ::fsync(fd);
+    const int err = errno;
+    ::close(fd);
+    errno = err;
+    check(rc == 0, [&] { return path + ": saved, but syncing " + dir + " failed"; });
+}
+
+void writeFileAtomically(const std::string& path, const std::string& data) {
+    const std::filesystem::path target(path);
+    const std::string dir = target.has_parent_path() ? target.parent_path().string() : ".";
+    TempFile temp(
+        (std::filesystem::path(dir) / ("." + target.filename().string() + ".tmp-XXXXXX")).string());
+    check(temp.created(), [&] { return path + ": cannot create a temporary file in " + dir; });
+    writeAll(temp, data, path);
+    check(::fsync(temp.fd()) == 0, [&] { return path + ": fsync of " + temp.path() + " failed"; });
+    ::fchmod(temp.fd(), 0644);  // mkstemp makes 0600; profiles are not secrets
+    check(temp.close() == 0, [&] { return path + ": closing " + temp.path() + " failed"; });
+    {
+        const std::lock_guard lock(hook_mutex);
+        if (save_hook) save_hook(temp.path());
+    }
+    check(::rename(temp.path().c_str(), path.c_str()) == 0,
+          [&] { return path + ": cannot rename " + temp.path() + " over it"; });
+    temp.commit();
+    syncDirectory(dir, path);
+}
+
+// Field access with messages that name the file and the field ("P.json: quality.pairs[1].a:
+// expected a string, got number").
+class ProfileParser {
+  public:
+    explicit ProfileParser(const std::string& name) : name_(name) {}
+
+    [[noreturn]] void fail(const std::string& message) const {
+        throw Error(name_ + ": " + message);
+    }
+
+    const Json& need(const Json& object, const std::string& key, const std::string& where) const {
+        const auto it = object.find(key);
+        if (it == object.end()) fail("missing field \"" + where + key + "\"");
+        return *it;
+    }
+    void expect(const Json& value, bool ok, const std::string& field, const char* what) const {
+        if (!ok) fail(field + ": expected " + what + ", got " + value.type_name());
+    }
+    std::string string(const Json& object, const std::string& key, const std::string& where) const {
+        const Json& v = need(object, key, where);
+        expect(v, v.is_string(), where + key, "a string");
+        return v.get<std::string>();
+    }
+    double number(const Json& object, const std::string& key, const std::string& where) const {
+        const Json& v = need(object, key, where);
+        expect(v, v.is_number(), where + key, "a number");
+        return v.get<double>();
+    }
+    int integer(const Json& object, const std::string& key, const std::string& where) const {
+        const Json& v = need(object, key, where);
+        expect(v, v.is_number_integer(), where + key, "an integer");
+        return v.get<int>();
+    }
+    const Json& array(const Json& object, const std::string& key, const std::string& where) const {
+        const Json& v = need(object, key, where);
+        expect(v, v.is_array(), where + key, "an array");
+        return v;
+    }
+    std::vector<std::string> names(const Json& object, const std::string& key) const {
+        std::vector<std::string> out;
+        const Json& list = array(object, key, "");
+        for (std::size_t i = 0; i < list.size(); ++i) {
+            expect(list[i], list[i].is_string(), key + "[" + std::to_string(i) + "]", "a string");
+            out.push_back(list[i].get<std::string>());
+            if (std::count(out.begin(), out.end(), out.back()) > 1) {
+                fail(key + ": \"" + out.back() + "\" is listed twice");
+            }
+        }
+        return out;
+    }
+    std::vector<Vec2> points(const Json& list, const std::string& field, std::size_t count) const {
+        expect(list, list.is_array(), field, "an array of [x, y]");
+        if (list.size() != count) {
+            fail(field + " has " + std::to_string(list.size()) + " positions, expected " +
+                 std::to_string(count) + " (one per marker)");
+        }
+        std::vector<Vec2> out;
+        for (std::size_t i = 0; i < list.size(); ++i) {
+            const Json& p = list[i];
+            const bool ok = p.is_array() && p.size() == 2 && p[0].is_number() && p[1].is_number();
+            expect(p, ok, field + "[" + std::to_string(i) + "]", "[x, y] numbers");
+            out.push_back({p[0].get<float>(), p[1].get<float>()});
+        }
+        return out;
+    }
+
+  private:
+    const std::string& name_;
+};
+
+QualityReport parseQuality(const ProfileParser& in, const Json& root) {
+    const Json& q = in.need(root, "quality", "");
+    in.expect(q, q.is_object(), "quality", "an object");
+    QualityReport report;
+    const Json& regions = in.array(q, "regions", "quality.");
+    for (std::size_t i = 0; i < regions.size(); ++i) {
+        const std::string where = "quality.regions[" + std::to_string(i) + "].";
+        in.expect(regions[i], regions[i].is_object(), where, "an object");
+        RegionQuality r;
+        r.region = in.string(regions[i], "region", where);
+        r.markers = in.integer(regions[i], "markers", where);
+        r.blendshapes = in.integer(regions[i], "blendshapes", where);
+        const Json& condition = in.need(regions[i], "condition", where);
+        r.condition = condition.is_null() ? std::numeric_limits<double>::infinity()
+                                          : in.number(regions[i], "condition", where);
+        r.sigma_min = in.number(regions[i], "sigma_min", where);
+        report.regions.push_back(r);
+    }
+    const Json& pairs = in.array(q, "pairs", "quality.");
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const std::string where = "quality.pairs[" + std::to_string(i) + "].";
+        in.expect(pairs[i], pairs[i].is_object(), where, "an object");
+        report.pairs.push_back({in.string(pairs[i], "region", where),
+                                in.string(pairs[i], "a", where), in.string(pairs[i], "b", where),
+                                in.number(pairs[i], "cosine", where)});
+    }
+    const Json& warnings = in.array(q, "warnings", "quality.");
+    for (std::size_t i = 0; i < warnings.size(); ++i) {
+        in.expect(warnings[i], warnings[i].is_string(),
+                  "quality.warnings[" + std::to_string(i) + "]", "a string");
+        report.warnings.push_back(warnings[i].get<std::string>());
+    }
+    return report;
+}
+
+// "a", "b", "c" (at most 8 names, then "and N more").
+std::string nameList(const std::vector<std::string>& names) {
+    std::string out;
+    for (std::size_t i = 0; i < names.size() && i < 8; ++i) {
+        out += (i > 0 ? ", \"" : "\"") + names[i] + "\"";
+    }
+    if (names.size() > 8) out += " and " + std::to_string(names.size() - 8) + " more";
+    return out;
+}
+
+// Names in `a` that are not in `b`, in `a`'s order.
+std::vector<std::string> without(const std::vector<std::string>& a,
+                                 const std::vector<std::string>& b) {
+    std::vector<std::string> out;
+    for (const auto& name : a) {
+        if (std::find(b.begin(), b.end(), name) == b.end()) out.push_back(name);
+    }
+    return out;
+}
+
+void describeDifference(std::vector<std::string>& parts, const char* kind,
+                        const std::vector<std::string>& in_profile,
+                        const std::vector<std::string>& in_config) {
+    const auto missing = without(in_config, in_profile);
+    const auto extra = without(in_profile, in_config);
+    if (!missing.empty()) {
+        parts.push_back(std::string(kind) + " missing from the profile: " + nameList(missing));
+    }
+    if (!extra.empty()) {
+        parts.push_back(std::string(kind) + " not in the config: " + nameList(extra));
+    }
+    if (missing.empty() && extra.empty() && in_profile != in_config) {
+        parts.push_back(std::string(kind) + " in a different order");
+    }
+}
+
+}  // namespace
+
+Profile profileFromJson(const std::string& text, const std::string& name) {
+    const ProfileParser in(name);
+    Json root;
+    try {
+        root = Json::parse(text);
+    } catch (const Json::parse_error& e) {
+        std::string what = e.what();  // "[json.exception.parse_error.101] parse error at ..."
+        const auto bracket = what.find("] ");
+        in.fail("not valid JSON: " +
+                (bracket == std::string::npos ? what : what.substr(bracket + 2)));
+    }
+    const auto format = root.is_object() ? root.find("format") : root.end();
+    if (!root.is_object() || format == root.end() || *format != kFormat) {
+        in.fail("not a facebox profile (no \"format\": \"facebox-profile\")");
+    }
+    const Json& version = in.need(root, "version", "");
+    if (!version.is_number_integer() || version.get<int>() != kVersion) {
+        in.fail("profile version " + version.dump() +
+                " is not supported (this facebox reads version " + std::to_string(kVersion) + ")");
+    }
+    Profile p;
+    p.name = in.string(root, "name", "");
+    p.created_utc = in.string(root, "created_utc", "");
+    p.layout_fingerprint = in.string(root, "layout_fingerprint", "");
+    p.markers = in.names(root, "markers");
+    p.groups = in.names(root, "groups");
+    p.rest = in.points(in.need(root, "rest", ""), "rest", p.markers.size());
+    const Json& poses = in.need(root, "poses", "");
+    in.expect(poses, poses.is_object(), "poses", "an object");
+    for (const auto& group : p.groups) {
+        const auto it = poses.find(group);
+        if (it == poses.end()) in.fail("poses: no pose for group \"" + group + "\"");
+        p.poses.push_back(in.points(*it, "poses." + group, p.markers.size()));
+    }
+    for (auto it = poses.begin(); it != poses.end(); ++it) {
+        if (std::find(p.groups.begin(), p.groups.end(), it.key()) == p.groups.end()) {
+            in.fail("poses: \"" + it.key() + "\" is not in \"groups\"");
+        }
+    }
+    p.quality = parseQuality(in, root);
+    return p;
+}
+
+void checkProfileMatches(const Profile& profile, const Layout& layout, const std::string& path) {
+    std::vector<std::string> markers, groups;
+    for (const MarkerDef& m : layout.markers) markers.push_back(m.name);
+    for (const GroupDef& g : layout.groups) groups.push_back(g.name);
+    if (profile.layout_fingerprint == layoutFingerprint(layout) && profile.markers == markers &&
+        profile.groups == groups) {
+        return;
+    }
+    std::vector<std::string> parts;
+    describeDifference(parts, "markers", profile.markers, markers);
+    describeDifference(parts, "groups", profile.groups, groups);
+    if (parts.empty()) {
+        parts.emplace_back(
+            "same markers and groups, but regions, blendshapes or influences differ");
+    }
+    std::string message = path + ": made for a different layout than the config (";
+    for (std::size_t i = 0; i < parts.size(); ++i) message += (i > 0 ? "; " : "") + parts[i];
+    throw Error(message + "); recalibrate, or use the config the profile was made for");
+}
+
+std::string profileToJson(const Profile& profile) {
+    if (profile.rest.size() != profile.markers.size() ||
+        profile.poses.size() != profile.groups.size()) {
+        throw Error("cannot save profile: rest/poses do not match its marker/group lists");
+    }
+    Json poses = Json::object();
+    for (std::size_t g = 0; g < profile.groups.size(); ++g) {
+        if (profile.poses[g].size() != profile.markers.size()) {
+            throw Error("cannot save profile: pose " + profile.groups[g] + " has " +
+                        std::to_string(profile.poses[g].size()) + " positions, expected " +
+                        std::to_string(profile.markers.size()));
+        }
+        poses[profile.groups[g]] = pointsToJson(profile.poses[g], "pose " + profile.groups[g]);
+    }
+    Json root = {{"format", kFormat},
+                 {"version", kVersion},
+                 {"name", profile.name},
+                 {"created_utc", profile.created_utc.empty() ? nowUtc() : profile.created_utc},
+                 {"layout_fingerprint", profile.layout_fingerprint},
+                 {"markers", profile.markers},
+                 {"groups", profile.groups},
+                 {"rest", pointsToJson(profile.rest, "rest")},
+                 {"poses", poses},
+                 {"quality", qualityToJson(profile.quality)}};
+    std::ostringstream out;
+    writePretty(out, root, 0);
+    out << "\n";
+    return out.str();
+}
+
+void saveProfile(const Profile& profile, const std::string& path) {
+    writeFileAtomically(path, profileToJson(profile));
+}
+
+void setProfileSaveHookForTest(std::function<void(const std::string&)> hook) {
+    const std::lock_guard lock(hook_mutex);
+    save_hook = std::move(hook);
+}
+
+Profile loadProfile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    check(static_cast<bool>(in), [&] { return path + ": cannot read"; });
+    std::ostringstream text;
+    text << in.rdbuf();
+    return profileFromJson(text.str(), path);
+}
+
+}  // namespace facebox
