@@ -19,7 +19,22 @@ if(FACEBOX_WERROR)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(GTest REQUIRED)
+if(FACEBOX_PIPELINE_ONLY AND CMAKE_CROSSCOMPILING)
+  # Debian's libgtest-dev ships host libraries only, but also the sources (package googletest):
+  # build GoogleTest for the target from them, under the names find_package(GTest) gives
+  # (GoogleTest >= 1.11 defines those aliases itself; older sources get them here).
+  set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL SYSTEM)
+  foreach(lib gtest gtest_main)
+    target_compile_options(${lib} PRIVATE -w)  # third-party code, not ours to warn about
+    if(NOT TARGET GTest::${lib})
+      add_library(GTest::${lib} ALIAS ${lib})
+    endif()
+  endforeach()
+else()
+  find_package(GTest REQUIRED)
+endif()
 enable_testing()
 
 add_subdirectory(pipeline)

@@ -2,6 +2,8 @@
 # link exactly what the binary runs.
 add_library(facebox_app STATIC
   config.cpp
+  config_reader.cpp
+  config_layout.cpp
   profile_io.cpp
   csv.cpp
   progress.cpp
@@ -11,12 +13,20 @@ add_library(facebox_app STATIC
   cmd_replay.cpp
   cmd_synth.cpp
   cmd_run.cpp
+  cmd_bench.cpp
   offline.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(facebox_app PUBLIC FACEBOX_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/facebox.toml")
+# The default config is compiled in (default_config.hpp), so an installed binary has it
+# without the source tree. Generated into the build tree; cmake re-runs when the file changes.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/config/facebox.toml)
+file(READ ${PROJECT_SOURCE_DIR}/config/facebox.toml FACEBOX_DEFAULT_CONFIG_TEXT)
+configure_file(default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
+target_sources(facebox_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp)
 target_link_libraries(facebox_app PUBLIC facebox_hal facebox_pipeline PkgConfig::TOMLPP
-  nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11 Threads::Threads)
+  nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11 Threads::Threads
+  PRIVATE facebox::opencv_core facebox::opencv_imgproc)
 
 add_executable(facebox main.cpp)
 target_link_libraries(facebox PRIVATE facebox_app)

@@ -12,8 +12,10 @@
 
 #include "firmware-app/commands.hpp"
 #include "firmware-app/config.hpp"
+#include "firmware-app/default_config.hpp"
 #include "firmware-app/offline.hpp"
 #include "firmware-app/profile_io.hpp"
+#include "hal/demo_source.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
 
@@ -33,10 +35,15 @@ struct RunArgs {
     bool quiet = false;
 };
 
-std::string resolveConfigPath(const std::string& given) {
-    if (!given.empty()) return given;
-    if (std::filesystem::exists("/etc/facebox/facebox.toml")) return "/etc/facebox/facebox.toml";
-    return FACEBOX_DEFAULT_CONFIG;
+// --config, else the installed /etc/facebox/facebox.toml, else the built-in default.
+Config resolveConfig(const std::string& given, std::string& origin) {
+    origin = given;
+    if (origin.empty() && std::filesystem::exists("/etc/facebox/facebox.toml")) {
+        origin = "/etc/facebox/facebox.toml";
+    }
+    if (!origin.empty()) return loadConfig(origin);
+    origin = "built-in default";
+    return defaultConfig();
 }
 
 SourceOptions liveOptions(const Config& config) {
@@ -55,15 +62,10 @@ std::shared_ptr<Profile> calibrateDemo(const Config& config) {
     SourceOptions o = liveOptions(config);
     o.realtime = false;
     o.loop = false;
-    SynthOptions so;
-    so.width = o.width;
-    so.height = o.height;
-    so.fps = o.fps;
-    so.seed = o.seed;
-    const SynthSession session(config.layout, so);
     auto source = openSource("demo:", o);
-    auto profile = std::make_shared<Profile>(calibrateFromSource(
-        config, *source, session.schedule().rest, session.schedule().groups, nullptr));
+    const SynthSchedule& schedule = demoSession(*source)->schedule();
+    auto profile = std::make_shared<Profile>(
+        calibrateFromSource(config, *source, schedule.rest, schedule.groups, nullptr));
     profile->name = "demo";
     return profile;
 }
@@ -85,8 +87,8 @@ void printFrame(const Layout& layout, const FrameResult& r, std::vector<int>& or
 }
 
 int runDaemon(const RunArgs& a) {
-    const std::string path = resolveConfigPath(a.config);
-    Config config = loadConfig(path);
+    std::string path;
+    Config config = resolveConfig(a.config, path);
     const bool demo = a.demo || config.camera.source == "demo:";
     if (a.demo) config.camera.source = "demo:";
     spdlog::info("config {}: {} markers, {} blendshapes, source {}", path,

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
     facebox::addReplayCommand(app, exit_code);
     facebox::addCheckConfigCommand(app, exit_code);
     facebox::addSynthCommand(app, exit_code);
+    facebox::addBenchCommand(app, exit_code);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

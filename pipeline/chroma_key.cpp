@@ -1,6 +1,14 @@
 // Chroma key coefficients and the scalar reference kernels (see chroma_key.hpp).
 #include "pipeline/chroma_key.hpp"
 
+#include <array>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include "pipeline/chroma_kernels.hpp"
+
 namespace facebox {
 namespace {
 
@@ -100,9 +108,46 @@ void keyWindow(const FrameView& frame, const Rect& window, const ChromaKey& key,
     }
 }
 
+std::span<const ChromaKernels> availableChromaKernels() {
+    // Probed once; a kernel file is only built for its own architecture (chroma_kernels.hpp).
+    static const auto table = [] {
+        struct Table {
+            std::array<ChromaKernels, 3> kernels;
+            std::size_t size = 0;
+        } t;
+        t.kernels[t.size++] = ChromaKernels{"scalar", &windowMomentsScalar};
+#if defined(__x86_64__)
+        __builtin_cpu_init();
+        if (__builtin_cpu_supports("sse4.1")) {
+            t.kernels[t.size++] = ChromaKernels{"sse4.1", &windowMomentsSse41};
+        }
+        // The AVX2 file is built with -mfma as well, so the CPU must have both.
+        if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+            t.kernels[t.size++] = ChromaKernels{"avx2", &windowMomentsAvx2};
+        }
+#elif defined(__aarch64__)
+        t.kernels[t.size++] = ChromaKernels{"neon", &windowMomentsNeon};  // baseline on aarch64
+#endif
+        return t;
+    }();
+    return {table.kernels.data(), table.size};
+}
+
 const ChromaKernels& activeChromaKernels() {
-    static const ChromaKernels kernels{};  // SIMD variants are chosen here once they exist.
-    return kernels;
+    static const ChromaKernels& active = []() -> const ChromaKernels& {
+        const std::span<const ChromaKernels> all = availableChromaKernels();
+        const char* forced = std::getenv("FACEBOX_KERNEL");
+        if (forced == nullptr || *forced == '\0') return all.back();
+        std::string names;
+        for (const ChromaKernels& k : all) {
+            if (std::string_view(k.name) == forced) return k;
+            names += names.empty() ? k.name : std::string(", ") + k.name;
+        }
+        // A silent fallback would make a forced benchmark measure the wrong kernel.
+        throw std::runtime_error("FACEBOX_KERNEL=" + std::string(forced) +
+                                 ": no such kernel on this CPU (available: " + names + ")");
+    }();
+    return active;
 }
 
 }  // namespace facebox

@@ -17,11 +17,13 @@
 // them (no vertical interpolation).
 //
 // Kernels compute the moments of the keyed weight image inside a window: sum w, sum w*x,
-// sum w*y, in absolute pixel coordinates. The scalar kernel is the reference; vectorised
-// kernels (later) slot in beside it through the same function-pointer type.
+// sum w*y, in absolute pixel coordinates. The scalar kernel is the reference; the vectorised
+// kernels (chroma_kernels.hpp, chroma_key_{sse41,avx2,neon}.cpp) slot in beside it through
+// the same function-pointer type.
 #pragma once
 
 #include <cstdint>
+#include <span>
 
 #include "pipeline/types.hpp"
 
@@ -64,7 +66,14 @@ struct ChromaKernels {
     MomentsKernel moments = &windowMomentsScalar;
 };
 
-// The kernels picked for this CPU (chosen once, on first use).
+// Every kernel this build has that this CPU can run, the scalar reference first, then the
+// vectorised ones in order of preference (sse4.1, avx2 on x86-64; neon on aarch64). The CPU is
+// probed once; the entries live for the whole program, so pointers to them stay valid.
+std::span<const ChromaKernels> availableChromaKernels();
+
+// The kernels picked for this CPU (chosen once, on first use): the last available one, unless
+// the environment variable FACEBOX_KERNEL names another (scalar, sse4.1, avx2 or neon), for
+// benchmarks and debugging. Throws std::runtime_error if that kernel is unknown or unavailable.
 const ChromaKernels& activeChromaKernels();
 
 }  // namespace facebox

@@ -15,6 +15,26 @@ bool isLost(std::span<const MarkerObservation> observations, int marker) {
     return static_cast<std::size_t>(marker) < observations.size() && observations[marker].lost;
 }
 
+// Columns whose cosine is below -kPairCosineThreshold ("opposing" in the calibration report,
+// e.g. jawLeft / jawRight) become exact opposites +-(a - b) / 2 (see solver.hpp).
+void symmetriseOpposingPairs(Eigen::MatrixXd& basis) {
+    const Eigen::Index n = basis.cols();
+    std::vector<char> done(static_cast<std::size_t>(n), 0);
+    for (Eigen::Index a = 0; a < n; ++a) {
+        for (Eigen::Index b = a + 1; b < n; ++b) {
+            if (done[a] || done[b]) continue;
+            const double norm = basis.col(a).norm() * basis.col(b).norm();
+            if (norm <= 0.0 || basis.col(a).dot(basis.col(b)) / norm >= -kPairCosineThreshold) {
+                continue;
+            }
+            const Eigen::VectorXd d = 0.5 * (basis.col(a) - basis.col(b));
+            basis.col(a) = d;
+            basis.col(b) = -d;
+            done[a] = done[b] = 1;
+        }
+    }
+}
+
 }  // namespace
 
 BlendshapeSolver::BlendshapeSolver(const Layout& layout, const SolverParams& params,
@@ -28,6 +48,7 @@ BlendshapeSolver::BlendshapeSolver(const Layout& layout, const SolverParams& par
         r.markers = layout.regionMarkers(region);
         r.blendshapes = std::move(shapes);
         r.basis = regionBasis(layout, profile, region);  // throws if the profile does not fit
+        symmetriseOpposingPairs(r.basis);
         const auto rows = r.basis.rows();
         const auto n = r.basis.cols();
         const double trace = r.basis.squaredNorm();  // trace(B^T B)

@@ -4,7 +4,13 @@
 //
 // The ridge term lambda^2 = regularization * trace(B^T B) / n keeps opposing pairs stable:
 // with jawRight ~ -jawLeft, plain NNLS can add t to both weights for free; the ridge makes
-// the smallest such t (zero) the unique optimum. Normal equations G = B^T B + lambda^2 I are
+// the smallest such t (zero) the unique optimum. That only holds for exact opposites: with
+// jawLeft = v + e and jawRight = -v + e (e small: calibration noise, helmet shake while
+// posing), the sum of the two weights buys motion along e for almost nothing and wanders
+// (0.14 rms on jawLeft on synthetic footage with 0.3 px shake). So pairs the calibration
+// report calls "opposing" (cosine < -0.95) are made exact opposites, +-(a - b) / 2, before
+// anything else: the small asymmetric part e is given up (it is mostly noise), and the ridge
+// then pins the pair's sum to zero (weight RMSE on the same footage: 0.016). Normal equations G = B^T B + lambda^2 I are
 // precomputed per region; markers that are lost this frame drop out of the solve (their rows
 // are removed and G recomputed, only when the set of lost markers changes).
 // Output weights are clamped to [0, 1]; each region's residual ||O - B w|| / sqrt(rows) (RMS

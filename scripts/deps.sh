@@ -13,7 +13,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 if [[ "${1:-}" == "--test" ]]; then
-  packages+=(python3)
+  # scripts/cross-aarch64.sh: the pipeline tests cross-built for aarch64, run under qemu-user
+  packages+=(crossbuild-essential-arm64 qemu-user googletest)
 fi
 
 missing=()

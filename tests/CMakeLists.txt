@@ -11,7 +11,7 @@ function(facebox_test name)
 endfunction()
 
 facebox_test(pipeline_tests LABELS unit
-  SOURCES unit/test_chroma_key.cpp unit/test_tracker.cpp unit/test_smoothing.cpp
+  SOURCES unit/test_chroma_key.cpp unit/test_chroma_simd.cpp unit/test_tracker.cpp unit/test_smoothing.cpp
           unit/test_nnls.cpp unit/test_solver.cpp unit/test_calibration.cpp
   LIBS facebox_pipeline)
 
@@ -26,3 +26,6 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   add_dependencies(e2e_tests facebox)
   target_compile_definitions(e2e_tests PRIVATE FACEBOX_BIN="$<TARGET_FILE:facebox>")
 endif()
+
+# Own binary: it interposes the allocator to count allocations on the hot path.
+facebox_test(alloc_tests LABELS unit SOURCES unit/test_no_alloc.cpp LIBS facebox_pipeline)

@@ -62,6 +62,10 @@ public:
     [[nodiscard]] const SynthOptions& options() const;
     [[nodiscard]] int frameCount() const;
 
+    // Length of the calibration segment (rest, then every group) for a layout and options:
+    // the first performance frame. Does not render anything.
+    [[nodiscard]] static int calibrationLength(const Layout& layout, const SynthOptions& options);
+
     // Ground truth of frame i (0 <= i < frameCount()): weights per blendshape (layout order)
     // and marker centres (layout order), shake included.
     void truth(int frame, std::span<float> weights, std::span<Vec2> markers) const;

@@ -1,1 +1,260 @@
-// placeholder: being written
+// Black-box tests of the facebox binary: help and exit codes, one-line errors for bad input,
+// and a small calibrate -> replay round trip on footage drawn by the test itself.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "../support/run_command.hpp"
+#include "../unit/test_frames.hpp"
+
+namespace facebox {
+namespace {
+
+using testing::CommandResult;
+using testing::TempDir;
+
+constexpr const char* kMiniConfig = R"(# two markers, one pose
+[camera]
+source = "demo:"
+width = 64
+height = 48
+fps = 30
+
+[smoothing]
+filter = "none"
+
+[[marker]]
+name = "a"
+color = "blue"
+at = [20.0, 24.0]
+window = [16, 16]
+region = "face"
+
+[[marker]]
+name = "b"
+color = "green"
+at = [44.0, 24.0]
+window = [16, 16]
+region = "face"
+
+[[group]]
+name = "open"
+region = "face"
+
+[[blendshape]]
+name = "jawOpen"
+group = "open"
+)";
+
+// Exited (a zombie left to a non-reaping init counts as exited).
+bool processGone(int pid) {
+    if (::kill(pid, 0) != 0) return true;
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string pid_field, comm, state;
+    stat >> pid_field >> comm >> state;
+    return state == "Z";
+}
+
+int lineCount(const std::string& s) {
+    return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
+}
+
+// 30 frames: 0-9 rest, 10-19 the pose (both dots 6 px down), 20-29 half way.
+void writeMiniSession(const TempDir& dir) {
+    std::ofstream(dir / "facebox.toml") << kMiniConfig;
+    std::ofstream out(dir / "frames.yuyv", std::ios::binary);
+    testing::TestFrame f(64, 48);
+    for (int i = 0; i < 30; ++i) {
+        const float dy = i < 10 ? 0.0F : (i < 20 ? 6.0F : 3.0F);
+        f.clear();
+        f.draw({{20.0F, 24.0F + dy}, 3.5, testing::kBluePaint});
+        f.draw({{44.0F, 24.0F + dy}, 3.5, testing::kGreenPaint});
+        f.view(static_cast<std::uint64_t>(i));
+        out.write(reinterpret_cast<const char*>(f.yuyv().data()),
+                  static_cast<std::streamsize>(f.yuyv().size()));
+    }
+}
+
+std::vector<std::vector<double>> readCsv(const std::string& path, std::string* header) {
+    std::ifstream in(path);
+    std::string line;
+    std::getline(in, line);
+    if (header != nullptr) *header = line;
+    std::vector<std::vector<double>> rows;
+    while (std::getline(in, line)) {
+        std::vector<double> row;
+        std::stringstream s(line);
+        std::string cell;
+        while (std::getline(s, cell, ',')) row.push_back(std::stod(cell));
+        rows.push_back(row);
+    }
+    return rows;
+}
+
+TEST(Cli, NoCommandIsAUsageError) {
+    const CommandResult r = testing::facebox("");
+    EXPECT_EQ(r.exit_code, 2);
+}
+
+TEST(Cli, HelpOnEveryCommand) {
+    const CommandResult top = testing::facebox("--help");
+    EXPECT_EQ(top.exit_code, 0);
+    for (const char* cmd : {"run", "calibrate", "replay", "check-config", "synth"}) {
+        EXPECT_NE(top.out.find(cmd), std::string::npos) << cmd;
+        const CommandResult r = testing::facebox(std::string(cmd) + " --help");
+        EXPECT_EQ(r.exit_code, 0) << cmd;
+        EXPECT_NE(r.out.find("--help"), std::string::npos) << cmd;
+    }
+    EXPECT_NE(testing::facebox("calibrate --help").out.find("--pose"), std::string::npos);
+}
+
+TEST(Cli, UnknownOptionIsAUsageError) {
+    EXPECT_EQ(testing::facebox("replay --bogus").exit_code, 2);
+    EXPECT_EQ(testing::facebox("calibrate --config x.toml").exit_code, 2);  // missing options
+}
+
+TEST(Cli, MissingConfigIsOneLineError) {
+    const CommandResult r = testing::facebox("check-config /nonexistent/facebox.toml");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("/nonexistent/facebox.toml"), std::string::npos) << r.err;
+}
+
+TEST(Cli, CalibrateRejectsBadRangesAndGroups) {
+    TempDir dir("cli_ranges");
+    writeMiniSession(dir);
+    const std::string base = "calibrate --config " + (dir / "facebox.toml") +
+                             " --input yuyv:" + (dir / "frames.yuyv") + "@64x48 --out " +
+                             (dir / "p.json") + " ";
+    struct Case {
+        std::string args, message;
+    };
+    const Case cases[] = {
+        {"--rest 0-9 --pose open=30-10", "first frame 30 is after last frame 10"},
+        {"--rest 9-0 --pose open=10-19", "first frame 9 is after last frame 0"},
+        {"--rest 0-x --pose open=10-19", "expected a frame range"},
+        {"--rest 0-9 --pose open", "expected GROUP=FIRST-LAST"},
+        {"--rest 0-9 --pose smile=10-19", "unknown group \"smile\""},
+        {"--rest 0-9 --pose open=10-19 --pose open=20-29", "given twice"},
+        {"--rest 0-9 --pose open=10-40", "the input has only 30 frames"},
+    };
+    for (const Case& c : cases) {
+        const CommandResult r = testing::facebox(base + c.args + " -q");
+        EXPECT_EQ(r.exit_code, 1) << c.args;
+        EXPECT_EQ(lineCount(r.err), 1) << c.args << ": " << r.err;
+        EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << ": " << r.err;
+        EXPECT_FALSE(std::filesystem::exists(dir / "p.json")) << c.args;
+    }
+}
+
+TEST(Cli, CalibrateThenReplayRecoversWeights) {
+    TempDir dir("cli_roundtrip");
+    writeMiniSession(dir);
+    const std::string input = " --input yuyv:" + (dir / "frames.yuyv") + "@64x48";
+    CommandResult r = testing::facebox("calibrate --config " + (dir / "facebox.toml") + input +
+                                       " --rest 0-9 --pose open=10-19 --out " + (dir / "p.json"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("calibrate: 20/20 frames"), std::string::npos) << r.err;
+    r = testing::facebox("replay --config " + (dir / "facebox.toml") + " --profile " +
+                         (dir / "p.json") + input + " --out " + (dir / "w.csv") + " --markers " +
+                         (dir / "m.csv"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::string header;
+    const auto w = readCsv(dir / "w.csv", &header);
+    EXPECT_EQ(header, "frame,time_s,jawOpen");
+    ASSERT_EQ(w.size(), 30U);
+    for (int i = 0; i < 30; ++i) {
+        const double expect = i < 10 ? 0.0 : (i < 20 ? 1.0 : 0.5);
+        EXPECT_EQ(w[i][0], i);
+        EXPECT_NEAR(w[i][1], i / 30.0, 1e-5);
+        EXPECT_NEAR(w[i][2], expect, 0.02) << "frame " << i;
+    }
+    const auto m = readCsv(dir / "m.csv", &header);
+    EXPECT_EQ(header, "frame,time_s,a_x,a_y,b_x,b_y");
+    ASSERT_EQ(m.size(), 30U);
+    EXPECT_NEAR(m[15][3], 30.0, 0.1);
+    EXPECT_NEAR(m[15][5], 30.0, 0.1);
+}
+
+TEST(Cli, ReplayOfTruncatedInputWritesNothing) {
+    TempDir dir("cli_truncated");
+    writeMiniSession(dir);
+    ASSERT_EQ(testing::facebox("calibrate -q --config " + (dir / "facebox.toml") + " --input yuyv:" +
+                               (dir / "frames.yuyv") + "@64x48 --rest 0-9 --pose open=10-19 --out " +
+                               (dir / "p.json"))
+                  .exit_code,
+              0);
+    std::filesystem::resize_file(dir / "frames.yuyv", 64 * 48 * 2 * 29 + 1000);
+    const CommandResult r = testing::facebox(
+        "replay -q --config " + (dir / "facebox.toml") + " --profile " + (dir / "p.json") +
+        " --input yuyv:" + (dir / "frames.yuyv") + "@64x48 --out " + (dir / "w.csv"));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("frame 29 is truncated"), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir / "w.csv"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "w.csv.partial"));
+}
+
+TEST(Cli, ReplayRejectsWrongFrameSizeAndForeignProfile) {
+    TempDir dir("cli_size");
+    writeMiniSession(dir);
+    ASSERT_EQ(testing::facebox("calibrate -q --config " + (dir / "facebox.toml") + " --input yuyv:" +
+                               (dir / "frames.yuyv") + "@64x48 --rest 0-9 --pose open=10-19 --out " +
+                               (dir / "p.json"))
+                  .exit_code,
+              0);
+    CommandResult r = testing::facebox("replay -q --config " + (dir / "facebox.toml") +
+                                       " --profile " + (dir / "p.json") + " --input yuyv:" +
+                                       (dir / "frames.yuyv") + "@32x96 --out " + (dir / "w.csv"));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("frames are 32x96"), std::string::npos) << r.err;
+    // A profile made for another layout is refused, naming what differs.
+    std::string other = kMiniConfig;
+    other.replace(other.find("name = \"b\""), 10, "name = \"c\"");
+    std::ofstream(dir / "other.toml") << other;
+    r = testing::facebox("replay -q --config " + (dir / "other.toml") + " --profile " +
+                         (dir / "p.json") + " --input yuyv:" + (dir / "frames.yuyv") +
+                         "@64x48 --out " + (dir / "w.csv"));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("\"c\""), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir / "w.csv"));
+}
+
+TEST(Cli, RunDemoPrintsWeightsAndStopsOnSigterm) {
+    TempDir dir("cli_run");
+    const std::string out = dir / "run.out";
+    // Background run; SIGTERM after it has printed frames.
+    const std::string cmd = std::string(FACEBOX_BIN) + " run --demo >" + out + " 2>" +
+                            (dir / "run.err") + " & echo $! >" + (dir / "pid");
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    int pid = 0;
+    for (int i = 0; i < 50 && pid == 0; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        std::ifstream(dir / "pid") >> pid;
+    }
+    ASSERT_GT(pid, 0);
+    bool moved = false;
+    for (int i = 0; i < 600 && !moved; ++i) {  // calibrating the demo takes a few seconds
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        const std::string text = testing::slurp(out);
+        moved = lineCount(text) > 40 && text.find("jawOpen") != std::string::npos;
+    }
+    ::kill(pid, SIGTERM);
+    bool gone = false;
+    for (int i = 0; i < 40 && !gone; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        gone = processGone(pid);
+    }
+    EXPECT_TRUE(moved) << testing::slurp(dir / "run.err");
+    EXPECT_TRUE(gone) << "still running 2 s after SIGTERM";
+    if (!gone) ::kill(pid, SIGKILL);
+    EXPECT_NE(testing::slurp(dir / "run.err").find("stopped after"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace facebox

@@ -1,1 +1,181 @@
-// placeholder: being written
+// End to end on synthetic footage with ground truth, through the real binary:
+//   facebox synth -> facebox calibrate -> facebox replay, compared with the truth CSVs.
+// Targets (issue 2): marker RMSE < 0.25 px, weight RMSE < 0.03 at noise sigma = 3.
+// And: a calibration in which two groups were posed almost identically names that pair.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "../support/run_command.hpp"
+#include "firmware-app/default_config.hpp"
+#include "hal/synth/session.hpp"
+
+namespace facebox {
+namespace {
+
+using testing::CommandResult;
+using testing::TempDir;
+
+struct Csv {
+    std::vector<std::string> header;
+    std::vector<std::vector<double>> rows;
+};
+
+Csv readCsv(const std::string& path) {
+    Csv csv;
+    std::ifstream in(path);
+    std::string line, cell;
+    std::getline(in, line);
+    std::stringstream h(line);
+    while (std::getline(h, cell, ',')) csv.header.push_back(cell);
+    while (std::getline(in, line)) {
+        std::vector<double> row;
+        std::stringstream s(line);
+        while (std::getline(s, cell, ',')) row.push_back(std::stod(cell));
+        csv.rows.push_back(std::move(row));
+    }
+    return csv;
+}
+
+std::string oneLine(std::string s) {
+    for (char& c : s) c = (c == '\n') ? ' ' : c;
+    return s;
+}
+
+TEST(EndToEnd, SynthCalibrateReplayMatchesTruth) {
+    TempDir dir("e2e_accuracy");
+    CommandResult r = testing::facebox("synth --out " + dir.path().string() +
+                                       " --frames 1100 --seed 11 --noise 3");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string input = " --input yuyv:" + (dir / "frames.yuyv") + "@1280x720";
+    const std::string config = " --config " + (dir / "facebox.toml");
+    r = testing::facebox("calibrate -q" + config + input + " " +
+                         oneLine(testing::slurp(dir / "calibration.txt")) + " --out " +
+                         (dir / "actor.json"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::cout << r.out;
+    EXPECT_EQ(r.out.find("PARALLEL"), std::string::npos) << "default layout poses are distinct";
+    r = testing::facebox("replay -q" + config + " --profile " + (dir / "actor.json") + input +
+                         " --out " + (dir / "w.csv") + " --markers " + (dir / "m.csv"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+
+    const Csv truth_w = readCsv(dir / "truth_weights.csv");
+    const Csv truth_m = readCsv(dir / "truth_markers.csv");
+    const Csv w = readCsv(dir / "w.csv");
+    const Csv m = readCsv(dir / "m.csv");
+    ASSERT_EQ(w.header, truth_w.header);
+    ASSERT_EQ(m.header, truth_m.header);
+    ASSERT_EQ(w.rows.size(), 1100U);
+    ASSERT_EQ(truth_w.rows.size(), 1100U);
+    ASSERT_EQ(m.rows.size(), truth_m.rows.size());
+
+    // Markers: tracked positions against the rendered centres, every frame.
+    double se = 0;
+    std::size_t n = 0;
+    for (std::size_t f = 0; f < m.rows.size(); ++f) {
+        for (std::size_t c = 2; c < m.header.size(); ++c) {
+            const double d = m.rows[f][c] - truth_m.rows[f][c];
+            se += d * d;
+            n += (c % 2 == 0) ? 1 : 0;  // one marker per x, y pair
+        }
+    }
+    const double marker_rmse = std::sqrt(se / static_cast<double>(n));
+
+    // Weights over the performance segment.
+    const auto session = nlohmann::json::parse(testing::slurp(dir / "session.json"));
+    const int start = session.at("schedule").at("performance_start").get<int>();
+    ASSERT_GT(start, 0);
+    ASSERT_LT(start, 1000);
+    se = 0;
+    n = 0;
+    double worst = 0;
+    std::string worst_name;
+    for (std::size_t c = 2; c < w.header.size(); ++c) {
+        double se_c = 0;
+        for (std::size_t f = static_cast<std::size_t>(start); f < w.rows.size(); ++f) {
+            const double d = w.rows[f][c] - truth_w.rows[f][c];
+            se_c += d * d;
+        }
+        const double rmse_c = std::sqrt(se_c / static_cast<double>(w.rows.size() - start));
+        if (rmse_c > worst) {
+            worst = rmse_c;
+            worst_name = w.header[c];
+        }
+        se += se_c;
+        n += w.rows.size() - start;
+    }
+    const double weight_rmse = std::sqrt(se / static_cast<double>(n));
+    std::cout << "marker RMSE " << marker_rmse << " px, weight RMSE " << weight_rmse
+              << " (worst blendshape " << worst_name << " " << worst << ")\n";
+    EXPECT_LT(marker_rmse, 0.25);
+    EXPECT_LT(weight_rmse, 0.03);
+}
+
+// Footage in which the actor posed "funnel" exactly like "pucker": calibrate must name them.
+TEST(EndToEnd, NearlyIdenticalPosesAreNamed) {
+    TempDir dir("e2e_parallel");
+    const Config config = defaultConfig();
+    const Layout& layout = config.layout;
+    SynthOptions so;
+    so.width = config.camera.width;
+    so.height = config.camera.height;
+    so.performance_frames = 0;
+    SynthSession session(layout, so);
+    const SynthSchedule& s = session.schedule();
+    const int pucker = layout.groupIndex("pucker");
+    const int funnel = layout.groupIndex("funnel");
+    ASSERT_GE(pucker, 0);
+    ASSERT_GE(funnel, 0);
+
+    std::vector<float> weights(layout.blendshapes.size());
+    std::vector<Vec2> markers(layout.markers.size());
+    std::vector<std::uint8_t> frame(static_cast<std::size_t>(so.width) * so.height * 2);
+    std::ofstream out(dir / "frames.yuyv", std::ios::binary);
+    const int last = s.groups.back().last;
+    for (int i = 0; i <= last; ++i) {
+        int source = i;
+        // Funnel's segment (ramps included, so the motion stays trackable) replays pucker's,
+        // 0.2 px off: two poses the solver cannot tell apart.
+        const int ramp = so.ramp_frames;
+        if (i >= s.groups[funnel].first - ramp && i <= s.groups[funnel].last + ramp) {
+            source = s.groups[pucker].first + (i - s.groups[funnel].first);
+        }
+        session.truth(source, weights, markers);
+        if (source != i) {
+            for (Vec2& p : markers) p = p + Vec2{0.2F, -0.1F};
+        }
+        session.renderMarkers(markers, i, frame);
+        out.write(reinterpret_cast<const char*>(frame.data()),
+                  static_cast<std::streamsize>(frame.size()));
+    }
+    out.close();
+    std::ofstream(dir / "facebox.toml") << defaultConfigText();
+    std::string ranges = "--rest " + std::to_string(s.rest.first) + "-" + std::to_string(s.rest.last);
+    for (std::size_t g = 0; g < layout.groups.size(); ++g) {
+        ranges += " --pose " + layout.groups[g].name + "=" + std::to_string(s.groups[g].first) +
+                  "-" + std::to_string(s.groups[g].last);
+    }
+    const CommandResult r = testing::facebox(
+        "calibrate -q --config " + (dir / "facebox.toml") + " --input yuyv:" +
+        (dir / "frames.yuyv") + "@1280x720 " + ranges + " --out " + (dir / "p.json"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::cout << r.out;
+    EXPECT_NE(r.out.find("PARALLEL pair in \"lower\": mouthPucker / mouthFunnel"), std::string::npos)
+        << r.out;
+    const auto profile = nlohmann::json::parse(testing::slurp(dir / "p.json"));
+    bool named = false;
+    for (const auto& w : profile.at("quality").at("warnings")) {
+        const std::string text = w.get<std::string>();
+        named = named || (text.find("mouthPucker") != std::string::npos &&
+                          text.find("mouthFunnel") != std::string::npos);
+    }
+    EXPECT_TRUE(named) << profile.at("quality").dump(1);
+}
+
+}  // namespace
+}  // namespace facebox

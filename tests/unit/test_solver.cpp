@@ -243,14 +243,22 @@ TEST(SolverTest, OpposingPairWithDefaultRidgeGivesThePureShape) {
     const std::vector<float> pure = jaw.solve(SolverParams{}, jaw.left);
     EXPECT_NEAR(pure[0], 1.0F, 2e-3F);
     EXPECT_LT(pure[1], 1e-3F);
-    // 0.3 px of noise along the pair's 0.1 px difference: without the ridge the solver
-    // explains it with weights that cancel (jawLeft 1 + t, jawRight t, t = 3, clamped to 1
-    // for output); the ridge keeps jawRight near zero.
+    // 0.3 px of noise along the pair's small asymmetric part (their sum): plain NNLS on the
+    // captured vectors would explain it with weights that cancel (jawLeft 1 + t, jawRight t,
+    // t = 3; see NnlsTest.OpposingPairWithoutRidgeIsDegenerate). The solver makes opposing
+    // pairs exact opposites first, so the sum buys no fit: even without the ridge jawRight
+    // stays at zero, and with it jawLeft stays at 1.
     std::vector<Vec2> noisy = jaw.left;
     noisy[2].y += 0.3F;
     const std::vector<float> plain = jaw.solve(ridge(0.0), noisy);
-    EXPECT_EQ(plain[0], 1.0F);
-    EXPECT_EQ(plain[1], 1.0F);
+    EXPECT_NEAR(plain[0], 1.0F, 0.1F);
+    EXPECT_LT(plain[1], 0.1F);
+    // Helmet shake while solving: a uniform shift is not turned into jawLeft + jawRight.
+    std::vector<Vec2> shaken = jaw.left;
+    for (Vec2& p : shaken) p = p + Vec2{0.0F, 0.4F};
+    const std::vector<float> steady = jaw.solve(SolverParams{}, shaken);
+    EXPECT_NEAR(steady[0], 1.0F, 0.05F);
+    EXPECT_LT(steady[1], 0.05F);
     const std::vector<float> ridged = jaw.solve(SolverParams{}, noisy);
     EXPECT_NEAR(ridged[0], 1.0F, 0.1F);
     EXPECT_LT(ridged[1], 0.1F);

@@ -1,0 +1,192 @@
+// The per-frame hot path allocates nothing: this binary interposes the C allocator (glibc
+// documents replacing malloc/free/calloc/realloc in the executable; we forward to the
+// __libc_* originals) and the C++ operator new, counts calls while armed, and runs 1000 frames
+// of the real pipeline (tracking with markers lost and re-acquired, smoothing, solving with
+// the lost set changing) after warm-up. Eigen allocates through malloc, so it is covered.
+// Own binary on purpose: the interposition must not leak into other tests. Skipped under
+// AddressSanitizer, which owns the allocator there.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "pipeline/calibration.hpp"
+#include "pipeline/pipeline.hpp"
+#include "test_frames.hpp"
+
+#if defined(__SANITIZE_ADDRESS__)
+#define FACEBOX_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define FACEBOX_ASAN 1
+#endif
+#endif
+
+namespace {
+std::atomic<bool> g_armed{false};
+std::atomic<long> g_allocations{0};
+inline void noteAllocation() {
+    if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+}
+}  // namespace
+
+#ifndef FACEBOX_ASAN
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void __libc_free(void*);
+void* __libc_memalign(std::size_t, std::size_t);
+
+void* malloc(std::size_t n) {
+    noteAllocation();
+    return __libc_malloc(n);
+}
+void* calloc(std::size_t a, std::size_t b) {
+    noteAllocation();
+    return __libc_calloc(a, b);
+}
+void* realloc(void* p, std::size_t n) {
+    noteAllocation();
+    return __libc_realloc(p, n);
+}
+void free(void* p) { __libc_free(p); }
+void* aligned_alloc(std::size_t a, std::size_t n) {
+    noteAllocation();
+    return __libc_memalign(a, n);
+}
+int posix_memalign(void** out, std::size_t a, std::size_t n) {
+    noteAllocation();
+    *out = __libc_memalign(a, n);
+    return *out != nullptr ? 0 : ENOMEM;
+}
+}
+#endif
+
+void* operator new(std::size_t n) {
+    noteAllocation();
+    if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+    throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace facebox {
+namespace {
+
+// A two-region face: 12 markers, 6 blendshapes, on a 960x640 frame.
+Layout testLayout() {
+    Layout l;
+    l.regions = {"upper", "lower"};
+    for (int i = 0; i < 12; ++i) {
+        const int region = i < 4 ? 0 : 1;
+        const float x = 400.0F + 80.0F * static_cast<float>(i % 6);
+        const float y = region == 0 ? 200.0F : 400.0F + 80.0F * static_cast<float>((i - 4) / 4);
+        l.markers.push_back(MarkerDef{std::string("m").append(std::to_string(i)),
+                                      i % 2 ? MarkerColor::Green : MarkerColor::Blue,
+                                      {x, y}, 28, 28, region});
+    }
+    for (int g = 0; g < 3; ++g) l.groups.push_back(GroupDef{std::string("g").append(std::to_string(g)), g == 0 ? 0 : 1});
+    for (int b = 0; b < 6; ++b) {
+        BlendshapeDef d{std::string("b").append(std::to_string(b)), b / 2, std::vector<float>(12, 0.0F)};
+        const int region = l.groups[d.group].region;
+        for (int m : l.regionMarkers(region)) d.influence[m] = (m % 2 == b % 2) ? 1.0F : 0.0F;
+        l.blendshapes.push_back(d);
+    }
+    return l;
+}
+
+Vec2 displacement(int group, int marker) {
+    return Vec2{static_cast<float>((group * 7 + marker * 3) % 9) - 4.0F,
+                static_cast<float>((group * 5 + marker * 11) % 13) - 6.0F};
+}
+
+TEST(HotPath, NoAllocationPerFrame) {
+#ifdef FACEBOX_ASAN
+    GTEST_SKIP() << "AddressSanitizer owns the allocator";
+#endif
+    const Layout layout = testLayout();
+    std::vector<Vec2> rest;
+    for (const MarkerDef& m : layout.markers) rest.push_back(m.at);
+    std::vector<std::vector<Vec2>> poses;
+    for (int g = 0; g < 3; ++g) {
+        std::vector<Vec2> p = rest;
+        for (int m : layout.regionMarkers(layout.groups[g].region)) p[m] = p[m] + displacement(g, m);
+        poses.push_back(p);
+    }
+    auto profile = std::make_shared<Profile>(makeProfile(layout, rest, poses));
+
+    for (SmoothingFilter filter :
+         {SmoothingFilter::MovingAverage, SmoothingFilter::OneEuro, SmoothingFilter::None}) {
+        PipelineParams params;
+        params.smoothing.filter = filter;
+        Pipeline pipeline(layout, params);
+        pipeline.setProfile(profile, true);
+        FrameResult result = pipeline.makeResult();
+
+        // Pre-rendered frames: weights moving, one marker covered now and then.
+        constexpr int kFrames = 20;
+        testing::TestFrame canvas(960, 640);
+        std::vector<std::vector<std::uint8_t>> yuyv;
+        std::vector<FrameView> views;
+        for (int f = 0; f < kFrames; ++f) {
+            const float w = 0.5F + 0.5F * std::sin(static_cast<float>(f) * 0.6F);
+            canvas.clear();
+            for (std::size_t m = 0; m < layout.markers.size(); ++m) {
+                if (f % 10 == 5 && m == 6) continue;  // covered: lost, then re-acquired
+                Vec2 p = rest[m];
+                for (int g = 0; g < 3; ++g) {
+                    if (layout.markers[m].region == layout.groups[g].region) {
+                        p = p + (g == 1 ? w : 1.0F - w) * displacement(g, static_cast<int>(m));
+                    }
+                }
+                canvas.draw({p, 5.0, m % 2 ? testing::kGreenPaint : testing::kBluePaint});
+            }
+            canvas.view();
+            yuyv.push_back(canvas.yuyv());
+        }
+        for (int f = 0; f < kFrames; ++f) {
+            FrameView v = canvas.view();
+            v.plane[0] = yuyv[f].data();
+            views.push_back(v);
+        }
+
+        for (int f = 0; f < 100; ++f) pipeline.process(views[f % kFrames], result);  // warm-up
+        int lost_frames = 0;
+        g_allocations = 0;
+        g_armed = true;
+        for (int f = 0; f < 1000; ++f) {
+            FrameView v = views[f % kFrames];
+            v.sequence = static_cast<std::uint64_t>(100 + f);
+            v.timestamp_ns = static_cast<std::int64_t>(100 + f) * 33'333'333;
+            pipeline.process(v, result);
+            lost_frames += result.lost > 0 ? 1 : 0;
+        }
+        g_armed = false;
+        EXPECT_EQ(g_allocations.load(), 0) << "filter " << static_cast<int>(filter);
+        EXPECT_GE(lost_frames, 100) << "the lost/re-acquire path must be exercised";
+        EXPECT_TRUE(result.solved);
+    }
+}
+
+// The counter itself works (so a 0 above means something).
+TEST(HotPath, CounterSeesAllocations) {
+#ifdef FACEBOX_ASAN
+    GTEST_SKIP() << "AddressSanitizer owns the allocator";
+#endif
+    g_allocations = 0;
+    g_armed = true;
+    auto* v = new std::vector<int>(100);
+    void* p = std::malloc(64);
+    g_armed = false;
+    delete v;
+    std::free(p);
+    EXPECT_GE(g_allocations.load(), 3);
+}
+
+}  // namespace
+}  // namespace facebox
