@@ -57,7 +57,8 @@ struct TrackingParams {
     // empty: the marker keeps its last position and is flagged lost.
     float min_mass = 3.0F;
     // Centre-of-mass passes per frame: the 2nd re-centres the window on the 1st result, which
-    // removes the bias of a dot cut by the window edge when the prediction was off.
+    // removes the bias of a dot cut by the window edge when the prediction was off. Passes
+    // stop early once the centroid moves less than 0.5 px (the dot was not cut).
     int iterations = 2;
     // Re-acquisition of lost markers: search this many times the marker's window around the
     // position the rest layout and the tracked markers predict.

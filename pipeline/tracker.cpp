@@ -9,6 +9,7 @@ namespace facebox {
 namespace {
 
 constexpr float kBlobThreshold = 0.25F;  // keyed weight that makes a pixel part of a blob
+constexpr float kRecentre = 0.5F;        // px: a smaller shift needs no second pass
 
 float dist2(Vec2 a, Vec2 b) {
     const float dx = a.x - b.x;
@@ -93,9 +94,14 @@ void Tracker::track(const FrameView& frame, std::span<MarkerObservation> out) {
             if (r.empty()) break;
             const WindowMoments wm = moments(frame, r, key);
             if (wm.mass < params_.min_mass) break;
-            c = Vec2{static_cast<float>(wm.sum_x / wm.mass), static_cast<float>(wm.sum_y / wm.mass)};
+            const Vec2 next{static_cast<float>(wm.sum_x / wm.mass),
+                            static_cast<float>(wm.sum_y / wm.mass)};
+            const float shift2 = dist2(next, c);
+            c = next;
             mass = static_cast<float>(wm.mass);
             found = true;
+            // Centroid near the window centre: the dot was not cut, another pass changes nothing.
+            if (shift2 < kRecentre * kRecentre) break;
         }
         if (found) {
             s.p2 = s.p1;
