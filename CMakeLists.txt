@@ -14,6 +14,10 @@ option(FACEBOX_PIPELINE_ONLY "Build only pipeline/ and its tests (cross builds)"
 option(FACEBOX_WERROR "Treat warnings as errors" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
+# GCC 12 warns falsely on `"literal" + std::string` at -O2 (GCC bug 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 if(FACEBOX_WERROR)
   add_compile_options(-Werror)
 endif()
