@@ -14,6 +14,7 @@ add_library(facebox_app STATIC
   cmd_synth.cpp
   cmd_run.cpp
   cmd_bench.cpp
+  calibration_controller.cpp
   offline.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})

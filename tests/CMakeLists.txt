@@ -18,7 +18,7 @@ facebox_test(pipeline_tests LABELS unit
 if(NOT FACEBOX_PIPELINE_ONLY)
   facebox_test(app_tests LABELS unit
     SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
-            unit/test_synth.cpp unit/test_layout.cpp
+            unit/test_synth.cpp unit/test_layout.cpp unit/test_calibration_controller.cpp
     LIBS facebox_app facebox::opencv_core facebox::opencv_imgcodecs)
   facebox_test(e2e_tests LABELS e2e
     SOURCES e2e/test_cli.cpp e2e/test_end_to_end.cpp
