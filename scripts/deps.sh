@@ -10,7 +10,6 @@ packages=(
   libeigen3-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
   libtomlplusplus-dev nlohmann-json3-dev libspdlog-dev libcli11-dev
-  libgpiod-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 if [[ "${1:-}" == "--test" ]]; then

@@ -25,9 +25,6 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     LIBS facebox_app)
   add_dependencies(e2e_tests facebox)
   target_compile_definitions(e2e_tests PRIVATE FACEBOX_BIN="$<TARGET_FILE:facebox>")
-  # hal/: button debounce, press/hold, LED patterns, the fake panel; the libgpiod backend
-  # only as far as a machine without GPIO allows (gpio-sim in the VM harness does the rest).
-  facebox_test(hal_tests LABELS unit SOURCES unit/test_buttons.cpp LIBS facebox_hal)
 endif()
 
 # Own binary: it interposes the allocator to count allocations on the hot path.
