@@ -15,6 +15,7 @@ add_library(facebox_app STATIC
   cmd_run.cpp
   cmd_bench.cpp
   calibration_controller.cpp
+  takes.cpp
   offline.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})

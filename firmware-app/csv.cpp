@@ -102,6 +102,13 @@ void CsvWriter::flush() {
     }
 }
 
+void CsvWriter::sync() {
+    flush();
+    if (file_ != nullptr && ::fdatasync(fileno(file_)) != 0) {
+        throw Error(path_ + ": sync failed: " + std::strerror(errno));
+    }
+}
+
 void CsvWriter::commit() {
     if (file_ == nullptr) return;
     flush();

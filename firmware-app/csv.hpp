@@ -31,6 +31,7 @@ public:
     void weightsRow(std::uint64_t frame, double time_s, std::span<const float> weights);
     void markersRow(std::uint64_t frame, double time_s, std::span<const MarkerObservation> markers);
     void flush();   // to the kernel (fflush)
+    void sync();    // flush and fdatasync: on the disk, survives a power cut
     void commit();  // flush, fsync, rename into place (atomic mode), close
 
     [[nodiscard]] const std::string& path() const { return path_; }

@@ -164,26 +164,6 @@ void syncDirectory(const std::string& dir, const std::string& path) {
     check(rc == 0, [&] { return path + ": saved, but syncing " + dir + " failed"; });
 }
 
-void writeFileAtomically(const std::string& path, const std::string& data) {
-    const std::filesystem::path target(path);
-    const std::string dir = target.has_parent_path() ? target.parent_path().string() : ".";
-    TempFile temp(
-        (std::filesystem::path(dir) / ("." + target.filename().string() + ".tmp-XXXXXX")).string());
-    check(temp.created(), [&] { return path + ": cannot create a temporary file in " + dir; });
-    writeAll(temp, data, path);
-    check(::fsync(temp.fd()) == 0, [&] { return path + ": fsync of " + temp.path() + " failed"; });
-    ::fchmod(temp.fd(), 0644);  // mkstemp makes 0600; profiles are not secrets
-    check(temp.close() == 0, [&] { return path + ": closing " + temp.path() + " failed"; });
-    {
-        const std::lock_guard lock(hook_mutex);
-        if (save_hook) save_hook(temp.path());
-    }
-    check(::rename(temp.path().c_str(), path.c_str()) == 0,
-          [&] { return path + ": cannot rename " + temp.path() + " over it"; });
-    temp.commit();
-    syncDirectory(dir, path);
-}
-
 // Field access with messages that name the file and the field ("P.json: quality.pairs[1].a:
 // expected a string, got number").
 class ProfileParser {
@@ -326,6 +306,27 @@ void describeDifference(std::vector<std::string>& parts, const char* kind,
 }
 
 }  // namespace
+
+void writeFileAtomically(const std::string& path, const std::string& data) {
+    const std::filesystem::path target(path);
+    const std::string dir = target.has_parent_path() ? target.parent_path().string() : ".";
+    TempFile temp(
+        (std::filesystem::path(dir) / ("." + target.filename().string() + ".tmp-XXXXXX")).string());
+    check(temp.created(), [&] { return path + ": cannot create a temporary file in " + dir; });
+    writeAll(temp, data, path);
+    check(::fsync(temp.fd()) == 0, [&] { return path + ": fsync of " + temp.path() + " failed"; });
+    ::fchmod(temp.fd(), 0644);  // mkstemp makes 0600; profiles are not secrets
+    check(temp.close() == 0, [&] { return path + ": closing " + temp.path() + " failed"; });
+    {
+        const std::lock_guard lock(hook_mutex);
+        if (save_hook) save_hook(temp.path());
+    }
+    check(::rename(temp.path().c_str(), path.c_str()) == 0,
+          [&] { return path + ": cannot rename " + temp.path() + " over it"; });
+    temp.commit();
+    syncDirectory(dir, path);
+}
+
 
 Profile profileFromJson(const std::string& text, const std::string& name) {
     const ProfileParser in(name);

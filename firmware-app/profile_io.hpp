@@ -28,6 +28,10 @@ void checkProfileMatches(const Profile& profile, const Layout& layout, const std
 std::string profileToJson(const Profile& profile);
 Profile profileFromJson(const std::string& text, const std::string& name);
 
+// Replaces `path` with `data` atomically: temp file in the same directory, fsync, rename,
+// fsync of the directory (also used for take sidecars). Throws facebox::Error.
+void writeFileAtomically(const std::string& path, const std::string& data);
+
 // Test seam: called with the temp file's path after it is written and synced, just before
 // the rename. Throwing from it simulates a crash at the worst moment. Empty: no hook.
 void setProfileSaveHookForTest(std::function<void(const std::string& temp_path)> hook);

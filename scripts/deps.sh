@@ -10,6 +10,8 @@ packages=(
   libeigen3-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
   libtomlplusplus-dev nlohmann-json3-dev libspdlog-dev libcli11-dev
+  libturbojpeg0-dev
+  libgpiod-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 if [[ "${1:-}" == "--test" ]]; then

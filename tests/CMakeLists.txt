@@ -19,12 +19,17 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   facebox_test(app_tests LABELS unit
     SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
             unit/test_synth.cpp unit/test_layout.cpp unit/test_calibration_controller.cpp
+            unit/test_takes.cpp
     LIBS facebox_app facebox::opencv_core facebox::opencv_imgcodecs)
   facebox_test(e2e_tests LABELS e2e
     SOURCES e2e/test_cli.cpp e2e/test_end_to_end.cpp
     LIBS facebox_app)
   add_dependencies(e2e_tests facebox)
   target_compile_definitions(e2e_tests PRIVATE FACEBOX_BIN="$<TARGET_FILE:facebox>")
+  # hal/: button debounce, press/hold, LED patterns, the fake panel; the libgpiod backend
+  # only as far as a machine without GPIO allows (gpio-sim in the VM harness does the rest).
+  facebox_test(hal_tests LABELS unit SOURCES unit/test_buttons.cpp unit/test_gpio_panel.cpp
+    LIBS facebox_hal)
 endif()
 
 # Own binary: it interposes the allocator to count allocations on the hot path.

@@ -42,9 +42,11 @@ inline CommandResult runCommand(const std::string& command) {
     return r;
 }
 
+#ifdef FACEBOX_BIN
 inline CommandResult facebox(const std::string& args) {
     return runCommand(std::string(FACEBOX_BIN) + " " + args);
 }
+#endif
 
 // A fresh directory under /tmp, removed by the destructor.
 class TempDir {

@@ -1,0 +1,84 @@
+// Takes (SPEC section 2 CSV formats, issue 3): a recording in `recording.dir/<id>/` of
+//   weights.csv   frame,time_s,<blendshape>...
+//   markers.csv   frame,time_s,<marker>_x,<marker>_y,...
+//   take.json     sidecar: name, profile, config hash, wall-clock and monotonic start, fps,
+//                 camera, state ("recording" | "complete" | "recovered"), frames, duration.
+// Rows are written as frames arrive; sync() (fflush + fdatasync) is due every 0.5 s, so a
+// crash or a power cut loses at most the last half second. A take cut off by a crash still
+// says "recording" in its sidecar: recoverTakes() at the next start cuts each CSV back to
+// its last complete line, counts the frames and marks it "recovered" (valid up to there).
+// The sidecar is always rewritten atomically (temp file, fsync, rename, fsync of the dir).
+//
+// Threading: a TakeWriter is used by one thread, the daemon's take-writer thread (file I/O
+// and fdatasync must never stall the pipeline).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "firmware-app/csv.hpp"
+#include "pipeline/layout.hpp"
+#include "pipeline/pipeline.hpp"
+
+namespace facebox {
+
+struct TakeMeta {
+    std::string name;          // operator's name for the take (may be empty)
+    std::string profile;       // active profile name
+    std::string config_hash;   // fingerprint of the config the take was made with
+    std::string camera;        // camera description
+    double fps = 0.0;
+};
+
+struct TakeInfo {
+    std::string id;            // directory name under recording.dir
+    std::string path;          // full directory path
+    std::string name;
+    std::string state;         // "recording" | "complete" | "recovered"
+    std::string started_utc;
+    std::int64_t frames = 0;
+    double duration_s = 0.0;
+};
+
+class TakeWriter {
+public:
+    // Creates `root/<id>/` (id = UTC time + sanitised name) and its files. Throws
+    // facebox::Error if the directory cannot be made or written.
+    TakeWriter(const std::string& root, const Layout& layout, const TakeMeta& meta);
+    ~TakeWriter();
+    TakeWriter(const TakeWriter&) = delete;
+    TakeWriter& operator=(const TakeWriter&) = delete;
+
+    void add(const FrameResult& frame);
+    // True when the last sync is 0.5 s old or more.
+    [[nodiscard]] bool syncDue() const;
+    void sync();
+    // Final sync, sidecar marked "complete". Idempotent.
+    void close();
+
+    [[nodiscard]] const TakeInfo& info() const { return info_; }
+
+private:
+    void writeSidecar();
+
+    TakeMeta meta_;
+    TakeInfo info_;
+    std::int64_t mono_start_ns_ = 0;
+    std::int64_t first_ts_ns_ = -1;
+    std::int64_t last_ts_ns_ = 0;
+    std::optional<CsvWriter> weights_;
+    std::optional<CsvWriter> markers_;
+    std::chrono::steady_clock::time_point last_sync_;
+    bool closed_ = false;
+};
+
+// Every take under root, newest first. Unreadable sidecars are skipped.
+std::vector<TakeInfo> listTakes(const std::string& root);
+
+// Closes takes a crash left in state "recording" (see above); returns those it recovered.
+std::vector<TakeInfo> recoverTakes(const std::string& root);
+
+}  // namespace facebox

@@ -1,0 +1,125 @@
+// Takes: CSV rows and sidecar, and a take cut by SIGKILL recovered at the next start.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "../support/run_command.hpp"
+#include "firmware-app/takes.hpp"
+
+namespace facebox {
+namespace {
+
+Layout twoMarkers() {
+    Layout l;
+    l.regions = {"face"};
+    l.markers = {MarkerDef{"a", MarkerColor::Blue, {10, 10}, 20, 20, 0},
+                 MarkerDef{"b", MarkerColor::Green, {30, 10}, 20, 20, 0}};
+    l.groups = {{"open", 0}};
+    l.blendshapes = {{"jawOpen", 0, {1, 1}}};
+    return l;
+}
+
+FrameResult frameAt(int i) {
+    FrameResult r;
+    r.frame = static_cast<std::uint64_t>(1000 + i);
+    r.timestamp_ns = 5'000'000'000LL + static_cast<std::int64_t>(i) * 33'333'333;
+    r.markers = {{{10.0F + i, 10.0F}, 20.0F, false}, {{30.0F, 10.0F + i}, 20.0F, false}};
+    r.weights = {0.01F * static_cast<float>(i % 100)};
+    return r;
+}
+
+std::vector<std::string> lines(const std::string& path) {
+    std::ifstream in(path);
+    std::vector<std::string> out;
+    std::string line;
+    while (std::getline(in, line)) out.push_back(line);
+    return out;
+}
+
+nlohmann::json sidecar(const std::string& dir) {
+    return nlohmann::json::parse(testing::slurp(dir + "/take.json"));
+}
+
+TEST(Takes, WritesRowsAndACompleteSidecar) {
+    testing::TempDir root("takes_basic");
+    const Layout l = twoMarkers();
+    std::string dir;
+    {
+        TakeWriter w(root.path().string(), l, TakeMeta{"scene 1/take 2", "actor", "abc", "demo", 30});
+        dir = w.info().path;
+        EXPECT_NE(w.info().id.find("scene_1_take_2"), std::string::npos) << w.info().id;
+        EXPECT_EQ(sidecar(dir).at("state"), "recording");
+        for (int i = 0; i < 10; ++i) w.add(frameAt(i));
+        w.close();
+    }
+    const auto weights = lines(dir + "/weights.csv");
+    ASSERT_EQ(weights.size(), 11U);
+    EXPECT_EQ(weights[0], "frame,time_s,jawOpen");
+    EXPECT_EQ(weights[1], "1000,0.000000,0.00000");
+    EXPECT_EQ(weights[10], "1009,0.300000,0.09000");
+    const auto markers = lines(dir + "/markers.csv");
+    ASSERT_EQ(markers.size(), 11U);
+    EXPECT_EQ(markers[0], "frame,time_s,a_x,a_y,b_x,b_y");
+    EXPECT_EQ(markers[3], "1002,0.066667,12.000,10.000,30.000,12.000");
+    const auto j = sidecar(dir);
+    EXPECT_EQ(j.at("state"), "complete");
+    EXPECT_EQ(j.at("frames"), 10);
+    EXPECT_EQ(j.at("profile"), "actor");
+    EXPECT_EQ(j.at("fps"), 30.0);
+    EXPECT_NEAR(j.at("duration_s").get<double>(), 0.3, 1e-6);
+    EXPECT_GT(j.at("started_monotonic_ns").get<std::int64_t>(), 0);
+    EXPECT_EQ(recoverTakes(root.path().string()).size(), 0U) << "nothing to recover";
+    const auto listed = listTakes(root.path().string());
+    ASSERT_EQ(listed.size(), 1U);
+    EXPECT_EQ(listed[0].frames, 10);
+}
+
+// A child process records, syncs, keeps writing and is SIGKILLed: the synced rows survive,
+// the torn last line is cut, the take is listed as recovered.
+TEST(Takes, TakeCutBySigkillIsRecoveredAtRestart) {
+    testing::TempDir root("takes_kill");
+    const Layout l = twoMarkers();
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+        TakeWriter w(root.path().string(), l, TakeMeta{"crash", "actor", "abc", "demo", 30});
+        for (int i = 0; i < 60; ++i) w.add(frameAt(i));
+        w.sync();
+        for (int i = 60; i < 700; ++i) w.add(frameAt(i));  // partly in the stdio buffer
+        ::raise(SIGKILL);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFSIGNALED(status));
+    const auto before = listTakes(root.path().string());
+    ASSERT_EQ(before.size(), 1U);
+    EXPECT_EQ(before[0].state, "recording");
+
+    const auto recovered = recoverTakes(root.path().string());
+    ASSERT_EQ(recovered.size(), 1U);
+    EXPECT_EQ(recovered[0].state, "recovered");
+    EXPECT_GE(recovered[0].frames, 60) << "everything synced survives";
+    EXPECT_LT(recovered[0].frames, 700);
+    for (const char* file : {"/weights.csv", "/markers.csv"}) {
+        const std::string text = testing::slurp(recovered[0].path + file);
+        ASSERT_FALSE(text.empty());
+        EXPECT_EQ(text.back(), '\n') << file;
+        const auto rows = lines(recovered[0].path + file);
+        const auto columns = std::count(rows[0].begin(), rows[0].end(), ',');
+        for (const std::string& r : rows) {
+            EXPECT_EQ(std::count(r.begin(), r.end(), ','), columns) << file << ": " << r;
+        }
+    }
+    EXPECT_EQ(sidecar(recovered[0].path).at("state"), "recovered");
+    EXPECT_EQ(recoverTakes(root.path().string()).size(), 0U) << "recovered once";
+}
+
+}  // namespace
+}  // namespace facebox
