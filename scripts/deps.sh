@@ -17,6 +17,8 @@ packages=(
 if [[ "${1:-}" == "--test" ]]; then
   # scripts/cross-aarch64.sh: the pipeline tests cross-built for aarch64, run under qemu-user
   packages+=(crossbuild-essential-arm64 qemu-user googletest)
+  # tests/systemd/check_unit.sh: systemd-analyze, systemd-sysusers, cpack's dpkg-shlibdeps
+  packages+=(systemd dpkg-dev)
 fi
 
 missing=()

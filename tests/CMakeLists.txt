@@ -34,3 +34,10 @@ endif()
 
 # Own binary: it interposes the allocator to count allocations on the hot path.
 facebox_test(alloc_tests LABELS unit SOURCES unit/test_no_alloc.cpp LIBS facebox_pipeline)
+
+if(NOT FACEBOX_PIPELINE_ONLY)
+  # The generated systemd unit: systemd-analyze verify and security (exposure <= 2.5),
+  # sysusers.d, and the .deb's maintainer scripts and conffiles.
+  add_test(NAME systemd_unit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/check_unit.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(systemd_unit PROPERTIES LABELS unit SKIP_RETURN_CODE 77)
+endif()
