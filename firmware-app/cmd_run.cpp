@@ -46,23 +46,9 @@ Config resolveConfig(const std::string& given, std::string& origin) {
     return defaultConfig();
 }
 
-SourceOptions liveOptions(const Config& config) {
-    SourceOptions o;
-    o.layout = &config.layout;
-    o.width = config.camera.width;
-    o.height = config.camera.height;
-    o.fps = config.camera.fps;
-    o.realtime = true;
-    o.loop = true;
-    return o;
-}
-
 // The demo calibrates itself from the calibration segment of its own (non-looping) session.
 std::shared_ptr<Profile> calibrateDemo(const Config& config) {
-    SourceOptions o = liveOptions(config);
-    o.realtime = false;
-    o.loop = false;
-    auto source = openSource("demo:", o);
+    auto source = openSource("demo:", sourceOptions(config, false));
     const SynthSchedule& schedule = demoSession(*source)->schedule();
     auto profile = std::make_shared<Profile>(
         calibrateFromSource(config, *source, schedule.rest, schedule.groups, nullptr));
@@ -107,7 +93,7 @@ int runDaemon(const RunArgs& a) {
         spdlog::warn("no profile: tracking only, weights stay 0 (calibrate first)");
     }
 
-    auto source = openSource(config.camera.source, liveOptions(config));
+    auto source = openSource(config.camera.source, sourceOptions(config, true));
     spdlog::info("source: {}", source->info().description);
     Pipeline pipeline(config.layout, config.pipeline);
     pipeline.setProfile(profile, true);

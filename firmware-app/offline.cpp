@@ -52,15 +52,19 @@ std::pair<std::string, FrameRange> parsePoseArgument(const std::string& text) {
     return {group, parseFrameRange(text.substr(eq + 1), "--pose " + group + "=")};
 }
 
-std::unique_ptr<FrameSource> openOfflineInput(const Config& config, const std::string& spec) {
+SourceOptions sourceOptions(const Config& config, bool live) {
     SourceOptions o;
     o.layout = &config.layout;
     o.width = config.camera.width;
     o.height = config.camera.height;
     o.fps = config.camera.fps;
-    o.realtime = false;
-    o.loop = false;
-    auto source = openSource(spec, o);
+    o.realtime = live;
+    o.loop = live;
+    return o;
+}
+
+std::unique_ptr<FrameSource> openOfflineInput(const Config& config, const std::string& spec) {
+    auto source = openSource(spec, sourceOptions(config, false));
     const SourceInfo& info = source->info();
     if (info.width != config.camera.width || info.height != config.camera.height) {
         throw Error(spec + ": frames are " + std::to_string(info.width) + "x" +

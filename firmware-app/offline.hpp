@@ -21,6 +21,10 @@ FrameRange parseFrameRange(const std::string& text, const std::string& what);
 // "GROUP=A-B".
 std::pair<std::string, FrameRange> parsePoseArgument(const std::string& text);
 
+// Source options from the config's camera section; live: paced in real time and looping
+// (the daemon), else as fast as possible, once (offline tools).
+SourceOptions sourceOptions(const Config& config, bool live);
+
 // Opens SRC for offline use with the config's camera size and rate; errors if the source's
 // frame size differs from the config's (marker positions would not fit).
 std::unique_ptr<FrameSource> openOfflineInput(const Config& config, const std::string& spec);
