@@ -11,9 +11,23 @@ add_library(facebox_hal STATIC
   synth/session.cpp
   synth/face_model.cpp
   synth/render.cpp
+  camera.cpp
+  camera_factory.cpp
+  camera_manager.cpp
+  source_camera.cpp
+  test_camera.cpp
+  mjpeg_decoder.cpp
+  v4l2_logic.cpp
+  v4l2_setup.cpp
+  v4l2_controls.cpp
+  v4l2_camera.cpp
 )
 target_include_directories(facebox_hal PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal PUBLIC facebox_pipeline PRIVATE facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
 # Buttons and LED: libgpiod 1.6 (Debian 12), used by gpio_panel.cpp only.
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::GPIOD)
+# MJPEG frames from UVC cameras are decoded with libjpeg-turbo (TurboJPEG API). GLOBAL: the
+# camera tests compress their test JPEGs with it too.
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
+target_link_libraries(facebox_hal PRIVATE PkgConfig::TURBOJPEG)
