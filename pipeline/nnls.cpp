@@ -38,6 +38,13 @@ void Nnls::reset() {
 
 // Solves G_PP z_P = g_P by Cholesky into z_ (zero outside P). False if G_PP is not
 // numerically positive definite.
+//
+// The factorisation is right-looking: after column c is final, its outer product is taken off
+// the trailing columns at once. Every entry still receives G - L(r,0) L(c,0) - L(r,1) L(c,1)
+// - ... in the same order as in the textbook (left-looking) form, so the factor is the same
+// to the bit, but the updates run down contiguous columns with no dependency between them,
+// which the compiler vectorises; the left-looking form is one long chain of dependent
+// multiply-adds per entry. The forward substitution is column-oriented for the same reason.
 bool Nnls::solvePassive(const Eigen::Ref<const Eigen::MatrixXd>& G,
                         const Eigen::Ref<const Eigen::VectorXd>& g, int n) {
     int k = 0;
@@ -45,28 +52,36 @@ bool Nnls::solvePassive(const Eigen::Ref<const Eigen::MatrixXd>& G,
         z_[i] = 0.0;
         if (passive_[i] == kPassive) index_[k++] = i;
     }
-    for (int c = 0; c < k; ++c) {
+    for (int c = 0; c < k; ++c) {  // lower triangle of G_PP
+        double* const col = &chol_(0, c);
         const int ic = index_[c];
-        for (int r = c; r < k; ++r) {
-            double s = G(index_[r], ic);
-            for (int p = 0; p < c; ++p) s -= chol_(r, p) * chol_(c, p);
-            if (r == c) {
-                if (!(s > kPivotTolerance * std::abs(G(ic, ic)))) return false;
-                chol_(c, c) = std::sqrt(s);
-            } else {
-                chol_(r, c) = s / chol_(c, c);
-            }
+        for (int r = c; r < k; ++r) col[r] = G(index_[r], ic);
+    }
+    for (int c = 0; c < k; ++c) {
+        double* const col = &chol_(0, c);
+        const double pivot = col[c];
+        if (!(pivot > kPivotTolerance * std::abs(G(index_[c], index_[c])))) return false;
+        const double d = std::sqrt(pivot);
+        col[c] = d;
+        for (int r = c + 1; r < k; ++r) col[r] = col[r] / d;
+        for (int c2 = c + 1; c2 < k; ++c2) {
+            double* const dst = &chol_(0, c2);
+            const double f = col[c2];
+            for (int r = c2; r < k; ++r) dst[r] -= col[r] * f;
         }
     }
-    for (int r = 0; r < k; ++r) {  // L y = g_P
-        double s = g[index_[r]];
-        for (int p = 0; p < r; ++p) s -= chol_(r, p) * rhs_[p];
-        rhs_[r] = s / chol_(r, r);
+    for (int r = 0; r < k; ++r) rhs_[r] = g[index_[r]];
+    for (int p = 0; p < k; ++p) {  // L y = g_P
+        const double* const col = &chol_(0, p);
+        const double y = rhs_[p] / col[p];
+        rhs_[p] = y;
+        for (int r = p + 1; r < k; ++r) rhs_[r] -= col[r] * y;
     }
-    for (int r = k - 1; r >= 0; --r) {  // L^T z = y
+    for (int r = k - 1; r >= 0; --r) {  // L^T z = y (column r of L is contiguous already)
+        const double* const col = &chol_(0, r);
         double s = rhs_[r];
-        for (int p = r + 1; p < k; ++p) s -= chol_(p, r) * rhs_[p];
-        rhs_[r] = s / chol_(r, r);
+        for (int p = r + 1; p < k; ++p) s -= col[p] * rhs_[p];
+        rhs_[r] = s / col[r];
         z_[index_[r]] = rhs_[r];
     }
     return true;
@@ -128,14 +143,19 @@ void Nnls::mainLoop(const Eigen::Ref<const Eigen::MatrixXd>& G,
     const double tolerance = kGradientTolerance * scale;
     const int max_iterations = 3 * n;
     for (;;) {
-        // grad = g - G w; w is zero outside the passive set.
+        // grad = g - G w; w is zero outside the passive set. Column by column (G is
+        // column-major): each entry sees the same subtractions in the same order as a row-wise
+        // dot product would, but the loop is contiguous and vectorises.
+        grad_.head(n) = g;
+        for (int j = 0; j < n; ++j) {
+            if (passive_[j] != kPassive) continue;
+            const double* const col = G.col(j).data();
+            const double wj = w[j];
+            for (int i = 0; i < n; ++i) grad_[i] -= col[i] * wj;
+        }
         int t = -1;
         for (int i = 0; i < n; ++i) {
-            double s = g[i];
-            for (int j = 0; j < n; ++j) {
-                if (passive_[j] == kPassive) s -= G(i, j) * w[j];
-            }
-            grad_[i] = s;
+            const double s = grad_[i];
             if (passive_[i] == kActive && s > tolerance && (t < 0 || s > grad_[t])) t = i;
         }
         if (t < 0) return;

@@ -67,18 +67,23 @@ void BlendshapeSolver::rebuildGram(Region& r, std::span<const MarkerObservation>
     for (std::size_t i = 0; i < r.markers.size(); ++i) {
         r.lost_mask[i] = isLost(observations, r.markers[i]) ? 1 : 0;
     }
+    // gram(b, a) for b >= a, accumulated marker by marker into column a: each entry gets the
+    // same terms in the same order as a dot product per entry would, but the entries of a
+    // column are independent, so the work is not one long chain of dependent additions.
     const Eigen::Index n = r.basis.cols();
     for (Eigen::Index a = 0; a < n; ++a) {
-        for (Eigen::Index b = a; b < n; ++b) {
-            double s = a == b ? r.lambda2 : 0.0;
-            for (std::size_t i = 0; i < r.markers.size(); ++i) {
-                if (r.lost_mask[i]) continue;
-                const auto row = static_cast<Eigen::Index>(2 * i);
-                s += r.basis(row, a) * r.basis(row, b) + r.basis(row + 1, a) * r.basis(row + 1, b);
+        double* const col = r.gram.col(a).data();
+        for (Eigen::Index b = a; b < n; ++b) col[b] = a == b ? r.lambda2 : 0.0;
+        for (std::size_t i = 0; i < r.markers.size(); ++i) {
+            if (r.lost_mask[i]) continue;
+            const auto row = static_cast<Eigen::Index>(2 * i);
+            const double xa = r.basis(row, a);
+            const double ya = r.basis(row + 1, a);
+            for (Eigen::Index b = a; b < n; ++b) {
+                col[b] += xa * r.basis(row, b) + ya * r.basis(row + 1, b);
             }
-            r.gram(a, b) = s;
-            r.gram(b, a) = s;
         }
+        for (Eigen::Index b = a + 1; b < n; ++b) r.gram(a, b) = col[b];
     }
 }
 
@@ -115,13 +120,21 @@ void BlendshapeSolver::solve(std::span<const Vec2> positions,
         }
         r.nnls.solve(r.gram, r.rhs, r.w);
 
+        // B w column by column (contiguous, vectorised; each row sums its terms in the same
+        // order as a row-wise dot product), then the residual over the tracked rows.
+        const Eigen::Index rows_all = r.basis.rows();
+        double* const fit = r.fit.data();
+        for (Eigen::Index row = 0; row < rows_all; ++row) fit[row] = 0.0;
+        for (Eigen::Index k = 0; k < n; ++k) {
+            const double* const col = r.basis.col(k).data();
+            const double wk = r.w(k);
+            for (Eigen::Index row = 0; row < rows_all; ++row) fit[row] += col[row] * wk;
+        }
         double sq = 0.0;
         for (std::size_t i = 0; i < m; ++i) {
             if (r.lost_mask[i]) continue;
             for (Eigen::Index row = 2 * static_cast<Eigen::Index>(i), e = row + 2; row < e; ++row) {
-                double f = 0.0;
-                for (Eigen::Index k = 0; k < n; ++k) f += r.basis(row, k) * r.w(k);
-                r.fit(row) = f;
+                const double f = fit[row];
                 sq += (r.offset(row) - f) * (r.offset(row) - f);
             }
         }

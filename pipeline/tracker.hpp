@@ -18,6 +18,7 @@
 #pragma once
 
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "pipeline/chroma_key.hpp"
@@ -59,7 +60,11 @@ private:
     };
 
     [[nodiscard]] Vec2 predict(const State& s) const;
-    bool reacquire(const FrameView& frame, std::size_t m, std::span<MarkerObservation> out);
+    void dropMergedMarkers(std::span<MarkerObservation> out);
+    void dropMarker(std::size_t m, std::span<MarkerObservation> out);
+    // shift: median offset of the tracked markers from the reference (0 if none is tracked).
+    bool reacquire(const FrameView& frame, std::size_t m, std::span<MarkerObservation> out,
+                   Vec2 shift);
 
     std::vector<MarkerDef> markers_;
     TrackingParams params_;
@@ -72,6 +77,11 @@ private:
     std::vector<int> scratch_labels_;
     std::vector<int> scratch_stack_;
     std::vector<float> scratch_dx_, scratch_dy_;
+    std::vector<char> scratch_bands_;  // re-acquisition: bands of rows that may hold blobs
+    // The merge check: marker indices ordered by x (kept between frames, so re-sorting is
+    // nearly free) and the candidate pairs it finds.
+    std::vector<int> by_x_;
+    std::vector<std::pair<int, int>> merge_pairs_;
 };
 
 }  // namespace facebox
