@@ -14,9 +14,12 @@ add_library(facebox_app STATIC
   cmd_synth.cpp
   cmd_run.cpp
   cmd_bench.cpp
+  cmd_devices.cpp
   calibration_controller.cpp
   takes.cpp
   offline.cpp
+  profile_store.cpp
+  daemon.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(facebox_app PUBLIC FACEBOX_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/facebox.toml")
@@ -29,6 +32,10 @@ target_sources(facebox_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/default_config.cp
 target_link_libraries(facebox_app PUBLIC facebox_hal facebox_pipeline PkgConfig::TOMLPP
   nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11 Threads::Threads
   PRIVATE facebox::opencv_core facebox::opencv_imgproc)
+
+# sd_notify (READY=1, WATCHDOG=1, STATUS=) for the Type=notify unit: libsystemd.
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+target_link_libraries(facebox_app PRIVATE PkgConfig::SYSTEMD)
 
 add_executable(facebox main.cpp)
 target_link_libraries(facebox PRIVATE facebox_app)

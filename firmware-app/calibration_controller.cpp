@@ -15,6 +15,7 @@ CalibrationController::CalibrationController(const Layout& layout, int capture_f
       poses_(layout.groups.size()) {}
 
 std::string CalibrationController::apply(CalibrationAction action) {
+    ++revision_;  // a refusal changes last_error in status() too
     if (capturing_ && action != CalibrationAction::Reset) {
         return "a pose is being captured; wait for it to finish";
     }
@@ -80,6 +81,7 @@ bool CalibrationController::onFrame(FrameResult& result) {
 }
 
 void CalibrationController::finishCapture() {
+    ++revision_;
     capturing_ = false;
     const int region = step_ == 0 ? -1 : layout_.groups[step_ - 1].region;
     for (std::size_t m = 0; m < layout_.markers.size(); ++m) {

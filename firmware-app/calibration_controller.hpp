@@ -59,6 +59,11 @@ public:
 
     [[nodiscard]] CalibrationStatus status() const;
     [[nodiscard]] bool active() const { return step_ >= 0; }
+    // Cheap, allocation-free views for the daemon's per-frame status: revision() changes with
+    // every change status() would show except the capture count, which capturedFrames() gives.
+    [[nodiscard]] std::uint64_t revision() const { return revision_; }
+    [[nodiscard]] int capturedFrames() const { return capturing_ ? accumulator_.frames() : 0; }
+    [[nodiscard]] int step() const { return step_; }
 
     // Animation level 0..1 at time t (seconds since the step began): 0.8 s up, 0.6 s hold at 1,
     // 0.8 s down, 0.4 s at 0.
@@ -78,6 +83,7 @@ private:
     std::optional<Profile> finished_;
     std::string last_error_;
     std::int64_t step_start_ns_ = -1;  // timestamp of the first frame of the current step
+    std::uint64_t revision_ = 0;
 };
 
 }  // namespace facebox

@@ -1,17 +1,17 @@
-// `facebox run`: the daemon. This first version runs the pipeline on the configured source
-// (or the built-in demo camera) and prints the weights of every frame to the terminal; the
-// live cameras, buttons, network and status page arrive with the daemon and network issues.
+// `facebox run`: the daemon (firmware-app/daemon.hpp, docs/ARCHITECTURE.md). This file only
+// resolves the config and the starting profile from the command line and hands over.
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
-#include <algorithm>
-#include <atomic>
-#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
-#include <numeric>
+#include <fstream>
+#include <sstream>
 
 #include "firmware-app/commands.hpp"
 #include "firmware-app/config.hpp"
+#include "firmware-app/daemon.hpp"
 #include "firmware-app/default_config.hpp"
 #include "firmware-app/offline.hpp"
 #include "firmware-app/profile_io.hpp"
@@ -22,18 +22,24 @@
 namespace facebox {
 namespace {
 
-std::atomic<bool> g_stop{false};
-
-void onSignal(int /*sig*/) { g_stop.store(true); }
-
 struct RunArgs {
     std::string config;
     std::string profile;
     bool demo = false;
     std::int64_t frames = -1;
     int every = 1;
+    bool print = false;
     bool quiet = false;
+    std::string record;
+    bool record_set = false;
 };
+
+std::string readText(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
+}
 
 // --config, else the installed /etc/facebox/facebox.toml, else the built-in default.
 Config resolveConfig(const std::string& given, std::string& origin) {
@@ -56,23 +62,10 @@ std::shared_ptr<Profile> calibrateDemo(const Config& config) {
     return profile;
 }
 
-void printFrame(const Layout& layout, const FrameResult& r, std::vector<int>& order) {
-    std::iota(order.begin(), order.end(), 0);
-    const auto top = std::min<std::size_t>(5, order.size());
-    std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(top), order.end(),
-                      [&](int a, int b) { return r.weights[a] > r.weights[b]; });
-    std::printf("frame %6llu  t %8.3f s  lost %2d |", static_cast<unsigned long long>(r.frame),
-                static_cast<double>(r.timestamp_ns) * 1e-9, r.lost);
-    for (std::size_t k = 0; k < top; ++k) {
-        const int i = order[k];
-        if (r.weights[i] < 0.02F) break;
-        std::printf("  %s %.2f", layout.blendshapes[i].name.c_str(), r.weights[i]);
-    }
-    std::printf("\n");
-    std::fflush(stdout);
-}
-
 int runDaemon(const RunArgs& a) {
+    // libcamera logs every CameraManager start at INFO/WARN; the daemon retries an absent
+    // camera every second, so keep libcamera to errors unless the user asked for more.
+    ::setenv("LIBCAMERA_LOG_LEVELS", "*:ERROR", 0);
     std::string path;
     Config config = resolveConfig(a.config, path);
     const bool demo = a.demo || config.camera.source == "demo:";
@@ -81,44 +74,35 @@ int runDaemon(const RunArgs& a) {
                  config.layout.markers.size(), config.layout.blendshapes.size(),
                  config.camera.source);
 
-    std::shared_ptr<Profile> profile;
+    DaemonOptions options;
+    options.config_origin = path;
+    options.config_hash =
+        textHash(config.path.empty() ? std::string(defaultConfigText()) : readText(config.path));
     if (!a.profile.empty()) {
-        profile = std::make_shared<Profile>(loadProfile(a.profile));
+        auto profile = std::make_shared<Profile>(loadProfile(a.profile));
         checkProfileMatches(*profile, config.layout, a.profile);
+        options.initial_profile = profile;
+        options.initial_profile_origin = a.profile;
     } else if (demo) {
-        spdlog::info("demo: no profile given, calibrating from the demo's own calibration segment");
-        profile = calibrateDemo(config);
-        for (const std::string& w : profile->quality.warnings) spdlog::warn("profile: {}", w);
-    } else {
-        spdlog::warn("no profile: tracking only, weights stay 0 (calibrate first)");
-    }
-
-    auto source = openSource(config.camera.source, sourceOptions(config, true));
-    spdlog::info("source: {}", source->info().description);
-    Pipeline pipeline(config.layout, config.pipeline);
-    pipeline.setProfile(profile, true);
-    FrameResult result = pipeline.makeResult();
-    std::vector<int> order(config.layout.blendshapes.size());
-
-    struct sigaction sa {};
-    sa.sa_handler = onSignal;
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
-    FrameView frame;
-    std::int64_t n = 0;
-    while (!g_stop.load() && (a.frames < 0 || n < a.frames)) {
-        const ReadStatus st = source->read(frame);
-        if (st == ReadStatus::End) break;
-        if (st != ReadStatus::Ok) {
-            spdlog::warn("source: frame {} unusable, skipped", n);
-            continue;
+        // The demo uses a profile from profile_dir if one was calibrated live on it, else it
+        // calibrates itself from its own calibration segment, so weights move on the first run.
+        ProfileStore store(config.calibration.profile_dir);
+        std::string warning;
+        const auto active = store.activePath();
+        if (!active || !loadUsableProfile(*active, config.layout, warning)) {
+            spdlog::info("demo: calibrating from the demo's own calibration segment");
+            options.initial_profile = calibrateDemo(config);
+            options.initial_profile_origin = "demo self-calibration";
         }
-        pipeline.process(frame, result);
-        ++n;
-        if (!a.quiet && (n % a.every) == 0) printFrame(config.layout, result, order);
     }
-    spdlog::info("stopped after {} frames", n);
-    return kExitOk;
+    options.max_frames = a.frames;
+    options.print = !a.quiet && (a.print || ::isatty(STDOUT_FILENO) == 1);
+    options.print_every = a.every;
+    if (a.record_set) options.record_at_start = a.record;
+    options.config = std::move(config);
+
+    Daemon daemon(std::move(options));
+    return daemon.run() == 0 ? kExitOk : 3;
 }
 
 }  // namespace
@@ -126,17 +110,26 @@ int runDaemon(const RunArgs& a) {
 void addRunCommand(CLI::App& app, int& exit_code) {
     auto args = std::make_shared<RunArgs>();
     CLI::App* cmd = app.add_subcommand(
-        "run", "The capture daemon. With no camera configured, or --demo, it runs on the built-in "
-               "synthetic camera and calibrates itself, so weights move on the first run.");
+        "run",
+        "The capture daemon. With no camera configured, or --demo, it runs on the built-in "
+        "synthetic camera and calibrates itself, so weights move on the first run.");
     cmd->add_option("--config", args->config,
                     "config file (default: /etc/facebox/facebox.toml, else the shipped default)");
     cmd->add_flag("--demo", args->demo, "use the built-in demo camera whatever the config says");
     cmd->add_option("--profile", args->profile, "calibration profile to solve with");
     cmd->add_option("--frames", args->frames, "stop after N frames (default: run until stopped)");
+    cmd->add_flag("--print", args->print,
+                  "print the weights of each frame on stdout (default: only on a terminal)");
     cmd->add_option("--every", args->every, "print every Nth frame's weights (default 1)")
         ->check(CLI::PositiveNumber);
-    cmd->add_flag("--quiet,-q", args->quiet, "do not print weights");
-    cmd->callback([args, &exit_code] { exit_code = runDaemon(*args); });
+    cmd->add_flag("--quiet,-q", args->quiet, "do not print weights, even on a terminal");
+    CLI::Option* record = cmd->add_option("--record", args->record,
+                                          "start recording a take at once (optionally named)");
+    record->expected(0, 1);
+    cmd->callback([args, record, &exit_code] {
+        args->record_set = record->count() > 0;
+        exit_code = runDaemon(*args);
+    });
 }
 
 }  // namespace facebox

@@ -18,5 +18,6 @@ void addReplayCommand(CLI::App& app, int& exit_code);
 void addSynthCommand(CLI::App& app, int& exit_code);
 void addRunCommand(CLI::App& app, int& exit_code);
 void addBenchCommand(CLI::App& app, int& exit_code);
+void addDevicesCommand(CLI::App& app, int& exit_code);
 
 }  // namespace facebox

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
     facebox::addCheckConfigCommand(app, exit_code);
     facebox::addSynthCommand(app, exit_code);
     facebox::addBenchCommand(app, exit_code);
+    facebox::addDevicesCommand(app, exit_code);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -21,6 +21,9 @@ add_library(facebox_hal STATIC
   v4l2_setup.cpp
   v4l2_controls.cpp
   v4l2_camera.cpp
+  libcamera_camera.cpp
+  usb_camera.cpp
+  device_list.cpp
 )
 target_include_directories(facebox_hal PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal PUBLIC facebox_pipeline PRIVATE facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
@@ -31,3 +34,9 @@ target_link_libraries(facebox_hal PRIVATE PkgConfig::GPIOD)
 # camera tests compress their test JPEGs with it too.
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::TURBOJPEG)
+# USB cameras: hotplug, reset and listing through libusb-1.0 (usb_camera.cpp only).
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+target_link_libraries(facebox_hal PRIVATE PkgConfig::LIBUSB)
+# libcamera 0.0.x (Debian 12) for the libcamera: backend, used by libcamera_camera.cpp only.
+pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+target_link_libraries(facebox_hal PRIVATE PkgConfig::LIBCAMERA)

@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "firmware-app/config.hpp"  // CameraConfig: a plain struct, header only
+#include "hal/usb_camera.hpp"       // UsbDeviceInfo (no libusb types)
 #include "pipeline/layout.hpp"
 #include "pipeline/types.hpp"
 
@@ -102,6 +103,7 @@ struct CameraInfo {
     std::string timestamps;               // "monotonic" (kernel) or "dequeue" (stamped on arrival)
     std::vector<CameraControl> controls;  // all the device has
     std::vector<std::pair<std::string, std::int64_t>> applied;  // config controls, read back
+    std::optional<UsbDeviceInfo> usb;  // the USB device behind a V4L2 node (sysfs), if any
 };
 
 // Counters over the camera object's whole life (they survive close() and reopen).

@@ -4,6 +4,7 @@
 
 #include "hal/camera.hpp"
 #include "hal/frame_source.hpp"
+#include "hal/libcamera_camera.hpp"
 #include "hal/source_camera.hpp"
 #include "hal/v4l2_camera.hpp"
 #include "hal/v4l2_logic.hpp"
@@ -40,7 +41,14 @@ std::unique_ptr<Camera> makeCamera(const CameraConfig& config, const Layout* lay
         return std::make_unique<V4l2Camera>(v4l2Settings(config, options));
     }
     if (spec.rfind("libcamera:", 0) == 0) {
-        throw Error("source '" + spec + "': the libcamera backend is not part of this build");
+        std::string error;
+        if (!libcam::parseLibcameraSource(spec, error)) throw Error(error);
+        if (config.pixel_format != "YUYV") {
+            throw Error("camera.pixel_format \"" + config.pixel_format +
+                        "\" is for v4l2: sources; libcamera: picks YUYV, NV12, YUV420 or YUV422 "
+                        "itself (leave pixel_format out)");
+        }
+        return std::make_unique<LibcameraCamera>(libcameraSettings(config));
     }
     if (spec.empty()) throw Error("empty camera source");
     const bool demo = isDemo(spec);

@@ -110,6 +110,8 @@ void CameraManager::tick() {
                                    "no frame from " + camera_->info().device + " for " +
                                        std::to_string(silent / kMs) + " ms"},
                        t);
+            // Closed now, reopened at the next retry: a reset in between sees no open fd.
+            if (options_.on_timeout) options_.on_timeout(status());
         }
         poked_.store(false);
         return;

@@ -6,7 +6,8 @@
 //             control, I/O); the error is in status(), retried every second
 //   Streaming frames flow; no frame for frame_timeout (2 s) -> Lost with a Timeout error
 //   Lost      it was streaming and went away (read() said Lost) or timed out; the camera is
-//             closed at once and reopened at the next retry (1 s later)
+//             closed at once and reopened at the next retry (1 s later); after a timeout
+//             options.on_timeout runs in between (where the daemon resets a USB camera)
 //
 // A device that comes back is streaming again within retry_interval plus one open (well
 // under 2 s); poke() (libusb hotplug, an HTTP "retry now") makes the next tick retry at once.
@@ -42,10 +43,16 @@ namespace facebox {
 using CameraFactory = std::function<std::unique_ptr<Camera>()>;
 using MonotonicClock = std::function<std::int64_t()>;  // ns
 
+struct CameraStatus;
+
 struct CameraManagerOptions {
     int retry_interval_ms = 1000;
     int frame_timeout_ms = 2000;
     MonotonicClock clock;  // empty: CLOCK_MONOTONIC (tests inject a fake)
+    // Called on the camera thread once per frame timeout, after the camera was closed and
+    // before the next open: the place for a USB reset (hal/usb_camera's UsbResetPolicy).
+    // It gets the status with the Timeout error and the info of the open that timed out.
+    std::function<void(const CameraStatus&)> on_timeout;
 };
 
 // A consistent snapshot for the status page, logs and the LED.

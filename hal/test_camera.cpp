@@ -147,10 +147,14 @@ ReadResult TestCamera::produce(FrameRef& out) {
     std::vector<std::uint8_t>& storage = slots_->storage(slot);
     const std::size_t bytes = frameBytes(PixelFormat::Yuyv, options_.width, options_.height);
     if (storage.size() != bytes) storage.resize(bytes);
-    // Y carries the sequence number so tests can tell frames apart; chroma is neutral.
-    for (std::size_t i = 0; i < bytes; i += 2) {
-        storage[i] = static_cast<std::uint8_t>(sequence_ & 0xFF);
-        storage[i + 1] = 128;
+    if (options_.render) {
+        options_.render(sequence_, std::span<std::uint8_t>(storage.data(), bytes));
+    } else {
+        // Y carries the sequence number so tests can tell frames apart; chroma is neutral.
+        for (std::size_t i = 0; i < bytes; i += 2) {
+            storage[i] = static_cast<std::uint8_t>(sequence_ & 0xFF);
+            storage[i + 1] = 128;
+        }
     }
     FrameView v;
     v.format = PixelFormat::Yuyv;

@@ -10,9 +10,11 @@
 
 #include <atomic>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 
 #include "hal/camera.hpp"
 
@@ -24,6 +26,9 @@ struct TestCameraOptions {
     // 0: a frame is ready only when the test queues one (fd is an eventfd);
     // > 0: a frame every 1/fps seconds (fd is a timerfd), until frozen or unplugged.
     double fps = 0.0;
+    // Fills each frame (YUYV, width * height * 2 bytes) given its sequence number; empty: Y
+    // is the sequence number, chroma neutral. Runs on the thread that calls read().
+    std::function<void(std::uint64_t sequence, std::span<std::uint8_t> yuyv)> render;
 };
 
 class TestCamera final : public Camera {

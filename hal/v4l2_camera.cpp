@@ -12,6 +12,7 @@
 #include <ctime>
 
 #include "hal/mjpeg_decoder.hpp"
+#include "hal/usb_camera.hpp"
 #include "hal/v4l2_device.hpp"
 #include "hal/v4l2_logic.hpp"
 
@@ -105,6 +106,7 @@ CameraResult V4l2Camera::open() {
     }
     dev_ = std::make_shared<V4l2Device>(sys_, fd, path);
     info_.device = path;
+    info_.usb = usbInfoForVideoNode(path, settings_.sysfs_root);
     if (auto r = openSteps(path); !r) {
         dev_.reset();  // unmaps and closes
         return failWith(r);
@@ -153,6 +155,11 @@ CameraResult V4l2Camera::openSteps(const std::string& path) {
     info_.description = info_.card + " (" + info_.driver + ") " + path + ", " +
                         std::to_string(info_.width) + "x" + std::to_string(info_.height) + " " +
                         info_.pixel_format;
+    if (info_.usb) {
+        info_.description +=
+            ", USB " + v4l2::toString({info_.usb->vendor_id, info_.usb->product_id});
+        if (!info_.usb->speed.empty()) info_.description += " at " + info_.usb->speed;
+    }
     return CameraResult::success();
 }
 

@@ -284,8 +284,6 @@ std::string toString(UsbId id) {
     return buf;
 }
 
-namespace {
-
 bool parseHex16(std::string_view s, std::uint16_t& out) {
     while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.remove_suffix(1);
     if (s.empty() || s.size() > 4) return false;
@@ -302,8 +300,6 @@ std::string readSmallFile(const fs::path& p) {
     std::getline(in, s);
     return s;
 }
-
-}  // namespace
 
 std::optional<V4l2Source> parseV4l2Source(const std::string& spec, std::string& error) {
     if (spec.rfind("v4l2:", 0) != 0) {
@@ -354,23 +350,26 @@ std::vector<std::pair<int, std::string>> videoNodes(const fs::path& dir) {
 
 // The USB id of the first ancestor of `device` (inside `root`) that has one.
 std::optional<UsbId> usbIdAbove(const fs::path& device, const fs::path& root) {
-    const std::string root_text = root.string();
-    for (fs::path p = device;
-         p.string().size() > root_text.size() && p.string().rfind(root_text, 0) == 0;
-         p = p.parent_path()) {
-        if (fs::exists(p / "idVendor") && fs::exists(p / "idProduct")) {
-            UsbId id;
-            if (parseHex16(readSmallFile(p / "idVendor"), id.vendor) &&
-                parseHex16(readSmallFile(p / "idProduct"), id.product)) {
-                return id;
-            }
-            return std::nullopt;
-        }
+    const std::optional<fs::path> dir = usbDeviceDirAbove(device, root);
+    UsbId id;
+    if (dir && parseHex16(readSmallFile(*dir / "idVendor"), id.vendor) &&
+        parseHex16(readSmallFile(*dir / "idProduct"), id.product)) {
+        return id;
     }
     return std::nullopt;
 }
 
 }  // namespace
+
+std::optional<fs::path> usbDeviceDirAbove(const fs::path& device, const fs::path& root) {
+    const std::string root_text = root.string();
+    for (fs::path p = device;
+         p.string().size() > root_text.size() && p.string().rfind(root_text, 0) == 0;
+         p = p.parent_path()) {
+        if (fs::exists(p / "idVendor") && fs::exists(p / "idProduct")) return p;
+    }
+    return std::nullopt;
+}
 
 std::optional<std::string> findUsbVideoNode(const fs::path& sysfs_root, const fs::path& dev_root,
                                             UsbId id, std::string& error) {

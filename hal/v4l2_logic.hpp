@@ -124,6 +124,17 @@ struct V4l2Source {
 // The parsed source, or nullopt with `error` set.
 std::optional<V4l2Source> parseV4l2Source(const std::string& spec, std::string& error);
 
+// sysfs helpers (shared with hal/usb_camera). The first line of a small file such as a sysfs
+// attribute, without its newline; "" if it cannot be read.
+std::string readSmallFile(const std::filesystem::path& p);
+// "046d" (a trailing newline or spaces allowed) -> 0x046d; false unless 1-4 hex digits.
+bool parseHex16(std::string_view s, std::uint16_t& out);
+// The USB device directory (the one holding idVendor and idProduct, e.g. .../usb1/1-1) at or
+// above `device`, a canonical sysfs path, without leaving the canonical sysfs `root`. nullopt
+// for a device not on USB (vivid, CSI, a PCI capture card).
+std::optional<std::filesystem::path> usbDeviceDirAbove(const std::filesystem::path& device,
+                                                       const std::filesystem::path& root);
+
 // The capture node of the USB device VID:PID: scans <sysfs>/class/video4linux/video*, follows
 // each node's `device` link up to the USB device directory holding idVendor/idProduct, keeps
 // nodes whose `index` is 0 (uvcvideo's second node per camera is metadata) and returns

@@ -11,7 +11,9 @@ packages=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
   libtomlplusplus-dev nlohmann-json3-dev libspdlog-dev libcli11-dev
   libturbojpeg0-dev
-  libgpiod-dev
+  libgpiod-dev libcamera-dev
+  libsystemd-dev
+  libusb-1.0-0-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 if [[ "${1:-}" == "--test" ]]; then

@@ -19,10 +19,11 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   facebox_test(app_tests LABELS unit
     SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
             unit/test_synth.cpp unit/test_layout.cpp unit/test_calibration_controller.cpp
-            unit/test_takes.cpp
+            unit/test_takes.cpp unit/test_channels.cpp unit/test_profile_store.cpp
+            unit/test_daemon.cpp
     LIBS facebox_app facebox::opencv_core facebox::opencv_imgcodecs)
   facebox_test(e2e_tests LABELS e2e
-    SOURCES e2e/test_cli.cpp e2e/test_end_to_end.cpp
+    SOURCES e2e/test_cli.cpp e2e/test_end_to_end.cpp e2e/test_daemon_cli.cpp
     LIBS facebox_app)
   add_dependencies(e2e_tests facebox)
   target_compile_definitions(e2e_tests PRIVATE FACEBOX_BIN="$<TARGET_FILE:facebox>")
@@ -35,6 +36,9 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   facebox_test(camera_tests LABELS unit
     SOURCES unit/test_camera.cpp unit/test_camera_mjpeg.cpp unit/test_camera_v4l2.cpp
             unit/test_camera_manager.cpp
+            unit/test_camera_libcamera.cpp
+            unit/test_usb.cpp
+            unit/test_device_list.cpp
     LIBS facebox_hal PkgConfig::TURBOJPEG)
 endif()
 

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "../support/run_command.hpp"
 #include "../unit/test_frames.hpp"
 
@@ -229,7 +231,7 @@ TEST(Cli, RunDemoPrintsWeightsAndStopsOnSigterm) {
     TempDir dir("cli_run");
     const std::string out = dir / "run.out";
     // Background run; SIGTERM after it has printed frames.
-    const std::string cmd = std::string(FACEBOX_BIN) + " run --demo >" + out + " 2>" +
+    const std::string cmd = std::string(FACEBOX_BIN) + " run --demo --print >" + out + " 2>" +
                             (dir / "run.err") + " & echo $! >" + (dir / "pid");
     ASSERT_EQ(std::system(cmd.c_str()), 0);
     int pid = 0;
@@ -254,6 +256,25 @@ TEST(Cli, RunDemoPrintsWeightsAndStopsOnSigterm) {
     EXPECT_TRUE(gone) << "still running 2 s after SIGTERM";
     if (!gone) ::kill(pid, SIGKILL);
     EXPECT_NE(testing::slurp(dir / "run.err").find("stopped after"), std::string::npos);
+}
+
+// The build machines have no cameras and no GPIO: every section says so, and that is exit 0.
+TEST(Cli, DevicesWithNoneFound) {
+    if (std::filesystem::exists("/dev/video0")) GTEST_SKIP() << "this machine has a camera";
+    const CommandResult r = testing::facebox("devices");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("no V4L2 devices (/dev/video*)"), std::string::npos) << r.out;
+    EXPECT_NE(testing::facebox("devices --help").out.find("--json"), std::string::npos);
+}
+
+TEST(Cli, DevicesJsonHasTheFourArrays) {
+    const CommandResult r = testing::facebox("devices --json");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << r.out;
+    for (const char* key : {"v4l2", "libcamera", "usb", "gpio"}) {
+        ASSERT_TRUE(j.contains(key) && j[key].is_array()) << key << ": " << r.out;
+    }
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // class entry, and an exposure control that is inactive until auto exposure is set to manual,
 // as on UVC), mmap buffers with the kernel's queue/dequeue rules, and an eventfd as the node's
 // fd so poll() works. unplug() makes every call fail like a removed device (ENODEV).
+// Frame sizes may be ranges and frame rates per size or ranges, as `facebox devices` lists.
 //
 // It models the kernel as the V4L2 spec describes it, so it proves our side of the contract,
 // not a driver's: vivid and v4l2loopback in the VM harness (issue 6) are the real check.
@@ -30,6 +31,19 @@ struct FakeFormat {
     std::vector<std::pair<std::uint32_t, std::uint32_t>> sizes;
 };
 
+// A format whose VIDIOC_ENUM_FRAMESIZES answer is one stepwise or continuous range.
+struct FakeSizeRange {
+    std::uint32_t fourcc;
+    std::uint32_t type;  // V4L2_FRMSIZE_TYPE_STEPWISE or _CONTINUOUS
+    v4l2_frmsize_stepwise range;
+};
+
+// The frame rates VIDIOC_ENUM_FRAMEINTERVALS gives at one size, instead of `rates`.
+struct FakeSizeRates {
+    std::uint32_t width, height;
+    std::vector<double> rates;
+};
+
 struct FakeControl {
     std::uint32_t id;
     std::string name;
@@ -45,6 +59,12 @@ class FakeV4l2 final : public V4l2Sys {
     std::string path = "/dev/video7";
     std::vector<FakeFormat> formats = {{V4L2_PIX_FMT_YUYV, {{640, 480}, {1280, 720}}}};
     std::vector<double> rates = {30.0, 15.0};
+    std::vector<FakeSizeRange> size_ranges;  // checked before `formats` by ENUM_FRAMESIZES
+    std::vector<FakeSizeRates> size_rates;   // per-size ENUM_FRAMEINTERVALS answers
+    // Set: ENUM_FRAMEINTERVALS answers this one range (_STEPWISE or _CONTINUOUS) everywhere.
+    std::uint32_t interval_range_type = 0;
+    v4l2_frmival_stepwise interval_range{};
+    int open_error = 0;  // open() fails with this errno (EACCES: not in group video)
     std::vector<FakeControl> controls = defaultControls();
     bool present = true;
     bool capture = true;
@@ -55,6 +75,7 @@ class FakeV4l2 final : public V4l2Sys {
     // ---- observable state ----
     int fd = -1;
     int opens = 0;
+    int open_flags = 0;
     int mapped = 0;
     bool streaming = false;
     std::uint32_t fourcc = 0, width = 0, height = 0, bytesperline = 0, sizeimage = 0;
@@ -123,8 +144,10 @@ class FakeV4l2 final : public V4l2Sys {
     [[nodiscard]] std::size_t queuedCount() const { return queued_.size(); }
 
     // ---- V4l2Sys ----
-    int open(const char* p, int /*flags*/) override {
+    int open(const char* p, int flags) override {
         if (!present || path != p) return fail(ENOENT);
+        if (open_error != 0) return fail(open_error);
+        open_flags = flags;
         fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
         ++opens;
         return fd;
@@ -188,6 +211,8 @@ class FakeV4l2 final : public V4l2Sys {
                 return enumFmt(static_cast<v4l2_fmtdesc*>(arg));
             case VIDIOC_ENUM_FRAMESIZES:
                 return enumSizes(static_cast<v4l2_frmsizeenum*>(arg));
+            case VIDIOC_ENUM_FRAMEINTERVALS:
+                return enumIntervals(static_cast<v4l2_frmivalenum*>(arg));
             case VIDIOC_S_FMT:
                 return setFmt(static_cast<v4l2_format*>(arg));
             case VIDIOC_G_PARM:
@@ -239,6 +264,13 @@ class FakeV4l2 final : public V4l2Sys {
         return 0;
     }
     int enumSizes(v4l2_frmsizeenum* s) {
+        for (const FakeSizeRange& r : size_ranges) {
+            if (r.fourcc != s->pixel_format) continue;
+            if (s->index != 0) return EINVAL;
+            s->type = r.type;
+            s->stepwise = r.range;
+            return 0;
+        }
         for (const FakeFormat& f : formats) {
             if (f.fourcc != s->pixel_format) continue;
             if (s->index >= f.sizes.size()) return EINVAL;
@@ -248,6 +280,30 @@ class FakeV4l2 final : public V4l2Sys {
             return 0;
         }
         return EINVAL;
+    }
+    // Intervals only at a size the format offers, as the kernel checks.
+    int enumIntervals(v4l2_frmivalenum* iv) {
+        bool offered = false;
+        for (const FakeFormat& f : formats) {
+            if (f.fourcc != iv->pixel_format) continue;
+            for (const auto& [w, h] : f.sizes)
+                offered = offered || (w == iv->width && h == iv->height);
+        }
+        if (!offered) return EINVAL;
+        if (interval_range_type != 0) {
+            if (iv->index != 0) return EINVAL;
+            iv->type = interval_range_type;
+            iv->stepwise = interval_range;
+            return 0;
+        }
+        const std::vector<double>* list = &rates;
+        for (const FakeSizeRates& r : size_rates) {
+            if (r.width == iv->width && r.height == iv->height) list = &r.rates;
+        }
+        if (iv->index >= list->size()) return EINVAL;
+        iv->type = V4L2_FRMIVAL_TYPE_DISCRETE;
+        iv->discrete = {1000, static_cast<std::uint32_t>(std::lround((*list)[iv->index] * 1000))};
+        return 0;
     }
     int setFmt(v4l2_format* f) {
         if (busy || !buffers_.empty()) return EBUSY;

@@ -1,0 +1,223 @@
+// The capture daemon behind `facebox run` (SPEC section 2, 4, 6; threading model in
+// docs/ARCHITECTURE.md). Threads and what each owns:
+//
+//   control (the caller of run())  signalfd (SIGTERM, SIGINT), the button panel and its LED,
+//                                  sd_notify READY/STATUS/STOPPING, the profile directory
+//                                  (saving a finished calibration, activating one), logs
+//   camera                         the CameraManager: open, retry, read; puts each frame into
+//                                  a LatestMailbox (latest wins, replaced frames counted)
+//   pipeline                       Pipeline, CalibrationController, the active profile;
+//                                  applies commands between frames, sends WATCHDOG=1, publishes
+//                                  every result to the consumers' DropOldestQueues
+//   takes                          the TakeWriter: CSV rows, fdatasync every 0.5 s
+//   print (only with --print)      the weights on stdout, for a terminal
+//
+// Nothing the pipeline thread does waits on a consumer: a stalled take disk or terminal fills
+// its own queue, which then drops its oldest frames and counts them.
+//
+// Commands (calibration actions, takes, profiles) come from the buttons and, with issue 4,
+// from HTTP; both call the same thread-safe methods below, so they never disagree.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "firmware-app/calibration_controller.hpp"
+#include "firmware-app/channels.hpp"
+#include "firmware-app/config.hpp"
+#include "firmware-app/profile_store.hpp"
+#include "firmware-app/takes.hpp"
+#include "hal/buttons.hpp"
+#include "hal/camera_manager.hpp"
+#include "hal/usb_camera.hpp"
+#include "pipeline/pipeline.hpp"
+
+namespace facebox {
+
+struct DaemonOptions {
+    Config config;
+    std::string config_origin = "built-in default";  // path, for logs and take sidecars
+    std::string config_hash;                         // of the config text, for take sidecars
+
+    // The profile to start with. Empty: the active profile in calibration.profile_dir.
+    std::shared_ptr<const Profile> initial_profile;
+    std::string initial_profile_origin;  // for the log: "--profile P.json", "demo"
+
+    std::int64_t max_frames = -1;  // stop after this many processed frames (-1: run until stopped)
+    std::optional<std::string> record_at_start;  // start a take with this name at once
+    bool print = false;                          // weights on stdout
+    int print_every = 1;
+
+    // systemd: READY=1, WATCHDOG=1, STATUS=, STOPPING=1 (a no-op without NOTIFY_SOCKET).
+    bool notify_systemd = true;
+    // Block SIGTERM/SIGINT and take them through a signalfd in run(). Tests running the daemon
+    // in-process turn this off and call stop().
+    bool handle_signals = true;
+
+    // Seams for tests; empty means the real thing.
+    CameraFactory camera_factory;  // default: makeCamera(config.camera, &layout)
+    CameraManagerOptions camera_options;
+    // default: openGpioPanel(config.gpio) when the config has [gpio]; nullptr: no buttons.
+    std::function<std::unique_ptr<ButtonPanel>(std::string& warning)> panel_factory;
+    std::function<std::int64_t()> clock;  // CLOCK_MONOTONIC ns for buttons and LED
+};
+
+// A take as status shows it.
+struct TakeStatus {
+    bool recording = false;
+    TakeInfo current;                 // valid while recording
+    std::string last_error;           // why the last start failed
+    std::vector<TakeInfo> recovered;  // closed at start after a crash
+    std::uint64_t dropped = 0;        // frames the take queue dropped (a disk too slow)
+};
+
+struct ConsumerStatus {
+    std::string name;
+    std::uint64_t pushed = 0;
+    std::uint64_t dropped = 0;
+};
+
+// A consistent snapshot of the whole box for logs, the LED and the status page (issue 4).
+struct DaemonStatus {
+    std::string state;  // "no camera" | "searching" | "tracking" | "calibrating"
+    LedState led = LedState::NoCamera;
+    CameraStatus camera;
+    std::uint64_t frames = 0;           // processed by the pipeline
+    std::uint64_t frames_replaced = 0;  // camera frames the pipeline had no time for
+    double fps = 0.0;                   // processed frames per second, over the last ~second
+    FrameResult latest;                 // the newest result (markers, weights, residuals)
+    bool have_result = false;
+    std::int64_t latest_arrival_ns = 0;  // clock time the latest result was published
+    CalibrationStatus calibration;
+    std::string profile;  // active profile name, "" when uncalibrated
+    std::string profile_path;
+    std::vector<std::string> profile_warnings;
+    std::string profile_error;  // last failure to load or save one
+    TakeStatus take;
+    std::string buttons;      // panel description, or why there is none
+    std::string usb_hotplug;  // "on", "off: why", "" for cameras not on V4L2
+    std::vector<ConsumerStatus> consumers;
+    std::int64_t uptime_ns = 0;
+};
+
+class Daemon {
+  public:
+    // Builds the camera (a malformed source throws facebox::Error: a start-up config error),
+    // recovers takes a crash left open and loads the active profile. No thread runs yet.
+    explicit Daemon(DaemonOptions options);
+    ~Daemon();
+    Daemon(const Daemon&) = delete;
+    Daemon& operator=(const Daemon&) = delete;
+
+    // Starts the threads and runs the control loop on the calling thread until stop(), a
+    // signal or max_frames; then stops every thread, closing a take. Returns an exit code.
+    int run();
+    // Thread-safe; run() returns within a second or two.
+    void stop();
+
+    // Commands, thread-safe. The answer is "" or why the action was refused; the future is
+    // fulfilled by the pipeline thread between frames (it is never waited on there).
+    std::future<std::string> calibrate(CalibrationAction action);
+    // Starts a take (the name may be empty), or stops the current one. Answered by the take
+    // thread once the files exist (or could not be made).
+    std::future<std::string> startTake(const std::string& name);
+    std::future<std::string> stopTake();
+    // Activates a saved profile by name; answered by the control thread.
+    std::future<std::string> activateProfile(const std::string& name);
+    [[nodiscard]] std::vector<ProfileEntry> profiles() const;
+
+    [[nodiscard]] DaemonStatus status() const;
+    [[nodiscard]] const Config& config() const { return options_.config; }
+    [[nodiscard]] CameraManager& cameraManager() { return *camera_; }
+
+    // For consumers added by later issues (the network loop): a queue the pipeline thread
+    // pushes every result into. Call before run().
+    std::shared_ptr<DropOldestQueue<FrameResult>> addConsumer(const std::string& name,
+                                                              std::size_t capacity);
+
+  private:
+    struct Command {
+        enum class Kind { Calibrate, ActivateProfile } kind;
+        CalibrationAction action = CalibrationAction::Rest;
+        std::shared_ptr<const Profile> profile;
+        std::string profile_path;
+        std::vector<std::string> warnings;
+        std::promise<std::string> answer;
+    };
+    struct TakeCommand {
+        bool start = true;
+        std::string name;
+        std::promise<std::string> answer;
+    };
+    struct Consumer {
+        std::string name;
+        std::shared_ptr<DropOldestQueue<FrameResult>> queue;
+    };
+
+    void cameraLoop();
+    void pipelineLoop();
+    void takeLoop();
+    void printLoop();
+    void controlLoop(int signal_fd);
+
+    void applyCommand(Command& command, Pipeline& pipeline, CalibrationController& calibration);
+    void onButton(const ButtonEvent& event);
+    void saveFinishedProfile(std::shared_ptr<const Profile> profile);
+    void setActiveProfile(std::shared_ptr<const Profile> profile, const std::string& path,
+                          std::vector<std::string> warnings);
+    void wakeControl();
+    std::int64_t now() const;
+    std::string stateName(const DaemonStatus& s) const;
+
+    DaemonOptions options_;
+    std::unique_ptr<CameraManager> camera_;
+    std::unique_ptr<ButtonPanel> panel_;
+    std::string panel_text_;
+    ProfileStore store_;
+    std::int64_t start_ns_ = 0;
+
+    LatestMailbox<FrameRef> frames_;
+    std::atomic<bool> stopping_{false};
+    int control_wake_fd_ = -1;  // eventfd: stop(), jobs for the control thread
+    int camera_wake_fd_ = -1;   // eventfd: stop() for the camera thread
+
+    // pipeline thread's inbox
+    std::mutex command_mutex_;
+    std::vector<Command> commands_;
+    // take thread's inbox and queue
+    std::mutex take_mutex_;
+    std::condition_variable take_cv_;
+    std::vector<TakeCommand> take_commands_;
+    std::shared_ptr<DropOldestQueue<FrameResult>> take_queue_;
+    std::atomic<bool> recording_{false};
+    std::shared_ptr<DropOldestQueue<FrameResult>> print_queue_;
+    std::vector<Consumer> consumers_;
+    // control thread's inbox: finished calibrations to save, profile activations
+    std::mutex job_mutex_;
+    std::vector<std::shared_ptr<const Profile>> profiles_to_save_;
+    std::vector<std::pair<std::string, std::promise<std::string>>> activations_;
+
+    // status, written by the owning threads under status_mutex_
+    mutable std::mutex status_mutex_;
+    DaemonStatus status_;
+    std::shared_ptr<const Profile> active_profile_;  // guarded by status_mutex_
+
+    UsbResetPolicy reset_policy_;  // camera thread only
+
+    std::vector<std::thread> threads_;
+};
+
+// FNV-1a 64 of a text, as 16 hex digits (the config hash in take sidecars).
+std::string textHash(const std::string& text);
+
+}  // namespace facebox

@@ -1,0 +1,375 @@
+// The daemon in-process (firmware-app/daemon.hpp): a test camera showing synthetic footage
+// frame by frame and a fake button panel pressed like a real one. Live calibration by
+// buttons to a saved, active profile that is loaded again at the next start; takes by RECORD;
+// a camera unplugged and plugged back; a stalled consumer that never slows the pipeline.
+#include "firmware-app/daemon.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "../support/run_command.hpp"
+#include "firmware-app/default_config.hpp"
+#include "firmware-app/profile_io.hpp"
+#include "hal/synth/session.hpp"
+#include "hal/test_camera.hpp"
+
+namespace facebox {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::TempDir;
+
+int lineCount(const std::string& path) {
+    std::ifstream in(path);
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) ++n;
+    return n;
+}
+
+template <class F>
+bool waitFor(F&& pred, std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+        if (pred()) return true;
+        std::this_thread::sleep_for(2ms);
+    }
+    return pred();
+}
+
+// A daemon on synthetic footage: the test picks which session frame the camera shows.
+class Rig {
+  public:
+    explicit Rig(const std::string& name, double fps = 0.0, bool buttons = true)
+        : dir_(name), config_(defaultConfig()) {
+        config_.calibration.capture_frames = 5;
+        config_.calibration.profile_dir = dir_ / "profiles";
+        config_.recording.dir = dir_ / "takes";
+        SynthOptions synth;
+        synth.seed = 5;
+        session_ = std::make_shared<SynthSession>(config_.layout, synth);
+        fps_ = fps;
+        buttons_ = buttons;
+    }
+    ~Rig() { stop(); }
+
+    DaemonOptions options() {
+        DaemonOptions o;
+        o.config = config_;
+        o.notify_systemd = false;
+        o.handle_signals = false;
+        TestCameraOptions cam;
+        cam.width = 1280;
+        cam.height = 720;
+        cam.fps = fps_;
+        auto session = session_;
+        auto* index = &index_;
+        cam.render = [session, index](std::uint64_t, std::span<std::uint8_t> dst) {
+            session->render(index->load(), dst);
+        };
+        o.camera_factory = [this, cam] {
+            auto c = std::make_unique<TestCamera>(cam);
+            camera_ = c.get();
+            return c;
+        };
+        if (buttons_) {
+            o.panel_factory = [this](std::string&) {
+                auto p =
+                    std::make_unique<FakeButtonPanel>(buttonTiming(GpioConfig{}), monotonicNowNs());
+                panel_ = p.get();
+                return std::unique_ptr<ButtonPanel>(std::move(p));
+            };
+        } else {
+            o.panel_factory = [](std::string& warning) {
+                warning = "test: no panel";
+                return std::unique_ptr<ButtonPanel>();
+            };
+        }
+        return o;
+    }
+
+    void start(DaemonOptions o, const std::function<void(Daemon&)>& prepare = {}) {
+        daemon_ = std::make_unique<Daemon>(std::move(o));
+        if (prepare) prepare(*daemon_);
+        thread_ = std::thread([this] { exit_code_ = daemon_->run(); });
+        ASSERT_TRUE(waitFor([&] { return daemon_->status().camera.streaming; }, 5s));
+    }
+    void start() { start(options()); }
+
+    void stop() {
+        if (daemon_) daemon_->stop();
+        if (thread_.joinable()) thread_.join();
+    }
+
+    void show(int frame) { index_ = frame; }
+    // One frame at a time, each processed before the next (the mailbox is latest-wins).
+    void feed(int n) {
+        for (int i = 0; i < n; ++i) {
+            const std::uint64_t before = daemon_->status().frames;
+            camera_->queueFrames(1);
+            ASSERT_TRUE(waitFor([&] { return daemon_->status().frames > before; }, 3s))
+                << "frame not processed";
+        }
+    }
+    void press(Button b, std::chrono::milliseconds hold = 80ms) {
+        // Contact bounce on the way down: three flips within 3 ms.
+        std::int64_t t = monotonicNowNs();
+        panel_->injectPress(b, t);
+        panel_->injectRelease(b, t + 1'000'000);
+        panel_->injectPress(b, t + 3'000'000);
+        std::this_thread::sleep_for(hold);
+        panel_->injectRelease(b, monotonicNowNs());
+        // A finger is off the button for longer than the debounce time before pressing again
+        // (a release followed by a press within 30 ms is contact bounce, not two presses).
+        std::this_thread::sleep_for(60ms);
+    }
+
+    Daemon& daemon() { return *daemon_; }
+    TestCamera& camera() { return *camera_; }
+    SynthSession& session() { return *session_; }
+    Config& config() { return config_; }
+    const TempDir& dir() const { return dir_; }
+    [[nodiscard]] int exitCode() const { return exit_code_; }
+
+  private:
+    TempDir dir_;
+    Config config_;
+    std::shared_ptr<SynthSession> session_;
+    std::atomic<int> index_{0};
+    double fps_ = 0.0;
+    bool buttons_ = true;
+    TestCamera* camera_ = nullptr;
+    FakeButtonPanel* panel_ = nullptr;
+    std::unique_ptr<Daemon> daemon_;
+    std::thread thread_;
+    int exit_code_ = -1;
+};
+
+int holdFrame(const FrameRange& r) {
+    return (r.first + r.last) / 2;
+}
+
+// Runs a whole live calibration by buttons; returns false (with a failure) if a step stuck.
+void calibrateByButtons(Rig& rig) {
+    const SynthSchedule& schedule = rig.session().schedule();
+    const int capture = rig.config().calibration.capture_frames;
+    Daemon& d = rig.daemon();
+    rig.show(holdFrame(schedule.rest));
+    rig.feed(3);
+    rig.press(Button::Rest);
+    ASSERT_TRUE(waitFor([&] { return d.status().calibration.capturing; }, 2s));
+    rig.feed(capture + 1);
+    ASSERT_TRUE(waitFor(
+        [&] {
+            const auto s = d.status().calibration;
+            return s.step == 1 && !s.capturing;
+        },
+        2s))
+        << d.status().calibration.last_error;
+    EXPECT_EQ(d.status().state, "calibrating");
+    EXPECT_EQ(d.status().led, LedState::Calibrating);
+    const int groups = static_cast<int>(rig.config().layout.groups.size());
+    for (int g = 0; g < groups; ++g) {
+        rig.show(holdFrame(schedule.groups[g]));
+        rig.feed(2);
+        EXPECT_EQ(d.status().calibration.group, rig.config().layout.groups[g].name);
+        rig.press(Button::Pose);
+        ASSERT_TRUE(waitFor([&] { return d.status().calibration.capturing; }, 2s)) << "group " << g;
+        rig.feed(capture + 1);
+        ASSERT_TRUE(waitFor(
+            [&] {
+                const auto s = d.status().calibration;
+                return !s.capturing && (s.step == g + 2 || !s.active);
+            },
+            2s))
+            << "group " << g << ": " << d.status().calibration.last_error;
+    }
+    ASSERT_TRUE(waitFor([&] { return !d.status().profile_path.empty(); }, 3s))
+        << d.status().profile_error;
+}
+
+TEST(Daemon, LiveCalibrationByButtonsSavesAnActiveProfileLoadedAtTheNextStart) {
+    Rig rig("daemon_calib");
+    rig.start();
+    EXPECT_TRUE(rig.daemon().status().profile.empty()) << "starts uncalibrated";
+    calibrateByButtons(rig);
+    const DaemonStatus s = rig.daemon().status();
+    EXPECT_FALSE(s.calibration.active);
+    EXPECT_TRUE(s.profile_error.empty()) << s.profile_error;
+    ASSERT_TRUE(std::filesystem::exists(s.profile_path));
+    ProfileStore store(rig.config().calibration.profile_dir);
+    ASSERT_TRUE(store.activePath());
+    EXPECT_EQ(*store.activePath(), s.profile_path);
+    EXPECT_EQ(loadProfile(s.profile_path).name, s.profile);
+
+    // Active at once: a performance frame solves close to its true weights.
+    const int frame = rig.session().schedule().performance_start + 200;
+    rig.show(frame);
+    rig.feed(6);  // let the smoother settle on the frame
+    const DaemonStatus solved = rig.daemon().status();
+    EXPECT_TRUE(solved.latest.solved);
+    std::vector<float> truth(rig.config().layout.blendshapes.size());
+    std::vector<Vec2> markers(rig.config().layout.markers.size());
+    rig.session().truth(frame, truth, markers);
+    double se = 0.0;
+    for (std::size_t j = 0; j < truth.size(); ++j) {
+        se += std::pow(solved.latest.weights[j] - truth[j], 2.0);
+    }
+    EXPECT_LT(std::sqrt(se / static_cast<double>(truth.size())), 0.05);
+    rig.stop();
+    EXPECT_EQ(rig.exitCode(), 0);
+
+    // The next start loads it from profile_dir.
+    Daemon again(rig.options());
+    EXPECT_EQ(again.status().profile, s.profile);
+    EXPECT_EQ(again.status().profile_path, s.profile_path);
+}
+
+TEST(Daemon, ButtonsHoldPoseToGoBackAndHoldRestToAbandon) {
+    Rig rig("daemon_back");
+    rig.start();
+    const SynthSchedule& schedule = rig.session().schedule();
+    Daemon& d = rig.daemon();
+    rig.show(holdFrame(schedule.rest));
+    rig.feed(2);
+    rig.press(Button::Rest);
+    ASSERT_TRUE(waitFor([&] { return d.status().calibration.capturing; }, 2s));
+    rig.feed(6);
+    rig.show(holdFrame(schedule.groups[0]));
+    rig.press(Button::Pose);
+    ASSERT_TRUE(waitFor([&] { return d.status().calibration.capturing; }, 2s));
+    rig.feed(6);
+    ASSERT_TRUE(waitFor([&] { return d.status().calibration.step == 2; }, 2s));
+    rig.press(Button::Pose, 2200ms);  // hold 2 s: back to the previous group
+    ASSERT_TRUE(waitFor([&] { return d.status().calibration.step == 1; }, 2s));
+    rig.press(Button::Rest, 3200ms);  // hold 3 s: abandon
+    ASSERT_TRUE(waitFor([&] { return !d.status().calibration.active; }, 2s));
+    EXPECT_TRUE(d.status().profile.empty());
+    EXPECT_FALSE(std::filesystem::exists(rig.config().calibration.profile_dir + "/active"));
+}
+
+TEST(Daemon, CommandsAreAnsweredAndRefusalsExplained) {
+    Rig rig("daemon_cmds", 0.0, false);
+    rig.start();
+    auto refused = rig.daemon().calibrate(CalibrationAction::Pose);
+    ASSERT_EQ(refused.wait_for(2s), std::future_status::ready);
+    EXPECT_NE(refused.get().find("press REST first"), std::string::npos);
+    auto ok = rig.daemon().calibrate(CalibrationAction::Rest);
+    ASSERT_EQ(ok.wait_for(2s), std::future_status::ready);
+    EXPECT_EQ(ok.get(), "");
+    auto not_recording = rig.daemon().stopTake();
+    ASSERT_EQ(not_recording.wait_for(2s), std::future_status::ready);
+    EXPECT_EQ(not_recording.get(), "not recording");
+    auto no_profile = rig.daemon().activateProfile("nobody");
+    ASSERT_EQ(no_profile.wait_for(2s), std::future_status::ready);
+    EXPECT_NE(no_profile.get().find("no profile"), std::string::npos);
+    EXPECT_NE(rig.daemon().status().buttons.find("test: no panel"), std::string::npos);
+}
+
+TEST(Daemon, RecordButtonRecordsATakeOfEveryFrame) {
+    Rig rig("daemon_take");
+    rig.start();
+    rig.show(rig.session().schedule().performance_start);
+    rig.feed(2);
+    rig.press(Button::Record);
+    ASSERT_TRUE(waitFor([&] { return rig.daemon().status().take.recording; }, 2s))
+        << rig.daemon().status().take.last_error;
+    EXPECT_EQ(rig.daemon().status().led, LedState::Recording);
+    for (int i = 0; i < 12; ++i) {
+        rig.show(rig.session().schedule().performance_start + i);
+        rig.feed(1);
+    }
+    rig.press(Button::Record);
+    ASSERT_TRUE(waitFor([&] { return !rig.daemon().status().take.recording; }, 2s));
+    const TakeInfo take = rig.daemon().status().take.current;
+    EXPECT_EQ(take.state, "complete");
+    EXPECT_EQ(take.frames, 12);
+    EXPECT_EQ(lineCount(take.path + "/weights.csv"), 13);
+    EXPECT_EQ(lineCount(take.path + "/markers.csv"), 13);
+    const auto takes = listTakes(rig.config().recording.dir);
+    ASSERT_EQ(takes.size(), 1U);
+    EXPECT_EQ(takes[0].frames, 12);
+}
+
+TEST(Daemon, StopClosesARunningTake) {
+    Rig rig("daemon_take_stop", 0.0, false);
+    DaemonOptions o = rig.options();
+    o.record_at_start = "opening night";
+    rig.start(std::move(o));
+    ASSERT_TRUE(waitFor([&] { return rig.daemon().status().take.recording; }, 3s));
+    rig.feed(5);
+    rig.stop();
+    const auto takes = listTakes(rig.config().recording.dir);
+    ASSERT_EQ(takes.size(), 1U);
+    EXPECT_EQ(takes[0].state, "complete");
+    EXPECT_EQ(takes[0].name, "opening night");
+    EXPECT_EQ(takes[0].frames, 5);
+}
+
+TEST(Daemon, KeepsRunningThroughAnUnplugAndStreamsAgainAfterReplug) {
+    Rig rig("daemon_replug", 30.0, false);
+    rig.start();
+    Daemon& d = rig.daemon();
+    for (int round = 0; round < 2; ++round) {
+        const std::uint64_t before = d.status().frames;
+        ASSERT_TRUE(waitFor([&] { return d.status().frames > before + 5; }, 3s));
+        rig.camera().unplug();
+        ASSERT_TRUE(waitFor([&] { return d.status().state == "no camera"; }, 3s));
+        EXPECT_EQ(d.status().led, LedState::NoCamera);
+        const std::uint64_t during = d.status().frames;
+        std::this_thread::sleep_for(300ms);
+        EXPECT_LE(d.status().frames, during + 1) << "no frames without a camera";
+        const auto t0 = std::chrono::steady_clock::now();
+        rig.camera().replug();
+        ASSERT_TRUE(waitFor([&] { return d.status().camera.streaming; }, 3s));
+        EXPECT_LT(std::chrono::steady_clock::now() - t0, 2s) << "resumes within 2 s";
+        const std::uint64_t after = d.status().frames;
+        ASSERT_TRUE(waitFor([&] { return d.status().frames > after + 5; }, 3s));
+    }
+    EXPECT_EQ(d.status().camera.losses, 2U);
+}
+
+TEST(Daemon, AStalledConsumerDropsItsOldestFramesAndNeverSlowsThePipeline) {
+    Rig rig("daemon_stall", 0.0, false);
+    std::shared_ptr<DropOldestQueue<FrameResult>> stalled;  // never read
+    std::shared_ptr<DropOldestQueue<FrameResult>> reader;
+    rig.start(rig.options(), [&](Daemon& d) {
+        stalled = d.addConsumer("stalled", 4);
+        reader = d.addConsumer("reader", 64);
+    });
+    rig.feed(20);
+    EXPECT_EQ(rig.daemon().status().frames, 20U);
+    EXPECT_EQ(stalled->pushed(), 20U);
+    EXPECT_EQ(stalled->dropped(), 16U);
+    EXPECT_EQ(reader->dropped(), 0U);
+    FrameResult r = Pipeline(rig.config().layout, rig.config().pipeline).makeResult();
+    ASSERT_TRUE(stalled->pop(r, 0ms));
+    EXPECT_EQ(r.frame, 16U) << "the oldest were dropped, the newest four kept";
+    bool listed = false;
+    for (const ConsumerStatus& c : rig.daemon().status().consumers) {
+        if (c.name == "stalled") {
+            listed = true;
+            EXPECT_EQ(c.dropped, 16U);
+        }
+    }
+    EXPECT_TRUE(listed);
+}
+
+TEST(Daemon, MaxFramesStopsByItself) {
+    Rig rig("daemon_max", 200.0, false);
+    DaemonOptions o = rig.options();
+    o.max_frames = 20;
+    Daemon d(std::move(o));
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(d.run(), 0);
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 10s);
+    EXPECT_GE(d.status().frames, 20U);
+}
+
+}  // namespace
+}  // namespace facebox
