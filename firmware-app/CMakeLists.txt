@@ -20,6 +20,10 @@ add_library(facebox_app STATIC
   offline.cpp
   profile_store.cpp
   daemon.cpp
+  net/udp_encoders.cpp
+  net/preview.cpp
+  net/api_json.cpp
+  net/network.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(facebox_app PUBLIC FACEBOX_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/facebox.toml")
@@ -36,6 +40,17 @@ target_link_libraries(facebox_app PUBLIC facebox_hal facebox_pipeline PkgConfig:
 # sd_notify (READY=1, WATCHDOG=1, STATUS=) for the Type=notify unit: libsystemd.
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 target_link_libraries(facebox_app PRIVATE PkgConfig::SYSTEMD)
+# The vmc and osc outputs (net/udp_encoders.cpp) build their OSC bundles with liblo (GLOBAL:
+# the unit tests parse them back with it).
+pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET GLOBAL liblo)
+target_link_libraries(facebox_app PRIVATE PkgConfig::LIBLO)
+# The HTTP preview (net/preview.cpp) encodes its JPEGs with libjpeg-turbo (TurboJPEG API).
+target_link_libraries(facebox_app PRIVATE PkgConfig::TURBOJPEG)
+
+# HTTP, WebSocket and UDP on one Asio loop: Boost.Beast / Boost.Asio (header-only in 1.74),
+# serving the status page embedded from web/.
+find_package(Boost 1.74 REQUIRED)
+target_link_libraries(facebox_app PRIVATE Boost::headers facebox_web)
 
 add_executable(facebox main.cpp)
 target_link_libraries(facebox PRIVATE facebox_app)

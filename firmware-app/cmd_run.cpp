@@ -12,6 +12,7 @@
 #include "firmware-app/commands.hpp"
 #include "firmware-app/config.hpp"
 #include "firmware-app/daemon.hpp"
+#include "firmware-app/net/network.hpp"
 #include "firmware-app/default_config.hpp"
 #include "firmware-app/offline.hpp"
 #include "firmware-app/profile_io.hpp"
@@ -32,6 +33,7 @@ struct RunArgs {
     bool quiet = false;
     std::string record;
     bool record_set = false;
+    std::string listen;
 };
 
 std::string readText(const std::string& path) {
@@ -70,6 +72,7 @@ int runDaemon(const RunArgs& a) {
     Config config = resolveConfig(a.config, path);
     const bool demo = a.demo || config.camera.source == "demo:";
     if (a.demo) config.camera.source = "demo:";
+    if (!a.listen.empty()) config.http.listen = a.listen;
     spdlog::info("config {}: {} markers, {} blendshapes, source {}", path,
                  config.layout.markers.size(), config.layout.blendshapes.size(),
                  config.camera.source);
@@ -99,10 +102,15 @@ int runDaemon(const RunArgs& a) {
     options.print = !a.quiet && (a.print || ::isatty(STDOUT_FILENO) == 1);
     options.print_every = a.every;
     if (a.record_set) options.record_at_start = a.record;
-    options.config = std::move(config);
+    options.config = config;
 
     Daemon daemon(std::move(options));
-    return daemon.run() == 0 ? kExitOk : 3;
+    // HTTP bound and UDP outputs open before run() tells systemd READY=1.
+    net::NetworkService network(daemon, config);
+    network.start();
+    const int rc = daemon.run();
+    network.stop();
+    return rc == 0 ? kExitOk : 3;
 }
 
 }  // namespace
@@ -123,6 +131,8 @@ void addRunCommand(CLI::App& app, int& exit_code) {
     cmd->add_option("--every", args->every, "print every Nth frame's weights (default 1)")
         ->check(CLI::PositiveNumber);
     cmd->add_flag("--quiet,-q", args->quiet, "do not print weights, even on a terminal");
+    cmd->add_option("--listen", args->listen,
+                    "HTTP address:port instead of http.listen (\"127.0.0.1:0\": any free port)");
     CLI::Option* record = cmd->add_option("--record", args->record,
                                           "start recording a take at once (optionally named)");
     record->expected(0, 1);

@@ -102,6 +102,17 @@ std::string textHash(const std::string& text) {
 Daemon::Daemon(DaemonOptions options)
     : options_(std::move(options)), store_(options_.config.calibration.profile_dir) {
     start_ns_ = now();
+    if (options_.handle_signals) {
+        // Blocked here, on the thread that will call run(), before any thread of ours or of a
+        // library (libcamera, libusb, the network loop) starts: every thread inherits the mask,
+        // so SIGTERM / SIGINT reach only the signalfd in the control loop and never kill the
+        // process half-way through closing a take.
+        sigset_t mask;
+        sigemptyset(&mask);
+        sigaddset(&mask, SIGTERM);
+        sigaddset(&mask, SIGINT);
+        pthread_sigmask(SIG_BLOCK, &mask, nullptr);
+    }
     control_wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     camera_wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     if (control_wake_fd_ < 0 || camera_wake_fd_ < 0) {
@@ -172,6 +183,7 @@ Daemon::Daemon(DaemonOptions options)
     }
 
     FrameResult prototype = Pipeline(config.layout, config.pipeline).makeResult();
+    preview_result_ = prototype;
     take_queue_ = std::make_shared<DropOldestQueue<FrameResult>>(kTakeQueueFrames, prototype);
     if (options_.print) {
         print_queue_ = std::make_shared<DropOldestQueue<FrameResult>>(kPrintQueueFrames, prototype);
@@ -217,6 +229,23 @@ void Daemon::stop() {
     signalEventFd(camera_wake_fd_);
     frames_.close();
     take_cv_.notify_all();
+}
+
+void Daemon::setPreviewWanted(bool wanted, double max_fps) {
+    if (max_fps > 0) {
+        preview_interval_ns_ = static_cast<std::int64_t>(1e9 / max_fps);
+    }
+    preview_wanted_ = wanted;
+}
+
+bool Daemon::takePreview(std::vector<std::uint8_t>& bytes, FrameView& view, FrameResult& result) {
+    std::lock_guard lock(preview_mutex_);
+    if (!preview_fresh_) return false;
+    bytes.swap(preview_bytes_);
+    view = preview_view_;
+    result = preview_result_;
+    preview_fresh_ = false;
+    return true;
 }
 
 void Daemon::wakeControl() {
@@ -344,8 +373,8 @@ int Daemon::run() {
     sigaddset(&mask, SIGINT);
     int signal_fd = -1;
     if (options_.handle_signals) {
-        // Blocked before any thread starts, so every thread inherits the mask and the signals
-        // arrive only through the signalfd, in the control loop.
+        // Already blocked by the constructor (and again here, should run() be called from
+        // another thread); they arrive only through the signalfd, in the control loop.
         pthread_sigmask(SIG_BLOCK, &mask, nullptr);
         signal_fd = ::signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
         if (signal_fd < 0) throw Error(std::string("signalfd: ") + std::strerror(errno));
@@ -427,7 +456,6 @@ int Daemon::run() {
     threads_.clear();
     hotplug.reset();
     if (signal_fd >= 0) ::close(signal_fd);
-    if (options_.handle_signals) pthread_sigmask(SIG_UNBLOCK, &mask, nullptr);
     const DaemonStatus s = status();
     spdlog::info("stopped after {} frames ({} camera frames replaced, {} camera losses)", s.frames,
                  s.frames_replaced, s.camera.losses);
@@ -627,6 +655,8 @@ void Daemon::pipelineLoop() {
     FrameRef ref;
     std::vector<Command> commands;
     commands.reserve(16);
+    std::vector<std::uint8_t> preview_scratch;
+    std::int64_t next_preview_ns = 0;
 
     // WATCHDOG=1 from this loop: a pipeline stuck in a frame stops the pings and systemd
     // restarts the service. It wakes at least every 200 ms, with or without frames.
@@ -665,6 +695,9 @@ void Daemon::pipelineLoop() {
 
         if (got) {
             pipeline.process(ref.view(), result);
+            const bool preview = preview_wanted_.load(std::memory_order_relaxed) && t >= next_preview_ns;
+            FrameView preview_view;
+            if (preview) preview_view = copyFrame(ref.view(), preview_scratch);  // sized once
             ref.reset();  // the buffer goes back to the camera before anything else
             calibration.onFrame(result);
             if (std::optional<Profile> finished = calibration.takeProfile()) {
@@ -678,6 +711,14 @@ void Daemon::pipelineLoop() {
                     profiles_to_save_.push_back(p);
                 }
                 wakeControl();
+            }
+            if (preview) {
+                std::lock_guard lock(preview_mutex_);
+                preview_bytes_.swap(preview_scratch);  // O(1); the view follows the buffer
+                preview_view_ = preview_view;
+                preview_result_ = result;
+                preview_fresh_ = true;
+                next_preview_ns = t + preview_interval_ns_.load(std::memory_order_relaxed);
             }
             ++frames;
             ++fps_window_frames;

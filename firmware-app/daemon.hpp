@@ -140,6 +140,14 @@ class Daemon {
     [[nodiscard]] const Config& config() const { return options_.config; }
     [[nodiscard]] CameraManager& cameraManager() { return *camera_; }
 
+    // Preview tap for the status page: while wanted, the pipeline thread copies the frame it
+    // has just processed, at most `max_fps` times a second, into a side buffer (its own copy
+    // first, then an O(1) swap under the lock: the preview never holds a camera buffer).
+    void setPreviewWanted(bool wanted, double max_fps);
+    // Swaps the newest copied frame into `bytes` (`view` points into it) with its result;
+    // false if nothing new since the last call.
+    bool takePreview(std::vector<std::uint8_t>& bytes, FrameView& view, FrameResult& result);
+
     // For consumers added by later issues (the network loop): a queue the pipeline thread
     // pushes every result into. Call before run().
     std::shared_ptr<DropOldestQueue<FrameResult>> addConsumer(const std::string& name,
@@ -213,6 +221,14 @@ class Daemon {
     std::shared_ptr<const Profile> active_profile_;  // guarded by status_mutex_
 
     UsbResetPolicy reset_policy_;  // camera thread only
+
+    std::atomic<bool> preview_wanted_{false};
+    std::atomic<std::int64_t> preview_interval_ns_{66'666'667};
+    std::mutex preview_mutex_;
+    std::vector<std::uint8_t> preview_bytes_;
+    FrameView preview_view_;
+    FrameResult preview_result_;
+    bool preview_fresh_ = false;
 
     std::vector<std::thread> threads_;
 };

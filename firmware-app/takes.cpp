@@ -49,21 +49,29 @@ std::int64_t monotonicNs() {
 }
 
 // Cuts a file back to its last '\n' and returns the number of complete lines.
-std::int64_t truncateToLastLine(const fs::path& p) {
+// Cuts `p` back to its first `max_lines` complete lines (all complete lines when negative);
+// returns how many it kept. Synced, so the cut survives the next power cut too.
+std::int64_t truncateToLastLine(const fs::path& p, std::int64_t max_lines = -1) {
     std::ifstream in(p, std::ios::binary);
     if (!in) return 0;
     std::ostringstream s;
     s << in.rdbuf();
     const std::string text = s.str();
-    const auto end = text.rfind('\n');
-    const std::size_t keep = end == std::string::npos ? 0 : end + 1;
+    std::size_t keep = 0;
+    std::int64_t lines = 0;
+    for (std::size_t i = 0; i < text.size() && (max_lines < 0 || lines < max_lines); ++i) {
+        if (text[i] == '\n') {
+            keep = i + 1;
+            ++lines;
+        }
+    }
     if (keep != text.size()) fs::resize_file(p, keep);
     const int fd = ::open(p.c_str(), O_WRONLY | O_CLOEXEC);
     if (fd >= 0) {
         ::fsync(fd);
         ::close(fd);
     }
-    return static_cast<std::int64_t>(std::count(text.begin(), text.begin() + keep, '\n'));
+    return lines;
 }
 
 std::optional<Json> readSidecar(const fs::path& dir) {
@@ -187,8 +195,13 @@ std::vector<TakeInfo> recoverTakes(const std::string& root) {
         if (!j || j->value("state", "") != "recording") continue;
         const std::int64_t weight_rows = truncateToLastLine(entry.path() / "weights.csv") - 1;
         const std::int64_t marker_rows = truncateToLastLine(entry.path() / "markers.csv") - 1;
+        // The two files are written row by row, so a crash can leave one a row ahead: cut the
+        // longer one to the frames both have, and the take is consistent.
+        const std::int64_t rows = std::max<std::int64_t>(0, std::min(weight_rows, marker_rows));
+        if (weight_rows > rows) truncateToLastLine(entry.path() / "weights.csv", rows + 1);
+        if (marker_rows > rows) truncateToLastLine(entry.path() / "markers.csv", rows + 1);
         (*j)["state"] = "recovered";
-        (*j)["frames"] = std::max<std::int64_t>(0, std::min(weight_rows, marker_rows));
+        (*j)["frames"] = rows;
         writeFileAtomically((entry.path() / "take.json").string(), j->dump(1) + "\n");
         recovered.push_back(infoFrom(entry.path(), *j));
     }

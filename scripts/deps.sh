@@ -14,6 +14,8 @@ packages=(
   libgpiod-dev libcamera-dev
   libsystemd-dev
   libusb-1.0-0-dev
+  liblo-dev
+  libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 if [[ "${1:-}" == "--test" ]]; then
@@ -21,6 +23,13 @@ if [[ "${1:-}" == "--test" ]]; then
   packages+=(crossbuild-essential-arm64 qemu-user googletest)
   # tests/systemd/check_unit.sh: systemd-analyze, systemd-sysusers, cpack's dpkg-shlibdeps
   packages+=(systemd dpkg-dev)
+  # tests/web/run.sh: the status page in Chromium through playwright-core 1.61 (from npm;
+  # it needs node >= 18, which Debian 12's nodejs 18 is). A NodeSource nodejs bundles npm
+  # and conflicts with Debian's npm package, so npm only when there is none.
+  packages+=(chromium nodejs)
+  command -v npm >/dev/null || packages+=(npm)
+  # tests/e2e/test_oscdump.cpp: liblo's oscdump, a real OSC receiver
+  packages+=(liblo-tools)
 fi
 
 missing=()

@@ -20,10 +20,15 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
             unit/test_synth.cpp unit/test_layout.cpp unit/test_calibration_controller.cpp
             unit/test_takes.cpp unit/test_channels.cpp unit/test_profile_store.cpp
-            unit/test_daemon.cpp
+            unit/test_daemon.cpp unit/test_api_json.cpp
+            unit/test_udp_encoders.cpp
+            unit/test_preview.cpp
     LIBS facebox_app facebox::opencv_core facebox::opencv_imgcodecs)
+  # test_udp_encoders.cpp reads the OSC bundles back with liblo's own parser.
+  target_link_libraries(app_tests PRIVATE PkgConfig::LIBLO)
   facebox_test(e2e_tests LABELS e2e
     SOURCES e2e/test_cli.cpp e2e/test_end_to_end.cpp e2e/test_daemon_cli.cpp
+            e2e/test_oscdump.cpp
     LIBS facebox_app)
   add_dependencies(e2e_tests facebox)
   target_compile_definitions(e2e_tests PRIVATE FACEBOX_BIN="$<TARGET_FILE:facebox>")
@@ -50,4 +55,21 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   # sysusers.d, and the .deb's maintainer scripts and conffiles.
   add_test(NAME systemd_unit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/check_unit.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(systemd_unit PROPERTIES LABELS unit SKIP_RETURN_CODE 77)
+endif()
+
+if(NOT FACEBOX_PIPELINE_ONLY)
+  # web/: the embedded status page files. The page itself in Chromium against the real daemon
+  # (tests/web/run.sh, playwright-core; skipped when chromium or node cannot run).
+  facebox_test(web_tests LABELS unit SOURCES unit/test_web_assets.cpp LIBS facebox_web)
+  add_test(NAME web_status_page COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/run.sh
+    $<TARGET_FILE:facebox> ${CMAKE_CURRENT_BINARY_DIR}/web-artifacts)
+  set_tests_properties(web_status_page PROPERTIES LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
+
+if(NOT FACEBOX_PIPELINE_ONLY)
+  # The daemon's HTTP, WebSocket and UDP outputs against real third-party clients: liblo's
+  # oscdump, Debian's python3-websockets, a Live Link decoder written from protocols.md.
+  add_test(NAME network_e2e
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_network.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(network_e2e PROPERTIES LABELS e2e TIMEOUT 300)
 endif()

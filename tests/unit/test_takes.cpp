@@ -121,5 +121,31 @@ TEST(Takes, TakeCutBySigkillIsRecoveredAtRestart) {
     EXPECT_EQ(recoverTakes(root.path().string()).size(), 0U) << "recovered once";
 }
 
+TEST(Takes, RecoveryCutsBothFilesToTheFramesBothHave) {
+    testing::TempDir root("takes_uneven");
+    const Layout l = twoMarkers();
+    std::string path;
+    {
+        TakeWriter w(root.path().string(), l, TakeMeta{"uneven", "actor", "abc", "demo", 30});
+        for (int i = 0; i < 10; ++i) w.add(frameAt(i));
+        w.close();
+        path = w.info().path;
+    }
+    // What a crash between the two files' writes leaves: weights one row ahead, markers with a
+    // torn last line, and the sidecar still "recording".
+    {
+        std::ofstream(path + "/weights.csv", std::ios::app) << "10,0.333,0.5\n11,0.366,0.5\n";
+        std::ofstream(path + "/markers.csv", std::ios::app) << "10,0.333,1.0,2";
+        auto j = sidecar(path);
+        j["state"] = "recording";
+        std::ofstream(path + "/take.json") << j.dump();
+    }
+    const auto recovered = recoverTakes(root.path().string());
+    ASSERT_EQ(recovered.size(), 1U);
+    EXPECT_EQ(recovered[0].frames, 10);
+    EXPECT_EQ(lines(path + "/weights.csv").size(), 11U);
+    EXPECT_EQ(lines(path + "/markers.csv").size(), 11U);
+}
+
 }  // namespace
 }  // namespace facebox

@@ -1,0 +1,93 @@
+// The HTTP API's pure parts (firmware-app/net/api_json.hpp, network.hpp helpers).
+#include "firmware-app/net/api_json.hpp"
+
+#include <gtest/gtest.h>
+
+#include "firmware-app/default_config.hpp"
+#include "firmware-app/net/network.hpp"
+#include "pipeline/error.hpp"
+
+namespace facebox::net {
+namespace {
+
+TEST(ApiJson, FrameMessageKeepsConfigOrderAndCarriesEverything) {
+    const Config config = defaultConfig();
+    FrameResult r = Pipeline(config.layout, config.pipeline).makeResult();
+    r.frame = 42;
+    r.timestamp_ns = 1'500'000'000;
+    r.weights[0] = 0.25F;
+    r.markers[1].lost = true;
+    const auto j = nlohmann::ordered_json::parse(frameMessage(r, config.layout));
+    EXPECT_EQ(j["type"], "frame");
+    EXPECT_EQ(j["frame"], 42);
+    EXPECT_EQ(j["timestamp_ns"], 1'500'000'000);
+    ASSERT_EQ(j["weights"].size(), config.layout.blendshapes.size());
+    std::size_t i = 0;
+    for (const auto& [name, value] : j["weights"].items()) {
+        EXPECT_EQ(name, config.layout.blendshapes[i].name) << "config order";
+        ++i;
+    }
+    EXPECT_FLOAT_EQ(j["weights"][config.layout.blendshapes[0].name].get<float>(), 0.25F);
+    ASSERT_EQ(j["markers"].size(), config.layout.markers.size());
+    EXPECT_TRUE(j["markers"][1]["lost"].get<bool>());
+    EXPECT_EQ(j["residuals"].size(), config.layout.regions.size());
+}
+
+TEST(ApiJson, LatencyPercentilesAndHistogram) {
+    LatencyStats s;
+    EXPECT_EQ(s.percentile(50), 0.0);
+    for (int i = 1; i <= 100; ++i) s.add(i * 0.1);  // 0.1 .. 10 ms
+    EXPECT_NEAR(s.percentile(50), 5.0, 0.11);
+    EXPECT_NEAR(s.percentile(99), 9.9, 0.11);
+    const auto c = s.cumulative();
+    EXPECT_EQ(c.back(), 100U);
+    EXPECT_EQ(c[0], 5U) << "<= 0.5 ms";
+    EXPECT_EQ(s.count(), 100U);
+    for (int i = 0; i < 5000; ++i) s.add(1.0);  // the window keeps the newest 1024
+    EXPECT_DOUBLE_EQ(s.percentile(99), 1.0);
+}
+
+TEST(ApiJson, MetricsAreValidPrometheusText) {
+    const Config config = defaultConfig();
+    DaemonStatus s;
+    s.latest = Pipeline(config.layout, config.pipeline).makeResult();
+    s.frames = 7;
+    NetStats net;
+    LatencyStats latency;
+    latency.add(2.0);
+    net.latency = &latency;
+    net.outputs.push_back({"vmc", "10.0.0.2:39539", 5, 1, ""});
+    const std::string text = metricsText(s, config, net);
+    EXPECT_NE(text.find("facebox_frames_total 7\n"), std::string::npos);
+    EXPECT_NE(text.find("facebox_latency_seconds_bucket{le=\"+Inf\"} 1\n"), std::string::npos);
+    EXPECT_NE(text.find("facebox_output_errors_total{type=\"vmc\",target=\"10.0.0.2:39539\"} 1"),
+              std::string::npos);
+    // Every sample line is "name{labels} value" or "name value", after its # TYPE.
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.rfind('#', 0) == 0) continue;
+        EXPECT_NE(line.find(' '), std::string::npos) << line;
+        EXPECT_EQ(line.rfind("facebox_", 0), 0U) << line;
+    }
+}
+
+TEST(Network, SplitHostPort) {
+    EXPECT_EQ(splitHostPort("0.0.0.0:8080", 1), std::make_pair(std::string("0.0.0.0"), std::uint16_t{8080}));
+    EXPECT_EQ(splitHostPort("[::1]:9000", 1), std::make_pair(std::string("::1"), std::uint16_t{9000}));
+    EXPECT_EQ(splitHostPort("studio-pc", 39539).second, 39539);
+    EXPECT_THROW(splitHostPort("host:99999", 1), Error);
+    EXPECT_THROW(splitHostPort(":80", 1), Error);
+    EXPECT_THROW(splitHostPort("::1:80", 1), Error);
+}
+
+TEST(Network, TokenComparison) {
+    EXPECT_TRUE(tokenMatches("secret", "secret"));
+    EXPECT_FALSE(tokenMatches("secreT", "secret"));
+    EXPECT_FALSE(tokenMatches("secret2", "secret"));
+    EXPECT_FALSE(tokenMatches("", "secret"));
+    EXPECT_FALSE(tokenMatches("secre", "secret"));
+}
+
+}  // namespace
+}  // namespace facebox::net
