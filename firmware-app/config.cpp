@@ -135,7 +135,7 @@ void parseCalibration(const TableReader& r, CalibrationConfig& c) {
 void parseHttp(const TableReader& r, HttpConfig& h) {
     r.allowOnly({"listen", "token", "preview_fps", "preview_width"});
     if (auto v = r.string("listen")) {
-        if (!config_detail::isHostPort(*v)) {
+        if (!config_detail::isHostPort(*v, true)) {
             r.failKey("listen", "expected host:port (e.g. \"0.0.0.0:8080\"), got " + quoted(*v));
         }
         h.listen = *v;

@@ -112,7 +112,7 @@ bool isValidName(std::string_view name) {
     });
 }
 
-bool isHostPort(std::string_view text) {
+bool isHostPort(std::string_view text, bool allow_any_port) {
     const auto colon = text.rfind(':');
     if (colon == std::string_view::npos || colon == 0) return false;
     const std::string_view host = text.substr(0, colon);
@@ -122,7 +122,7 @@ bool isHostPort(std::string_view text) {
         return false;
     }
     const long number = std::stol(std::string(port));
-    if (number < 1 || number > 65535) return false;
+    if (number < (allow_any_port ? 0 : 1) || number > 65535) return false;
     if (host.front() == '[') return host.size() > 2 && host.back() == ']';
     // An unbracketed colon means an IPv6 address without brackets: ambiguous with the port.
     return host.find_first_of(": \t") == std::string_view::npos;

@@ -97,8 +97,9 @@ std::optional<E> TableReader::choice(
     failChoice(key, *value, names);
 }
 
-// `host:port` (host non-empty, may be a bracketed IPv6 address; port 1..65535).
-bool isHostPort(std::string_view text);
+// `host:port` (host non-empty, may be a bracketed IPv6 address; port 1..65535, or 0 too when
+// `allow_any_port`: a listening address where 0 means "any free port").
+bool isHostPort(std::string_view text, bool allow_any_port = false);
 
 // Per-table parsers shared between config.cpp and config_layout.cpp.
 Layout parseLayout(const std::string& file, const toml::table& root, const CameraConfig& camera);

@@ -31,12 +31,6 @@ constexpr std::size_t kTakeQueueFrames = 120;  // 4 s at 30 fps: a slow SD card'
 constexpr std::size_t kPrintQueueFrames = 8;
 constexpr auto kIdleWait = std::chrono::milliseconds(200);
 
-std::int64_t monoNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 void signalEventFd(int fd) {
     if (fd < 0) return;
     const std::uint64_t one = 1;
@@ -131,7 +125,7 @@ Daemon::Daemon(DaemonOptions options)
         // A USB camera that keeps timing out (a wedged UVC firmware) gets a USB reset between
         // close and reopen, once a minute at most. Runs on the camera thread.
         camera_options.on_timeout = [this](const CameraStatus& st) {
-            if (!st.info.usb || !reset_policy_.onTimeout(monoNs())) return;
+            if (!st.info.usb || !reset_policy_.onTimeout(monotonicNowNs())) return;
             std::string error;
             if (resetUsbDevice(*st.info.usb, error)) {
                 spdlog::warn("camera: repeated frame timeouts, USB reset of {:04x}:{:04x}",
@@ -212,7 +206,7 @@ Daemon::~Daemon() {
 }
 
 std::int64_t Daemon::now() const {
-    return options_.clock ? options_.clock() : monoNs();
+    return options_.clock ? options_.clock() : monotonicNowNs();
 }
 
 std::shared_ptr<DropOldestQueue<FrameResult>> Daemon::addConsumer(const std::string& name,
@@ -680,7 +674,7 @@ void Daemon::pipelineLoop() {
         for (Command& c : commands) applyCommand(c, pipeline, calibration);
         commands.clear();
 
-        const std::int64_t t = monoNs();
+        const std::int64_t t = monotonicNowNs();
         if (watchdog && t >= next_ping_ns) {
             sd_notify(0, "WATCHDOG=1");
             next_ping_ns = t + watchdog_every_ns;

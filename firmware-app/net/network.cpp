@@ -21,6 +21,7 @@
 #include "firmware-app/net/preview.hpp"
 #include "firmware-app/net/udp_encoders.hpp"
 #include "firmware-app/takes.hpp"
+#include "hal/buttons.hpp"  // monotonicNowNs
 #include "pipeline/error.hpp"
 #include "web/web_assets.hpp"
 
@@ -41,12 +42,6 @@ constexpr std::size_t kBodyLimit = 64 * 1024;
 constexpr std::size_t kHeaderLimit = 8 * 1024;
 constexpr auto kRequestTimeout = 10s;
 constexpr const char* kServer = "facebox";
-
-std::int64_t monoNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 }  // namespace
 
@@ -536,7 +531,7 @@ void NetworkService::Impl::buildRoutes() {
         // Ask the preview thread for a fresh frame and wait (on a timer) up to 1 s for it.
         std::uint64_t seq_before = 0;
         (void)latestJpeg(seq_before);
-        snapshot_wanted_until_ns = monoNs() + 2'000'000'000;
+        snapshot_wanted_until_ns = monotonicNowNs() + 2'000'000'000;
         pollSnapshot(seq_before, std::move(reply), 50);
     });
     add(http::verb::post, "^/api/calibration/(rest|pose|back|reset)$", true,
@@ -838,7 +833,7 @@ void NetworkService::Impl::onFrame() {
     }
     // Latency: the capture timestamp is CLOCK_MONOTONIC (kernel V4L2 / libcamera timestamps,
     // and the demo's); measured after the sends, or on arrival here without outputs.
-    const double ms = static_cast<double>(monoNs() - f.timestamp_ns) * 1e-6;
+    const double ms = static_cast<double>(monotonicNowNs() - f.timestamp_ns) * 1e-6;
     if (ms >= 0.0 && ms < 10'000.0) {
         std::lock_guard lock(latency_mutex);
         latency.add(ms);
@@ -912,7 +907,7 @@ void NetworkService::Impl::previewLoop() {
     bool wanted = false;
     std::int64_t last_card_ns = 0;
     while (running) {
-        const std::int64_t now = monoNs();
+        const std::int64_t now = monotonicNowNs();
         const bool want = preview_watchers.load() > 0 || now < snapshot_wanted_until_ns.load();
         if (want != wanted) {
             daemon.setPreviewWanted(want, fps);

@@ -231,7 +231,7 @@ TEST(Cli, RunDemoPrintsWeightsAndStopsOnSigterm) {
     TempDir dir("cli_run");
     const std::string out = dir / "run.out";
     // Background run; SIGTERM after it has printed frames.
-    const std::string cmd = std::string(FACEBOX_BIN) + " run --demo --print >" + out + " 2>" +
+    const std::string cmd = std::string(FACEBOX_BIN) + " run --demo --print --listen 127.0.0.1:0 >" + out + " 2>" +
                             (dir / "run.err") + " & echo $! >" + (dir / "pid");
     ASSERT_EQ(std::system(cmd.c_str()), 0);
     int pid = 0;

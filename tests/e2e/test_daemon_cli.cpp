@@ -38,6 +38,9 @@ std::string writeConfig(const TempDir& dir) {
     std::string config = text.str();
     config = std::regex_replace(config, std::regex("/var/lib/facebox/profiles"), dir / "profiles");
     config = std::regex_replace(config, std::regex("/var/lib/facebox/takes"), dir / "takes");
+    // Any free port: tests run in parallel, and the box's 8080 may be taken on a dev machine.
+    config = std::regex_replace(config, std::regex("listen = \"0\\.0\\.0\\.0:8080\""),
+                                "listen = \"127.0.0.1:0\"");
     const std::string path = dir / "facebox.toml";
     std::ofstream(path) << config;
     return path;
