@@ -110,6 +110,11 @@ int runDaemon(const RunArgs& a) {
     network.start();
     const int rc = daemon.run();
     network.stop();
+    if (daemon.shutdownStuck()) {
+        spdlog::default_logger()->flush();
+        std::fflush(stdout);
+        std::_Exit(rc == 0 ? kExitOk : 3);  // not ~Daemon: it would wait for the stuck camera
+    }
     return rc == 0 ? kExitOk : 3;
 }
 

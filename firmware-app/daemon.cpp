@@ -201,6 +201,7 @@ Daemon::~Daemon() {
     for (std::thread& t : threads_) {
         if (t.joinable()) t.join();
     }
+    if (camera_closed_.valid()) camera_closed_.wait();  // the closing thread uses *this
     if (control_wake_fd_ >= 0) ::close(control_wake_fd_);
     if (camera_wake_fd_ >= 0) ::close(camera_wake_fd_);
 }
@@ -449,6 +450,22 @@ int Daemon::run() {
     }
     threads_.clear();
     hotplug.reset();
+    // The camera is closed with a deadline: every take is closed and every profile saved by
+    // now, and a driver (or libcamera under load) that takes seconds to stop must not hold the
+    // box past systemd's stop timeout. If it is stuck, shutdownStuck() tells the caller to
+    // exit without waiting; the kernel releases the device with the process.
+    {
+        auto done = std::make_shared<std::promise<void>>();
+        camera_closed_ = done->get_future().share();
+        std::thread([this, done] {
+            camera_->camera().close();
+            done->set_value();
+        }).detach();
+        if (camera_closed_.wait_for(std::chrono::milliseconds(1500)) != std::future_status::ready) {
+            spdlog::warn("camera: still closing after 1.5 s; leaving it to the kernel");
+            shutdown_stuck_ = true;
+        }
+    }
     if (signal_fd >= 0) ::close(signal_fd);
     const DaemonStatus s = status();
     spdlog::info("stopped after {} frames ({} camera frames replaced, {} camera losses)", s.frames,

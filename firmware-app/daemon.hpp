@@ -124,6 +124,10 @@ class Daemon {
     int run();
     // Thread-safe; run() returns within a second or two.
     void stop();
+    // After run(): the camera did not close within 1.5 s (a driver stuck in its stop). The
+    // data is safe (takes closed, profiles saved); the caller should exit the process without
+    // destroying the Daemon (whose destructor would wait for the close).
+    [[nodiscard]] bool shutdownStuck() const { return shutdown_stuck_; }
 
     // Commands, thread-safe. The answer is "" or why the action was refused; the future is
     // fulfilled by the pipeline thread between frames (it is never waited on there).
@@ -221,6 +225,8 @@ class Daemon {
     std::shared_ptr<const Profile> active_profile_;  // guarded by status_mutex_
 
     UsbResetPolicy reset_policy_;  // camera thread only
+    std::shared_future<void> camera_closed_;
+    bool shutdown_stuck_ = false;
 
     std::atomic<bool> preview_wanted_{false};
     std::atomic<std::int64_t> preview_interval_ns_{66'666'667};

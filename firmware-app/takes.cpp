@@ -138,6 +138,7 @@ void TakeWriter::add(const FrameResult& frame) {
     weights_->weightsRow(frame.frame, t, frame.weights);
     markers_->markersRow(frame.frame, t, frame.markers);
     ++info_.frames;
+    info_.duration_s = t;  // so status shows the take growing, not 0 until it is closed
 }
 
 bool TakeWriter::syncDue() const {

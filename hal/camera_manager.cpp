@@ -64,6 +64,11 @@ void CameraManager::syncCounters() {
     status_.bad_frames = c.bad_frames;
     status_.dropped = c.dropped;
     status_.last_frame_ns = last_frame_ns_;
+    // What a camera learns from its first frames (timestamp source, a measured rate); the
+    // comparison keeps this allocation-free once known.
+    const CameraInfo& info = camera_->info();
+    if (status_.info.timestamps != info.timestamps) status_.info.timestamps = info.timestamps;
+    if (info.fps > 0.0) status_.info.fps = info.fps;
 }
 
 void CameraManager::attempt(std::int64_t now) {

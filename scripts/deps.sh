@@ -30,6 +30,9 @@ if [[ "${1:-}" == "--test" ]]; then
   command -v npm >/dev/null || packages+=(npm)
   # tests/e2e/test_oscdump.cpp: liblo's oscdump, a real OSC receiver
   packages+=(liblo-tools)
+  # tests/vm/: qemu under TCG; cpio, kmod (depmod), e2fsprogs (mke2fs -d) build the VM. Its tools
+  # come from .debs it downloads, part of their libraries from the host (v4l-utils, gpiod, udev)
+  packages+=(qemu-system-x86 busybox-static v4l-utils gpiod udev cpio kmod e2fsprogs xz-utils)
 fi
 
 missing=()

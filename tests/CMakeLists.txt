@@ -73,3 +73,24 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_network.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
   set_tests_properties(network_e2e PROPERTIES LABELS e2e TIMEOUT 300)
 endif()
+
+if(NOT FACEBOX_PIPELINE_ONLY)
+  # tests/vm/: the daemon against real kernel drivers (vivid, vimc, gpio-sim, v4l2loopback) in a
+  # qemu VM under software emulation (tests/vm/README.md). One test per scenario; skipped (77)
+  # only where qemu cannot run. Downloads and builds are cached in the build tree's vm-cache.
+  set(FACEBOX_VM_SCENARIOS vivid unplug)
+  foreach(scenario buttons libcamera loopback)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vm/scenarios/${scenario}.sh)
+      list(APPEND FACEBOX_VM_SCENARIOS ${scenario})
+    endif()
+  endforeach()
+  foreach(scenario ${FACEBOX_VM_SCENARIOS})
+    add_test(NAME vm_${scenario}
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/run.sh ${scenario} --facebox $<TARGET_FILE:facebox>
+              --cache ${CMAKE_BINARY_DIR}/vm-cache)
+    # RESOURCE_LOCK: the scenarios share one cache (and the initramfs rebuild); one VM at a
+    # time also keeps TCG's timing on 2 cores honest.
+    set_tests_properties(vm_${scenario} PROPERTIES LABELS vm SKIP_RETURN_CODE 77 TIMEOUT 600
+      RESOURCE_LOCK facebox_vm)
+  endforeach()
+endif()

@@ -1,0 +1,314 @@
+#!/bin/bash
+# tests/vm/build.sh [--cache DIR] [--facebox PATH]
+#
+# Builds what tests/vm/run.sh boots: Debian's own kernel, an initramfs (busybox, the kernel
+# modules, the facebox binary under test, tests/vm/init as /init, tests/vm/lib.sh, the
+# scenarios) and usr.img, a read-only ext4 image mounted on /usr holding the shared libraries of
+# facebox and of the tools: v4l2-ctl, media-ctl, the gpiod tools, systemd-udevd + udevadm with
+# their rules, libcamera's `cam` and vimc IPA. Modules: vivid, configfs, virtio, ext4 and 9p
+# from Debian's kernel; vimc, gpio-sim, v4l2loopback (and the feeder) from tests/vm/modules.sh.
+#
+# Everything comes from .debs fetched with `apt-get download` into CACHE/debs and unpacked with
+# `dpkg -x` into CACHE/root: nothing is installed on the host. Libraries are taken from the
+# unpacked packages first and from the host second (the facebox binary was linked against the
+# host's). The kernel is whatever linux-image-amd64 points to; offline, the newest one cached.
+#
+# Cache (default $XDG_CACHE_HOME/facebox-vm, else ~/.cache/facebox-vm):
+#   debs/ root/      the .debs (apt's file names, shared with modules.sh), all unpacked in one tree
+#   modules/         modules.sh's builds
+#   vmlinux          the kernel, uncompressed for qemu's PVH boot
+#   usr.img base.cpio top.cpio initramfs.cpio   see "What boots" below; each rebuilt only when
+#                    a hash of its inputs changes (base.hash, initramfs.hash)
+# The last stdout line is "KERNEL INITRD USR_IMAGE"; progress goes to stderr.
+set -euo pipefail
+
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+cache=${XDG_CACHE_HOME:-$HOME/.cache}/facebox-vm
+facebox=${FACEBOX:-}
+while [ $# -gt 0 ]; do
+    case $1 in
+        --cache) cache=$2; shift 2 ;;
+        --facebox) facebox=$2; shift 2 ;;
+        -h|--help) sed -n '2,/^set /{/^set /d;p}' "$0"; exit 0 ;;
+        *) echo "build.sh: unknown argument $1" >&2; exit 2 ;;
+    esac
+done
+log() { echo "build.sh: $*" >&2; }
+die() { echo "build.sh: $*" >&2; exit 1; }
+[ -n "$facebox" ] || die "no facebox binary: pass --facebox PATH (or FACEBOX=PATH)"
+[ -x "$facebox" ] || die "$facebox: not an executable"
+facebox=$(readlink -f "$facebox")
+for t in apt-get apt-cache dpkg dpkg-deb cpio depmod ldd sha256sum flock mke2fs xz; do
+    command -v $t >/dev/null || die "$t not found (scripts/deps.sh --test installs it)"
+done
+mkdir -p "$cache/debs" "$cache/root"
+cache=$(cd "$cache" && pwd)
+debs=$cache/debs root=$cache/root
+# One build at a time per cache (ctest -j, or two run.sh by hand).
+exec 9>"$cache/.lock"
+flock 9
+t_start=$SECONDS
+
+# --- which kernel and packages ----------------------------------------------------------
+# Userland: each tool with the libraries a fresh Debian 12 host may lack (the rest of the ldd
+# closure comes from the host, which scripts/deps.sh --test provisions).
+userland=(busybox-static udev libudev1 libkmod2 v4l-utils libv4l-0 libv4lconvert0 libv4l2rds0
+          gpiod libgpiod2 libcamera0.0.3 libcamera-ipa libcamera-tools libevent-2.1-7
+          libevent-pthreads-2.1-7 libyaml-0-2 libsdl2-2.0-0 libsamplerate0 libdecor-0-0)
+# The kernel is the one linux-image-amd64 depends on (same Debian version as the metapackage).
+# apt-cache costs seconds on a busy machine: its answer is kept in CACHE/resolved until apt's
+# lists change (apt-get update) or the package list above does.
+resolved=$cache/resolved
+sig="# ${userland[*]}"
+if [ -f "$resolved" ] && [ "$(head -1 "$resolved")" = "$sig" ] &&
+   [ -z "$(find /var/lib/apt/lists -maxdepth 1 -newer "$resolved" -name '*Packages*' 2>/dev/null | head -1)" ]; then
+    :
+else
+    if ! apt-cache show linux-image-amd64 >/dev/null 2>&1; then
+        log "apt lists missing: apt-get update"
+        apt-get update -qq >&2 || true
+    fi
+    if answer=$(apt-cache show --no-all-versions linux-image-amd64 "${userland[@]}" 2>/dev/null); then
+        { echo "$sig"
+          awk '/^Package:/{p = $2} /^Version:/{print p, $2}
+               p == "linux-image-amd64" && /^Depends:/ {
+                   if (match($0, /linux-image-[0-9][^ ,]*-amd64/)) print "kernel", substr($0, RSTART, RLENGTH)}' <<<"$answer"
+        } > "$resolved.tmp"
+        mv "$resolved.tmp" "$resolved"
+    else
+        # Offline: the newest of each package already in the cache.
+        { echo "$sig"
+          f=$(ls "$debs"/linux-image-[0-9]*-amd64_*_amd64.deb 2>/dev/null | sort -V | tail -1) || true
+          [ -n "$f" ] || die "cannot tell the kernel version (no apt lists, no cached .debs)"
+          b=$(basename "$f"); echo "kernel ${b%%_*}"; v=${b#*_}; echo "linux-image-amd64 ${v%%_*}"
+          for p in "${userland[@]}"; do
+              f=$(ls "$debs/${p}"_*.deb 2>/dev/null | sort -V | tail -1) || true
+              [ -n "$f" ] || die "offline and $p is not cached"
+              b=$(basename "$f"); v=${b#*_}; echo "$p ${v%%_*}"
+          done
+        } > "$resolved.tmp"
+        mv "$resolved.tmp" "$resolved"
+    fi
+fi
+declare -A want=()
+while read -r p v; do
+    case $p in "#"*) ;; kernel) img=$v ;; linux-image-amd64) kver=${v//%3a/:} ;; *) want[$p]=${v//%3a/:} ;; esac
+done < "$resolved"
+[ -n "${img:-}" ] && [ -n "${kver:-}" ] || { rm -f "$resolved"; die "linux-image-amd64 points to no kernel"; }
+krel=${img#linux-image-}
+want[$img]=$kver
+log "kernel $krel (Debian $kver)"
+
+fetch=()
+for p in "${!want[@]}"; do
+    v=${want[$p]//:/%3a}
+    ls "$debs/${p}_${v}"_*.deb >/dev/null 2>&1 || fetch+=("$p=${want[$p]}")
+done
+if [ ${#fetch[@]} -gt 0 ]; then
+    log "apt-get download ${fetch[*]}"
+    (cd "$debs" && apt-get download -q -o APT::Sandbox::User=root "${fetch[@]}") >&2 || die "apt-get download failed"
+fi
+mkdir -p "$root/.unpacked"
+for p in "${!want[@]}"; do
+    v=${want[$p]//:/%3a}
+    f=$(ls "$debs/${p}_${v}"_*.deb | head -1)
+    b=$(basename "$f")
+    [ -e "$root/.unpacked/$b" ] && continue
+    log "dpkg -x $b"
+    dpkg -x "$f" "$root"
+    touch "$root/.unpacked/$b"
+done
+kmods=$root/lib/modules/$krel
+[ -f "$root/boot/vmlinuz-$krel" ] || die "no vmlinuz-$krel in the unpacked kernel"
+[ -f "$kmods/modules.dep" ] || depmod -b "$root" "$krel"
+
+# --- out-of-tree modules (tests/vm/modules.sh, the other half of the harness) -----------------
+extra=
+if [ -f "$here/modules.sh" ]; then
+    extra=$(bash "$here/modules.sh" "$cache" "$kver" | tail -1) ||
+        die "tests/vm/modules.sh failed: vimc, gpio-sim and v4l2loopback cannot be built"
+    [ -d "$extra" ] || die "tests/vm/modules.sh printed '$extra', not a directory"
+else
+    log "no tests/vm/modules.sh: vimc, gpio-sim and v4l2loopback left out"
+fi
+
+# --- what goes in ------------------------------------------------------------------------------
+# Modules from Debian's kernel (their dependencies are added from modules.dep). 6.1 has
+# virtio-pci, virtio-blk and ext4 as modules: /init loads them to mount usr.img (ext4 wants
+# crc32c even without metadata checksums), and 9p's share needs virtio-pci too; netfs and
+# fscache come with 9p's modules.dep.
+kernel_modules=(vivid configfs virtio_pci virtio_blk crc32c_generic ext4 9p 9pnet_virtio)
+bins=(/usr/bin/v4l2-ctl /usr/bin/media-ctl /usr/bin/gpiodetect /usr/bin/gpioinfo /usr/bin/gpioget
+      /usr/bin/gpioset /usr/bin/gpiomon /usr/bin/gpiofind /bin/udevadm /lib/systemd/systemd-udevd
+      /usr/bin/cam /usr/lib/x86_64-linux-gnu/libcamera/vimc_ipa_proxy)
+libpath=$root/usr/lib/x86_64-linux-gnu:$root/lib/x86_64-linux-gnu:$root/usr/lib/x86_64-linux-gnu/systemd:$root/lib/systemd
+closure() {  # closure FILE...: the resolved paths of every shared library they need
+    local f
+    for f in "$@"; do [ -f "$f" ] || die "$f: not in the unpacked packages"; done
+    { LD_LIBRARY_PATH=$libpath ldd "$@" 2>/dev/null || true; } | awk '
+        /not found/ {print "MISSING " $1; next}
+        /:$/ {next}
+        $2 == "=>" && $3 ~ /^\// {print $3}
+        $1 ~ /^\// {print $1}' | sort -u
+}
+ipa=$root/usr/lib/x86_64-linux-gnu/libcamera/ipa_vimc.so
+# ldd over 250 libraries takes seconds: the answer is kept while the binary, the unpacked
+# packages and the host's installed packages (dpkg's status file) stay the same.
+closure_key=$( { sha256sum "$facebox"; ls "$root/.unpacked"; stat -c %Y /var/lib/dpkg/status; echo "${bins[*]}"; } |
+              sha256sum | cut -c1-16)
+if [ "$(head -1 "$cache/closure" 2>/dev/null)" = "$closure_key" ]; then
+    lib_list=$(tail -n +2 "$cache/closure")
+else
+    lib_list=$(closure "$facebox" "${bins[@]/#/$root}" "$ipa")
+    grep -q '^MISSING' <<<"$lib_list" || printf '%s\n%s\n' "$closure_key" "$lib_list" > "$cache/closure"
+fi
+if grep -q '^MISSING' <<<"$lib_list"; then
+    die "libraries not found for the initramfs: $(grep '^MISSING' <<<"$lib_list" | cut -d' ' -f2 | tr '\n' ' ')"
+fi
+
+# What boots, in three parts (measured on this 2-core class under load: qemu moves an initrd
+# into the guest at ~30 MiB/s under TCG, so 300 MiB of libraries in the initramfs cost ~13 s
+# per boot; on a disk the guest reads only the pages it touches):
+#   usr.img     ext4, read-only, mounted on /usr: the libraries, tools, udev, libcamera's IPA.
+#               Rebuilt only when those change.
+#   base.cpio   busybox (in /bin, /sbin), the kernel modules, /etc: ~10 MiB, rebuilt with usr.img
+#   top.cpio    the facebox binary, /init, lib.sh, the scenarios: rebuilt when one changes.
+#   initramfs.cpio = base.cpio + top.cpio (the kernel unpacks concatenated archives in turn)
+# and vmlinux, the kernel uncompressed from Debian's vmlinuz: qemu boots its ELF PVH entry
+# directly, which saves the ~5 s the xz decompressor takes under TCG.
+base_hash=$( {
+    echo "$krel $kver ${kernel_modules[*]} ${bins[*]}"
+    sha256sum "$0"
+    [ -n "$extra" ] && (cd "$extra" && sha256sum ./*)
+    echo "$lib_list"
+    ls "$root/.unpacked"
+} | sha256sum | cut -c1-16)
+top_hash=$( (cd "$here" && sha256sum "$facebox" init lib.sh scenarios/*.sh) | sha256sum | cut -c1-16)
+out=$cache/initramfs.cpio
+if [ ! -f "$cache/vmlinux" ] || [ "$root/boot/vmlinuz-$krel" -nt "$cache/vmlinux" ]; then
+    # As the kernel's scripts/extract-vmlinux: the payload after the first xz magic.
+    off=$(LC_ALL=C grep -obUa $'\xfd''7zXZ' "$root/boot/vmlinuz-$krel" | head -1 | cut -d: -f1)
+    [ -n "$off" ] || die "vmlinuz-$krel: no xz payload"
+    tail -c +$((off + 1)) "$root/boot/vmlinuz-$krel" | xz -dc > "$cache/vmlinux.tmp" 2>/dev/null || true
+    [ "$(head -c 4 "$cache/vmlinux.tmp" | od -An -c | tr -d ' ')" = "177ELF" ] || die "vmlinuz-$krel: no ELF inside"
+    mv "$cache/vmlinux.tmp" "$cache/vmlinux"
+fi
+print_result() { echo "$cache/vmlinux $out $cache/usr.img"; }
+if [ -f "$out" ] && [ -f "$cache/usr.img" ] &&
+   [ "$(cat "$cache/initramfs.hash" 2>/dev/null)" = "$base_hash $top_hash" ]; then
+    log "initramfs and usr.img up to date"
+    print_result
+    exit 0
+fi
+# Staged in RAM when there is a tmpfs: writing 300 MiB twice to a busy disk costs seconds.
+tmp_root=$cache
+[ -d /dev/shm ] && [ -w /dev/shm ] && tmp_root=/dev/shm
+st=$(mktemp -d "$tmp_root/facebox-vm-stage.XXXXXX")
+trap 'rm -rf "$st"' EXIT
+ir=$st/initramfs us=$st/usr
+mkdir -p "$ir" "$us"
+# put SRC DEST: a file (links followed) to DEST of the guest, which lives on usr.img: /bin,
+# /lib... are taken as /usr/bin, /usr/lib... (Debian 12's merged /usr).
+put() {
+    local dest=$2
+    case $dest in /usr/*) ;; *) dest=/usr$dest ;; esac
+    dest=$us${dest#/usr}
+    mkdir -p "$(dirname "$dest")"
+    cp -L "$1" "$dest"
+}
+archive() {  # archive DIR OUT: DIR as an uncompressed newc cpio, owned by root
+    (cd "$1" && find . -mindepth 1 | LC_ALL=C sort | cpio -o -H newc --quiet -R 0:0) > "$2.tmp"
+    mv "$2.tmp" "$2"
+}
+
+if [ ! -f "$cache/base.cpio" ] || [ ! -f "$cache/usr.img" ] ||
+   [ "$(cat "$cache/base.hash" 2>/dev/null)" != "$base_hash" ]; then
+    t_base=$SECONDS
+    # --- usr.img ----------------------------------------------------------------------------
+    for b in "${bins[@]}"; do put "$root$b" "$b"; done
+    while read -r l; do
+        case $l in "$root"/*) put "$l" "${l#"$root"}" ;; *) put "$l" "$l" ;; esac
+    done <<<"$lib_list"
+    # libcamera: the vimc IPA (its .sign lets it run in-process), its proxy (above) and config.
+    cp "$ipa" "$ipa.sign" "$us/lib/x86_64-linux-gnu/libcamera/"
+    mkdir -p "$us/share/libcamera"
+    cp -r "$root/usr/share/libcamera/ipa" "$us/share/libcamera/"
+    # udev: its rules and helpers (v4l_id gives the /dev/v4l/by-* links).
+    cp -r "$root/lib/udev" "$us/lib/"
+    size=$(( $(du -sm "$us" | cut -f1) * 115 / 100 + 16 ))
+    # No journal, no metadata checksums (ext4 would need crc32c's module to mount it).
+    mke2fs -q -F -t ext4 -O ^has_journal,^metadata_csum -E root_owner=0:0 -L usr -d "$us" \
+        "$cache/usr.img.tmp" "${size}M" || die "mke2fs -d failed (e2fsprogs >= 1.43 needed)"
+    mv "$cache/usr.img.tmp" "$cache/usr.img"
+
+    # --- base.cpio ----------------------------------------------------------------------------
+    mkdir -p "$ir"/{bin,sbin,lib,usr,dev,proc,sys,run,tmp,results,etc,root,scenarios}
+    # The libraries' and tools' usual paths lead into /usr (the mounted image).
+    for d in lib64 lib/x86_64-linux-gnu lib/udev lib/systemd; do ln -s /usr/$d "$ir/$d"; done
+    cp "$root/bin/busybox" "$ir/bin/busybox"
+    # Every applet in /bin or /sbin of the initramfs, not /usr (hidden once the image is mounted).
+    for a in $("$root/bin/busybox" --list-full); do
+        case $a in */*) ;; *) continue ;; esac
+        d=${a%/*}; d=${d#usr/}
+        [ -e "$ir/$d/${a##*/}" ] || ln -s /bin/busybox "$ir/$d/${a##*/}"
+    done
+    ln -sf /usr/bin/udevadm "$ir/bin/udevadm"
+    mkdir -p "$ir/etc/udev"
+    cp -r "$root/etc/udev/." "$ir/etc/udev/" 2>/dev/null || true
+    # Accounts and groups the udev rules name (video, input, kvm...): the host's system ones.
+    echo "root:x:0:0:root:/root:/bin/sh" > "$ir/etc/passwd"
+    awk -F: '$3 < 1000 || $1 == "nogroup" {print $1 ":x:" $3 ":"}' /etc/group > "$ir/etc/group"
+    echo "127.0.0.1 localhost" > "$ir/etc/hosts"
+
+    # Kernel modules: kernel_modules and what modules.dep says they need, plus modules.sh's.
+    mdest=$ir/lib/modules/$krel
+    mkdir -p "$mdest"
+    cp "$kmods"/modules.{order,builtin,builtin.modinfo} "$mdest/" 2>/dev/null || true
+    declare -A seen=()
+    add_module() {
+        local name=${1//-/_} line path
+        line=$(awk -v n="$name" -F: '{f = $1; sub(/.*\//, "", f); sub(/\.ko.*$/, "", f); gsub(/-/, "_", f)
+                                      if (f == n) {print; exit}}' "$kmods/modules.dep")
+        if [ -z "$line" ]; then
+            grep -q "/${1}.ko" "$kmods/modules.builtin" 2>/dev/null && return 0
+            die "module $1 is neither in modules.dep nor built in"
+        fi
+        for path in ${line/:/ }; do
+            [ -n "${seen[$path]:-}" ] && continue
+            seen[$path]=1
+            mkdir -p "$mdest/$(dirname "$path")"
+            cp "$kmods/$path" "$mdest/$path"
+        done
+    }
+    for m in "${kernel_modules[@]}"; do add_module "$m"; done
+    if [ -n "$extra" ]; then
+        # vimc and v4l2loopback use the media core vivid brings (videodev, videobuf2, v4l2-tpg).
+        mkdir -p "$mdest/extra"
+        for f in "$extra"/*; do
+            case $f in
+                *.ko) cp "$f" "$mdest/extra/" ;;
+                *) [ -f "$f" ] && [ -x "$f" ] && cp "$f" "$ir/bin/" ;;
+            esac
+        done
+    fi
+    depmod -b "$ir" "$krel"
+    # /dev/console for the kernel's first open, before /init mounts devtmpfs (mknod needs root;
+    # without the node /init reopens the console itself).
+    mknod -m 600 "$ir/dev/console" c 5 1 2>/dev/null || true
+    archive "$ir" "$cache/base.cpio"
+    echo "$base_hash" > "$cache/base.hash"
+    log "usr.img $(du -m --apparent-size "$cache/usr.img" | cut -f1) MiB, base.cpio $(( $(stat -c %s "$cache/base.cpio") / 1048576 )) MiB in $((SECONDS - t_base)) s"
+    rm -rf "$ir" && mkdir -p "$ir"
+fi
+
+mkdir -p "$ir/bin" "$ir/scenarios"
+cp "$facebox" "$ir/bin/facebox"
+install -m 755 "$here/init" "$ir/init"
+cp "$here/lib.sh" "$ir/lib.sh"
+cp "$here"/scenarios/*.sh "$ir/scenarios/"
+archive "$ir" "$cache/top.cpio"
+cat "$cache/base.cpio" "$cache/top.cpio" > "$out.tmp"
+mv "$out.tmp" "$out"
+echo "$base_hash $top_hash" > "$cache/initramfs.hash"
+log "initramfs $(( $(stat -c %s "$out") / 1048576 )) MiB ready in $((SECONDS - t_start)) s"
+print_result

@@ -1,0 +1,117 @@
+#!/bin/bash
+# tests/vm/run.sh SCENARIO [--facebox PATH] [--cache DIR] [--keep] [--timeout S] [--shell] [-v]
+#
+# Boots the test VM (tests/vm/build.sh, run first: it does nothing when up to date) under qemu's
+# software emulation and runs tests/vm/scenarios/SCENARIO.sh in it.
+#   --facebox PATH  the binary under test (default $FACEBOX, else build/release/firmware-app/facebox)
+#   --cache DIR     downloads and builds (default $XDG_CACHE_HOME/facebox-vm or ~/.cache/facebox-vm)
+#   --keep          results into a new timestamped folder instead of replacing the last one
+#   --timeout S     the scenario's time limit inside the guest (default 240)
+#   --shell         a shell on the console after the scenario (interactive use)
+#   -v              show the whole guest console as it runs
+# Results: CACHE/results/SCENARIO[-TIME]/ (shared with the guest over 9p as /results):
+# console.log, verdict, dmesg.txt and whatever the scenario copies there. Optional host hooks:
+# host/SCENARIO-prepare.sh (inputs into /results/host) and host/SCENARIO-check.sh (after).
+# Exit: 0 passed, 1 failed, 2 usage, 77 qemu cannot run here (the reason is printed).
+set -uo pipefail
+
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+repo=$(cd "$here/../.." && pwd)
+scenario='' cache='' keep='' shell='' verbose='' timeout=240
+facebox=${FACEBOX:-$repo/build/release/firmware-app/facebox}
+usage() { sed -n '2,15p' "$0" >&2; exit 2; }
+while [ $# -gt 0 ]; do
+    case $1 in
+        --facebox) facebox=$2; shift 2 ;;
+        --cache) cache=$2; shift 2 ;;
+        --keep) keep=1; shift ;;
+        --timeout) timeout=$2; shift 2 ;;
+        --shell) shell=1; shift ;;
+        -v|--verbose) verbose=1; shift ;;
+        -h|--help) usage ;;
+        -*) echo "run.sh: unknown option $1" >&2; usage ;;
+        *) [ -z "$scenario" ] || usage; scenario=$1; shift ;;
+    esac
+done
+[ -n "$scenario" ] || usage
+[ -f "$here/scenarios/$scenario.sh" ] ||
+    { echo "run.sh: no scenario $scenario (have: $(cd "$here/scenarios" && ls *.sh | sed 's/\.sh$//' | tr '\n' ' '))" >&2; exit 2; }
+
+# Skip (77) only when qemu itself cannot run; anything wrong on our side is a failure.
+qemu=$(command -v qemu-system-x86_64) ||
+    { echo "run.sh: SKIP: qemu-system-x86_64 not found (apt-get install qemu-system-x86, or scripts/deps.sh --test)"; exit 77; }
+
+cache=${cache:-${XDG_CACHE_HOME:-$HOME/.cache}/facebox-vm}
+t0=$SECONDS
+files=$("$here/build.sh" --cache "$cache" --facebox "$facebox" | tail -1) ||
+    { echo "run.sh: FAIL: tests/vm/build.sh failed"; exit 1; }
+read -r kernel initrd usrimg <<<"$files"
+t_build=$((SECONDS - t0))
+
+cache=$(cd "$cache" && pwd)
+results=$cache/results/$scenario
+[ -n "$keep" ] && results=$results-$(date +%Y%m%d-%H%M%S)
+rm -rf "$results"
+mkdir -p "$results"
+log=$results/console.log
+
+# Host-side hooks of a scenario (optional): host/SCENARIO-prepare.sh HOSTDIR FACEBOX CACHE
+# makes inputs the guest finds in /results/host (footage rendered on the host, say);
+# host/SCENARIO-check.sh RESULTS judges what the guest left there, after a guest pass.
+if [ -f "$here/host/$scenario-prepare.sh" ]; then
+    bash "$here/host/$scenario-prepare.sh" "$results/host" "$(readlink -f "$facebox")" "$cache" ||
+        { echo "run.sh: FAIL $scenario: tests/vm/host/$scenario-prepare.sh failed"; exit 1; }
+fi
+
+append="console=ttyS0 rdinit=/init panic=-1 quiet loglevel=4 scenario=$scenario timeout=$timeout"
+[ -n "$shell" ] && append+=" shell=1"
+# As in shared/vm-notes.md: TCG (no KVM on these machines), q35, isa-debug-exit on 0xf4 for
+# the verdict, 9p for the results folder; plus usr.img as a read-only virtio disk (/usr).
+# shellcheck disable=SC2054  # commas inside qemu option values
+cmd=("$qemu" -accel tcg -machine q35 -cpu max -smp 2 -m 1024 -nographic -no-reboot
+     -kernel "$kernel" -initrd "$initrd" -append "$append" -nic none
+     -drive "file=$usrimg,if=virtio,format=raw,readonly=on"
+     -device isa-debug-exit,iobase=0xf4,iosize=0x04
+     -virtfs "local,path=$results,mount_tag=host,security_model=none")
+t1=$SECONDS
+if [ -n "$shell" ]; then
+    "${cmd[@]}" 2>"$results/qemu.err" | tee "$log"
+    rc=${PIPESTATUS[0]}
+elif [ -n "$verbose" ]; then
+    timeout -k 5 $((timeout + 180)) "${cmd[@]}" </dev/null 2>"$results/qemu.err" | tee "$log"
+    rc=${PIPESTATUS[0]}
+else
+    timeout -k 5 $((timeout + 180)) "${cmd[@]}" </dev/null >"$log" 2>"$results/qemu.err"
+    rc=$?
+fi
+t_vm=$((SECONDS - t1))
+boot=$(sed -n 's/.*vm: booted in \([0-9.]*\) s.*/\1/p' "$log" | head -1)
+timing="build/check ${t_build} s, qemu ${t_vm} s (guest boot ${boot:-?} s)"
+
+# qemu's own status is 2v+1 for a write of v to port 0xf4 (1 passed, 3 failed), but qemu also
+# exits 1 on its own errors: a pass needs the guest's word too.
+if ! grep -q "SeaBIOS\|Linux version\|vm: " "$log" && [ -s "$results/qemu.err" ]; then
+    echo "run.sh: SKIP: qemu could not start a VM here (exit $rc):"
+    sed 's/^/    /' "$results/qemu.err" | head -20
+    exit 77
+fi
+verdict=fail
+if [ $rc = 1 ] && grep -q "^vm: PASS $scenario" "$log"; then verdict=pass
+elif [ $rc = 3 ]; then :
+elif [ $rc = 124 ] || [ $rc = 137 ]; then echo "run.sh: qemu killed after $((timeout + 180)) s"
+elif [ "$(cat "$results/verdict" 2>/dev/null)" = 0 ] && grep -q "^vm: PASS $scenario" "$log"; then verdict=pass
+else echo "run.sh: qemu exited $rc without a passing verdict from the guest"
+fi
+
+if [ $verdict = pass ] && [ -f "$here/host/$scenario-check.sh" ]; then
+    bash "$here/host/$scenario-check.sh" "$results" || { verdict=fail; echo "run.sh: tests/vm/host/$scenario-check.sh failed"; }
+fi
+if [ $verdict = pass ]; then
+    [ -n "$verbose$shell" ] || grep -E "^(\[[0-9.]+\] |vm: )" "$log" | grep -Ev "^\[ *[0-9]+\.[0-9]{6}\]" || true
+    echo "run.sh: PASS $scenario: $timing; results in $results"
+    exit 0
+fi
+[ -n "$verbose$shell" ] || { echo "--- guest console (last 80 lines of $log) ---"; tail -n 80 "$log"; }
+[ -s "$results/qemu.err" ] && { echo "--- qemu stderr ---"; cat "$results/qemu.err"; }
+echo "run.sh: FAIL $scenario: $timing; results in $results"
+exit 1
