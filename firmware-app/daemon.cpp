@@ -624,7 +624,10 @@ void Daemon::cameraLoop() {
         const int rc = ::poll(fds, 3, timeout);
         if (stopping_) break;
         if (rc > 0 && fds[0].fd >= 0 && fds[0].revents != 0) {
-            for (;;) {
+            // Everything ready, but a bounded number of reads: a camera that has a new frame
+            // again by the time one is read (slow conversion, an emulated CPU) must not keep
+            // this loop from its tick() and from seeing stop().
+            for (int reads = 0; reads < 8 && !stopping_; ++reads) {
                 const ReadResult r = mgr.read(ref);
                 if (r == ReadResult::Ok) {
                     reset_policy_.onFrames();
