@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
+#include <sys/inotify.h>
 #include <sys/signalfd.h>
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
@@ -617,12 +618,37 @@ void Daemon::cameraLoop() {
     FrameRef ref;
     CameraState last = mgr.state();
     std::string last_error;
+    // A device node appearing in /dev (a camera plugged in, a driver bound again, USB or not)
+    // retries at once instead of at the next 1 s tick: inotify on /dev, names video* / media*.
+    // Without inotify the 1 s retry still finds it.
+    const int dev_watch = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+    if (dev_watch >= 0 && ::inotify_add_watch(dev_watch, "/dev", IN_CREATE | IN_ATTRIB) < 0) {
+        spdlog::debug("inotify on /dev: {}", std::strerror(errno));
+    }
+    alignas(inotify_event) char events[4096];
     while (!stopping_) {
-        pollfd fds[3] = {
-            {mgr.frameFd(), POLLIN, 0}, {mgr.wakeFd(), POLLIN, 0}, {camera_wake_fd_, POLLIN, 0}};
+        pollfd fds[4] = {{mgr.frameFd(), POLLIN, 0},
+                         {mgr.wakeFd(), POLLIN, 0},
+                         {camera_wake_fd_, POLLIN, 0},
+                         {mgr.state() == CameraState::Streaming ? -1 : dev_watch, POLLIN, 0}};
         const int timeout = std::min(mgr.timeoutMs(), 1000);
-        const int rc = ::poll(fds, 3, timeout);
+        const int rc = ::poll(fds, 4, timeout);
         if (stopping_) break;
+        if (fds[3].fd >= 0 && (fds[3].revents & POLLIN) != 0) {
+            bool camera_node = false;
+            ssize_t n = 0;
+            while ((n = ::read(dev_watch, events, sizeof events)) > 0) {
+                for (ssize_t off = 0; off < n;) {
+                    const auto* e = reinterpret_cast<const inotify_event*>(events + off);
+                    const std::string_view name = e->len > 0 ? e->name : "";
+                    camera_node =
+                        camera_node || name.starts_with("video") || name.starts_with("media");
+                    off += static_cast<ssize_t>(sizeof(inotify_event) + e->len);
+                }
+            }
+            // udev sets the node's group a moment after creating it (IN_ATTRIB): poke on both.
+            if (camera_node) mgr.poke();
+        }
         if (rc > 0 && fds[0].fd >= 0 && fds[0].revents != 0) {
             // Everything ready, but a bounded number of reads: a camera that has a new frame
             // again by the time one is read (slow conversion, an emulated CPU) must not keep
@@ -653,6 +679,7 @@ void Daemon::cameraLoop() {
     }
     frames_.clear();
     ref.reset();
+    if (dev_watch >= 0) ::close(dev_watch);
 }
 
 void Daemon::pipelineLoop() {
@@ -709,7 +736,8 @@ void Daemon::pipelineLoop() {
 
         if (got) {
             pipeline.process(ref.view(), result);
-            const bool preview = preview_wanted_.load(std::memory_order_relaxed) && t >= next_preview_ns;
+            const bool preview =
+                preview_wanted_.load(std::memory_order_relaxed) && t >= next_preview_ns;
             FrameView preview_view;
             if (preview) preview_view = copyFrame(ref.view(), preview_scratch);  // sized once
             ref.reset();  // the buffer goes back to the camera before anything else
