@@ -1,5 +1,6 @@
 // Take recording, listing and crash recovery (see takes.hpp).
 #include "firmware-app/takes.hpp"
+#include "hal/clock.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -40,12 +41,6 @@ std::string sanitise(const std::string& name) {
         out += ok ? c : '_';
     }
     return out.substr(0, 64);
-}
-
-std::int64_t monotonicNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 // Cuts a file back to its last '\n' and returns the number of complete lines.
@@ -99,7 +94,7 @@ TakeInfo infoFrom(const fs::path& dir, const Json& j) {
 }  // namespace
 
 TakeWriter::TakeWriter(const std::string& root, const Layout& layout, const TakeMeta& meta)
-    : meta_(meta), mono_start_ns_(monotonicNs()), last_sync_(std::chrono::steady_clock::now()) {
+    : meta_(meta), mono_start_ns_(monotonicNowNs()), last_sync_(std::chrono::steady_clock::now()) {
     std::error_code ec;
     fs::create_directories(root, ec);
     std::string id = utcStamp("%Y%m%d-%H%M%S");

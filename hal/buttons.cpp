@@ -36,12 +36,6 @@ std::unique_ptr<ButtonPanel> openGpioPanel(const GpioConfig& config, std::string
     return std::move(r.panel);
 }
 
-std::int64_t monotonicNowNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 // --- FakeButtonPanel ---------------------------------------------------------------------
 
 namespace {

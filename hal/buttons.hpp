@@ -22,6 +22,7 @@
 
 #include "firmware-app/config.hpp"
 #include "hal/button_logic.hpp"
+#include "hal/clock.hpp"  // monotonicNowNs: the clock of GPIO event timestamps
 
 namespace facebox {
 
@@ -79,8 +80,6 @@ PanelOpenResult tryOpenGpioPanel(const GpioConfig& config, const ButtonTiming& t
 // success too (log it).
 std::unique_ptr<ButtonPanel> openGpioPanel(const GpioConfig& config, std::string& warning);
 
-// CLOCK_MONOTONIC in ns: the clock of kernel GPIO event timestamps (Linux >= 5.7).
-std::int64_t monotonicNowNs();
 
 // A panel without hardware. Tests inject physical levels with their timestamps; the panel's
 // fd (an eventfd) turns readable on injection, so it drives a poll loop like the real one.

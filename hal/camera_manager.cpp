@@ -1,5 +1,6 @@
 // The camera state machine: retries, frame timeouts, status (see camera_manager.hpp).
 #include "hal/camera_manager.hpp"
+#include "hal/clock.hpp"
 
 #include <sys/eventfd.h>
 #include <unistd.h>
@@ -11,19 +12,13 @@ namespace facebox {
 
 namespace {
 
-std::int64_t monotonicNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
-
 constexpr std::int64_t kMs = 1'000'000;
 
 }  // namespace
 
 CameraManager::CameraManager(const CameraFactory& factory, CameraManagerOptions options)
     : options_(std::move(options)), camera_(factory()) {
-    if (!options_.clock) options_.clock = monotonicNs;
+    if (!options_.clock) options_.clock = monotonicNowNs;
     wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     next_retry_ns_ = now();  // first attempt at the first tick
     std::lock_guard lock(status_mutex_);

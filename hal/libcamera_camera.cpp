@@ -7,6 +7,7 @@
 // mutex and only while the stream runs, so nothing is queued to a stopped camera (libcamera
 // aborts on a request completing after stop()).
 #include "hal/libcamera_camera.hpp"
+#include "hal/clock.hpp"
 
 #include "hal/frame_source.hpp"  // bgrToYuyv
 
@@ -231,12 +232,6 @@ std::int64_t frameDurationUs(double fps, std::int64_t min_us, std::int64_t max_u
 // ---- libcamera helpers ----------------------------------------------------------------------
 
 namespace {
-
-std::int64_t monotonicNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
 
 std::string errText(int negative_errno) {
     return std::strerror(-negative_errno);
@@ -994,7 +989,7 @@ ReadResult LibcameraCamera::read(FrameRef& out) {
     }
     FrameView view = stream_->view(index);
     view.sequence = md.sequence;
-    view.timestamp_ns = md.timestamp != 0 ? static_cast<std::int64_t>(md.timestamp) : monotonicNs();
+    view.timestamp_ns = md.timestamp != 0 ? static_cast<std::int64_t>(md.timestamp) : monotonicNowNs();
     noteRate(request->metadata().get(lc::controls::FrameDuration), view);
     if (converted_) return deliverConverted(index, view, out);
     out = FrameRef(view, stream_, index);

@@ -1,5 +1,6 @@
 // A FrameSource behind the Camera interface, paced by a timerfd (see source_camera.hpp).
 #include "hal/source_camera.hpp"
+#include "hal/clock.hpp"
 
 #include <sys/timerfd.h>
 #include <unistd.h>
@@ -13,12 +14,6 @@
 namespace facebox {
 
 namespace {
-
-std::int64_t monotonicNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
 
 timespec toTimespec(std::int64_t ns) {
     return timespec{static_cast<time_t>(ns / 1'000'000'000LL),
@@ -84,7 +79,7 @@ CameraResult SourceCamera::start() {
     if (timer_fd_ < 0)
         return fail(CameraErrorKind::Io, std::string("timerfd: ") + std::strerror(errno));
     period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / settings_.fps));
-    epoch_ns_ = monotonicNs() + period_ns_;
+    epoch_ns_ = monotonicNowNs() + period_ns_;
     ticks_ = 0;
     itimerspec spec{};
     spec.it_value = toTimespec(epoch_ns_);

@@ -1,5 +1,6 @@
 // The scripted test camera (see test_camera.hpp).
 #include "hal/test_camera.hpp"
+#include "hal/clock.hpp"
 
 #include <sys/eventfd.h>
 #include <sys/timerfd.h>
@@ -13,12 +14,6 @@
 namespace facebox {
 
 namespace {
-
-std::int64_t monotonicNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
 
 }  // namespace
 
@@ -163,7 +158,7 @@ ReadResult TestCamera::produce(FrameRef& out) {
     v.plane[0] = storage.data();
     v.stride[0] = options_.width * 2;
     v.sequence = sequence_++;
-    v.timestamp_ns = monotonicNs();
+    v.timestamp_ns = monotonicNowNs();
     out = slots_->makeRef(slot, v);
     ++counters_.frames;
     return ReadResult::Ok;

@@ -2,6 +2,7 @@
 // and v4l2_controls.cpp). Every call is non-blocking: the node is opened O_NONBLOCK, so
 // VIDIOC_DQBUF answers EAGAIN instead of waiting, and an unplugged device answers ENODEV.
 #include "hal/v4l2_camera.hpp"
+#include "hal/clock.hpp"
 
 #include <fcntl.h>
 #include <sys/ioctl.h>
@@ -33,12 +34,6 @@ class KernelSys final : public V4l2Sys {
     }
     int munmap(void* address, std::size_t length) override { return ::munmap(address, length); }
 };
-
-std::int64_t monotonicNs() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
 
 }  // namespace
 
@@ -232,7 +227,7 @@ ReadResult V4l2Camera::read(FrameRef& out) {
     view.height = info_.height;
     view.sequence = b.sequence;
     view.timestamp_ns = v4l2::frameTimestampNs(b.flags, b.timestamp.tv_sec, b.timestamp.tv_usec,
-                                               monotonicNs(), from_kernel);
+                                               monotonicNowNs(), from_kernel);
     if (info_.timestamps.empty()) info_.timestamps = from_kernel ? "monotonic" : "dequeue";
     if (fourcc_ == V4L2_PIX_FMT_MJPEG) return deliverMjpeg(b.index, b.bytesused, view, out);
     return deliverYuyv(b.index, b.bytesused, view, out);

@@ -21,7 +21,7 @@
 #include "firmware-app/net/preview.hpp"
 #include "firmware-app/net/udp_encoders.hpp"
 #include "firmware-app/takes.hpp"
-#include "hal/buttons.hpp"  // monotonicNowNs
+#include "hal/clock.hpp"
 #include "pipeline/error.hpp"
 #include "web/web_assets.hpp"
 
@@ -156,6 +156,8 @@ struct NetworkService::Impl : std::enable_shared_from_this<NetworkService::Impl>
     FrameResult pending_frame;
     bool frame_posted = false;
     FrameResult loop_frame;  // loop thread only
+    double camera_fps = 0.0;  // loop thread only
+    std::int64_t camera_fps_at_ns = 0;
 
     // preview
     std::atomic<int> preview_watchers{0};
@@ -802,8 +804,14 @@ void NetworkService::Impl::onFrame() {
         frame_posted = false;
     }
     const FrameResult& f = loop_frame;
-    const CameraStatus cam = daemon.cameraManager().status();
-    const double fps = cam.info.fps > 0 ? cam.info.fps : config.camera.fps;
+    // The camera's rate (for Live Link), refreshed once a second: status() copies the whole
+    // camera info (its control list included), too much to do for every frame.
+    if (f.timestamp_ns - camera_fps_at_ns >= 1'000'000'000 || camera_fps <= 0.0) {
+        const double reported = daemon.cameraManager().status().info.fps;
+        camera_fps = reported > 0 ? reported : config.camera.fps;
+        camera_fps_at_ns = f.timestamp_ns;
+    }
+    const double fps = camera_fps;
     bool sent = false;
     for (Output& o : outputs) {
         std::uint64_t packets = 0;
