@@ -3,7 +3,19 @@
 # or through sudo. Does nothing (and needs no network) when they are all there already.
 # Usage: scripts/deps.sh            build + run packages
 #        scripts/deps.sh --test     also what the test suite needs
+#        scripts/deps.sh [--test] --list   only print the package names, one a line
+# Every tool or module a test uses is listed in tests/requirements.txt, and the ctest
+# `test_requirements` fails when one of them comes from a package that is not named here.
 set -euo pipefail
+test_deps='' list=''
+for a in "$@"; do
+  case $a in
+    --test) test_deps=1 ;;
+    --list) list=1 ;;
+    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    *) echo "deps.sh: unknown argument $a" >&2; exit 2 ;;
+  esac
+done
 
 packages=(
   build-essential cmake ninja-build pkg-config git
@@ -18,7 +30,7 @@ packages=(
   libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
-if [[ "${1:-}" == "--test" ]]; then
+if [[ -n "$test_deps" ]]; then
   # scripts/cross-aarch64.sh: the pipeline tests cross-built for aarch64, run under qemu-user
   packages+=(crossbuild-essential-arm64 qemu-user googletest)
   # tests/systemd/check_unit.sh: systemd-analyze, systemd-sysusers, cpack's dpkg-shlibdeps
@@ -28,12 +40,16 @@ if [[ "${1:-}" == "--test" ]]; then
   # and conflicts with Debian's npm package, so npm only when there is none.
   packages+=(chromium nodejs)
   command -v npm >/dev/null || packages+=(npm)
-  # tests/e2e/test_oscdump.cpp: liblo's oscdump, a real OSC receiver
+  # tests/e2e/test_oscdump.cpp, tests/net: liblo's oscdump, a real OSC receiver
   packages+=(liblo-tools)
-  # tests/vm/: qemu under TCG; cpio, kmod (depmod), e2fsprogs (mke2fs -d) build the VM. Its tools
-  # come from .debs it downloads, part of their libraries from the host (v4l-utils, gpiod, udev)
-  packages+=(qemu-system-x86 busybox-static v4l-utils gpiod udev cpio kmod e2fsprogs xz-utils)
+  # tests/net/test_network.py and tests/vm/host/compare.py: Debian's python3, its websockets
+  packages+=(python3 python3-websockets)
+  # tests/vm/: qemu under TCG; cpio, kmod (depmod), e2fsprogs (mke2fs -d) build the VM. The
+  # guest's files all come from .debs it downloads (tests/vm/build.sh), none from the host.
+  packages+=(qemu-system-x86 cpio kmod e2fsprogs xz-utils)
 fi
+
+if [[ -n "$list" ]]; then printf '%s\n' "${packages[@]}"; exit 0; fi
 
 missing=()
 for p in "${packages[@]}"; do

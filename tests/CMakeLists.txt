@@ -51,6 +51,13 @@ endif()
 facebox_test(alloc_tests LABELS unit SOURCES unit/test_no_alloc.cpp LIBS facebox_pipeline)
 
 if(NOT FACEBOX_PIPELINE_ONLY)
+  # Every tool and module the tests use comes from a package scripts/deps.sh --test installs
+  # (tests/requirements.txt): a tool installed by hand cannot hide a fresh machine's failure.
+  add_test(NAME test_requirements COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_requirements.sh ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_requirements PROPERTIES LABELS unit)
+endif()
+
+if(NOT FACEBOX_PIPELINE_ONLY)
   # The generated systemd unit: systemd-analyze verify and security (exposure <= 2.5),
   # sysusers.d, and the .deb's maintainer scripts and conffiles.
   add_test(NAME systemd_unit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/check_unit.sh ${PROJECT_BINARY_DIR})

@@ -9,9 +9,10 @@
 # from Debian's kernel; vimc, gpio-sim, v4l2loopback (and the feeder) from tests/vm/modules.sh.
 #
 # Everything comes from .debs fetched with `apt-get download` into CACHE/debs and unpacked with
-# `dpkg -x` into CACHE/root: nothing is installed on the host. Libraries are taken from the
-# unpacked packages first and from the host second (the facebox binary was linked against the
-# host's). The kernel is whatever linux-image-amd64 points to; offline, the newest one cached.
+# `dpkg -x` into CACHE/root: nothing is installed on the host, and nothing of the host goes
+# into the guest: the packages are the tools' and those owning facebox's libraries (named by
+# the host's dpkg database), with their whole run-time dependency closure; a library that
+# resolves only on the host stops the build. The kernel is whatever linux-image-amd64 points to.
 #
 # Cache (default $XDG_CACHE_HOME/facebox-vm, else ~/.cache/facebox-vm):
 #   debs/ root/      the .debs (apt's file names, shared with modules.sh), all unpacked in one tree
@@ -50,16 +51,69 @@ flock 9
 t_start=$SECONDS
 
 # --- which kernel and packages ----------------------------------------------------------
-# Userland: each tool with the libraries a fresh Debian 12 host may lack (the rest of the ldd
-# closure comes from the host, which scripts/deps.sh --test provisions).
-userland=(busybox-static udev libudev1 libkmod2 v4l-utils libv4l-0 libv4lconvert0 libv4l2rds0
-          gpiod libgpiod2 libcamera0.0.3 libcamera-ipa libcamera-tools libevent-2.1-7
-          libevent-pthreads-2.1-7 libyaml-0-2 libsdl2-2.0-0 libsamplerate0 libdecor-0-0)
+# Every file of the guest comes from a package downloaded here, never from the host: the tools'
+# packages and the packages that own facebox's libraries (named by the host's dpkg database:
+# the binary was linked there), each with its whole run-time dependency closure. The library
+# closure below then refuses any library that resolves outside the unpacked packages.
+tools=(busybox-static udev v4l-utils gpiod libcamera-ipa libcamera-tools)
+# The owners are looked up once per binary (dpkg -S is slow): kept in CACHE/owners.
+owners_key=$( { sha256sum "$facebox"; stat -c %Y /var/lib/dpkg/status; } | sha256sum | cut -c1-16)
+if [ "$(head -1 "$cache/owners" 2>/dev/null)" = "$owners_key" ]; then
+    mapfile -t owners < <(tail -n +2 "$cache/owners")
+else
+    host_libs=$( { ldd "$facebox" 2>/dev/null || true; } | awk '$2 == "=>" && $3 ~ /^\// {print $3}' | sort -u)
+    [ -n "$host_libs" ] || die "ldd $facebox printed no libraries"
+    # Debian 12 merged /usr: dpkg knows a library by the path its package ships (with or
+    # without /usr), an alternatives symlink (libblas.so.3) by the file it points to. One
+    # dpkg -S for every candidate path of every library.
+    declare -A candidates=()
+    while read -r l; do
+        r=$(readlink -f "$l")
+        for c in "$l" "${l#/usr}" "/usr$l" "$r" "${r#/usr}" "/usr$r"; do candidates[$c]=$l; done
+    done <<<"$host_libs"
+    declare -A owner_of=()
+    while IFS= read -r line; do
+        pkg=${line%%: *} path=${line#*: }
+        pkg=${pkg%%,*}
+        [ -n "${candidates[$path]:-}" ] && owner_of[${candidates[$path]}]=${pkg%%:*}
+    done < <(dpkg -S "${!candidates[@]}" 2>/dev/null | grep -v '^diversion')
+    owners=()
+    while read -r l; do
+        [ -n "${owner_of[$l]:-}" ] ||
+            die "$l (a library of facebox) belongs to no Debian package: cannot take it from a download"
+        owners+=("${owner_of[$l]}")
+    done <<<"$host_libs"
+    mapfile -t owners < <(printf '%s\n' "${owners[@]}" | sort -u)
+    printf '%s\n' "$owners_key" "${owners[@]}" > "$cache/owners"
+fi
+# deps_closure PACKAGE...: the packages PACKAGE... need to run (Depends and Pre-Depends,
+# recursively), one name per line. Of alternatives the first is taken, of a virtual package the
+# first package that provides it: what apt chooses for an install on a bare system.
+deps_closure() {
+    local -A have=()
+    local todo=("$@") next p
+    while [ ${#todo[@]} -gt 0 ]; do
+        for p in "${todo[@]}"; do have[$p]=1; done
+        mapfile -t next < <(apt-cache depends --no-recommends --no-suggests --no-conflicts \
+                                --no-breaks --no-replaces --no-enhances "${todo[@]}" 2>/dev/null | awk '
+            /^[^ ]/ { in_group = 0; virt = 0; next }
+            /^    / { if (virt) { print $1; virt = 0; chosen = 1 } next }
+            /^ [ |](Pre)?Depends: / {
+                if (!in_group) chosen = 0
+                virt = 0
+                if (!chosen) { if ($2 ~ /^</) virt = 1; else { print $2; chosen = 1 } }
+                in_group = substr($0, 2, 1) == "|"
+            }')
+        todo=()
+        for p in "${next[@]}"; do [ -n "${have[$p]:-}" ] || { have[$p]=1; todo+=("$p"); }; done
+    done
+    printf '%s\n' "${!have[@]}" | sort
+}
 # The kernel is the one linux-image-amd64 depends on (same Debian version as the metapackage).
-# apt-cache costs seconds on a busy machine: its answer is kept in CACHE/resolved until apt's
-# lists change (apt-get update) or the package list above does.
+# Resolving costs seconds (apt-cache per dependency level): the answer is kept in
+# CACHE/resolved until apt's lists change (apt-get update) or the starting packages do.
 resolved=$cache/resolved
-sig="# ${userland[*]}"
+sig="# v2 ${tools[*]} ${owners[*]}"
 if [ -f "$resolved" ] && [ "$(head -1 "$resolved")" = "$sig" ] &&
    [ -z "$(find /var/lib/apt/lists -maxdepth 1 -newer "$resolved" -name '*Packages*' 2>/dev/null | head -1)" ]; then
     :
@@ -68,27 +122,18 @@ else
         log "apt lists missing: apt-get update"
         apt-get update -qq >&2 || true
     fi
-    if answer=$(apt-cache show --no-all-versions linux-image-amd64 "${userland[@]}" 2>/dev/null); then
-        { echo "$sig"
-          awk '/^Package:/{p = $2} /^Version:/{print p, $2}
-               p == "linux-image-amd64" && /^Depends:/ {
-                   if (match($0, /linux-image-[0-9][^ ,]*-amd64/)) print "kernel", substr($0, RSTART, RLENGTH)}' <<<"$answer"
-        } > "$resolved.tmp"
-        mv "$resolved.tmp" "$resolved"
-    else
-        # Offline: the newest of each package already in the cache.
-        { echo "$sig"
-          f=$(ls "$debs"/linux-image-[0-9]*-amd64_*_amd64.deb 2>/dev/null | sort -V | tail -1) || true
-          [ -n "$f" ] || die "cannot tell the kernel version (no apt lists, no cached .debs)"
-          b=$(basename "$f"); echo "kernel ${b%%_*}"; v=${b#*_}; echo "linux-image-amd64 ${v%%_*}"
-          for p in "${userland[@]}"; do
-              f=$(ls "$debs/${p}"_*.deb 2>/dev/null | sort -V | tail -1) || true
-              [ -n "$f" ] || die "offline and $p is not cached"
-              b=$(basename "$f"); v=${b#*_}; echo "$p ${v%%_*}"
-          done
-        } > "$resolved.tmp"
-        mv "$resolved.tmp" "$resolved"
-    fi
+    apt-cache show linux-image-amd64 >/dev/null 2>&1 ||
+        die "apt knows no linux-image-amd64 (no package lists, and apt-get update failed)"
+    log "resolving the guest's packages (${#tools[@]} tools, ${#owners[@]} packages of facebox's libraries)"
+    mapfile -t userland < <(deps_closure "${tools[@]}" "${owners[@]}")
+    answer=$(apt-cache show --no-all-versions linux-image-amd64 "${userland[@]}" 2>/dev/null) ||
+        die "apt-cache show failed for the guest's packages"
+    { echo "$sig"
+      awk '/^Package:/{p = $2} /^Version:/{print p, $2}
+           p == "linux-image-amd64" && /^Depends:/ {
+               if (match($0, /linux-image-[0-9][^ ,]*-amd64/)) print "kernel", substr($0, RSTART, RLENGTH)}' <<<"$answer"
+    } > "$resolved.tmp"
+    mv "$resolved.tmp" "$resolved"
 fi
 declare -A want=()
 while read -r p v; do
@@ -102,7 +147,11 @@ log "kernel $krel (Debian $kver)"
 fetch=()
 for p in "${!want[@]}"; do
     v=${want[$p]//:/%3a}
-    ls "$debs/${p}_${v}"_*.deb >/dev/null 2>&1 || fetch+=("$p=${want[$p]}")
+    ls "$debs/${p}_${v}"_*.deb >/dev/null 2>&1 && continue
+    # The same file apt-get install left in apt's own cache is as good as a download.
+    f=$(ls /var/cache/apt/archives/"${p}_${v}"_*.deb 2>/dev/null | head -1) || true
+    if [ -n "$f" ] && cp "$f" "$debs/" 2>/dev/null; then continue; fi
+    fetch+=("$p=${want[$p]}")
 done
 if [ ${#fetch[@]} -gt 0 ]; then
     log "apt-get download ${fetch[*]}"
@@ -141,15 +190,27 @@ kernel_modules=(vivid configfs virtio_pci virtio_blk crc32c_generic ext4 9p 9pne
 bins=(/usr/bin/v4l2-ctl /usr/bin/media-ctl /usr/bin/gpiodetect /usr/bin/gpioinfo /usr/bin/gpioget
       /usr/bin/gpioset /usr/bin/gpiomon /usr/bin/gpiofind /bin/udevadm /lib/systemd/systemd-udevd
       /usr/bin/cam /usr/lib/x86_64-linux-gnu/libcamera/vimc_ipa_proxy)
-libpath=$root/usr/lib/x86_64-linux-gnu:$root/lib/x86_64-linux-gnu:$root/usr/lib/x86_64-linux-gnu/systemd:$root/lib/systemd
-closure() {  # closure FILE...: the resolved paths of every shared library they need
+# Library folders of the unpacked packages: the standard ones, then subfolders that hold
+# libraries (alternatives such as blas/ and lapack/, whose symlinks update-alternatives would
+# make at install time, pulseaudio/...). In the guest every library lands in the standard
+# folder under the name it was asked for, so the guest's loader finds it without a cache.
+libpath=$root/usr/lib/x86_64-linux-gnu:$root/lib/x86_64-linux-gnu:$root/usr/lib:$root/lib:$root/usr/lib/x86_64-linux-gnu/systemd:$root/lib/systemd
+libpath+=$(find "$root/usr/lib/x86_64-linux-gnu" "$root/lib/x86_64-linux-gnu" -mindepth 2 -maxdepth 3 \
+               -name 'lib*.so*' -printf ':%h' 2>/dev/null | tr ':' '\n' | sort -u | grep -v '^$' |
+           grep -v '/libcamera$\|/gdcm\|/gstreamer' | tr '\n' ':' | sed 's/^/:/; s/:$//') || true
+# closure FILE...: "GUEST_PATH SOURCE" for every shared library they need, SOURCE in $root. A
+# library found outside $root came from the host (no downloaded package had it): "HOST path";
+# one not found at all: "MISSING name". The dynamic loader is libc6's, at its ABI path.
+closure() {
     local f
     for f in "$@"; do [ -f "$f" ] || die "$f: not in the unpacked packages"; done
-    { LD_LIBRARY_PATH=$libpath ldd "$@" 2>/dev/null || true; } | awk '
+    { LD_LIBRARY_PATH=$libpath ldd "$@" 2>/dev/null || true; } | awk -v root="$root/" '
         /not found/ {print "MISSING " $1; next}
         /:$/ {next}
-        $2 == "=>" && $3 ~ /^\// {print $3}
-        $1 ~ /^\// {print $1}' | sort -u
+        $2 == "=>" && $3 ~ /^\// {
+            if (index($3, root) != 1) { print "HOST " $3; next }
+            n = split($1, a, "/"); print "/usr/lib/x86_64-linux-gnu/" a[n], $3; next }
+        $1 ~ /^\// { n = split($1, a, "/"); print $1, root "lib/x86_64-linux-gnu/" a[n] }' | sort -u
 }
 ipa=$root/usr/lib/x86_64-linux-gnu/libcamera/ipa_vimc.so
 # ldd over 250 libraries takes seconds: the answer is kept while the binary, the unpacked
@@ -160,10 +221,13 @@ if [ "$(head -1 "$cache/closure" 2>/dev/null)" = "$closure_key" ]; then
     lib_list=$(tail -n +2 "$cache/closure")
 else
     lib_list=$(closure "$facebox" "${bins[@]/#/$root}" "$ipa")
-    grep -q '^MISSING' <<<"$lib_list" || printf '%s\n%s\n' "$closure_key" "$lib_list" > "$cache/closure"
+    grep -q '^MISSING\|^HOST' <<<"$lib_list" || printf '%s\n%s\n' "$closure_key" "$lib_list" > "$cache/closure"
 fi
 if grep -q '^MISSING' <<<"$lib_list"; then
     die "libraries not found for the initramfs: $(grep '^MISSING' <<<"$lib_list" | cut -d' ' -f2 | tr '\n' ' ')"
+fi
+if grep -q '^HOST' <<<"$lib_list"; then
+    die "libraries only the host has, in no downloaded package: $(grep '^HOST' <<<"$lib_list" | cut -d' ' -f2 | tr '\n' ' ')"
 fi
 
 # What boots, in three parts (measured on this 2-core class under load: qemu moves an initrd
@@ -226,9 +290,7 @@ if [ ! -f "$cache/base.cpio" ] || [ ! -f "$cache/usr.img" ] ||
     t_base=$SECONDS
     # --- usr.img ----------------------------------------------------------------------------
     for b in "${bins[@]}"; do put "$root$b" "$b"; done
-    while read -r l; do
-        case $l in "$root"/*) put "$l" "${l#"$root"}" ;; *) put "$l" "$l" ;; esac
-    done <<<"$lib_list"
+    while read -r dest src; do put "$src" "$dest"; done <<<"$lib_list"
     # libcamera: the vimc IPA (its .sign lets it run in-process), its proxy (above) and config.
     cp "$ipa" "$ipa.sign" "$us/lib/x86_64-linux-gnu/libcamera/"
     mkdir -p "$us/share/libcamera"
