@@ -176,8 +176,9 @@ void parseGpio(const TableReader& r, GpioConfig& g) {
 }
 
 void parseRecording(const TableReader& r, RecordingConfig& rec) {
-    r.allowOnly({"dir"});
+    r.allowOnly({"dir", "min_free_mb"});
     if (auto v = r.text("dir")) rec.dir = *v;
+    if (auto v = r.intIn("min_free_mb", 0, 1'000'000)) rec.min_free_mb = *v;
 }
 
 bool isOscAddress(std::string_view prefix) {

@@ -69,6 +69,9 @@ struct GpioConfig {
 
 struct RecordingConfig {
     std::string dir = "/var/lib/facebox/takes";
+    // A take is refused when less is free on the disk of `dir`; a running take is stopped
+    // cleanly (state "failed", reason "disk nearly full") when free space falls below half of it.
+    std::int64_t min_free_mb = 100;
 };
 
 struct Config {

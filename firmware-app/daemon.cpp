@@ -141,7 +141,7 @@ Daemon::Daemon(DaemonOptions options)
     // Takes a crash or power cut left open are closed and listed before anything records.
     std::vector<TakeInfo> recovered;
     try {
-        recovered = recoverTakes(config.recording.dir);
+        recovered = recoverTakes(config.recording.dir, &config.layout, options_.config_hash);
     } catch (const std::exception& e) {
         spdlog::warn("takes: cannot check {} for interrupted takes: {}", config.recording.dir,
                      e.what());
@@ -355,7 +355,7 @@ DaemonStatus Daemon::status() const {
     s.state = stateName(s);
     // Calibrating step N blinks N times: the rest pose is step 1, group g is step g + 1.
     s.led = chooseLedState(s.camera.streaming, s.state == "tracking", s.take.recording,
-                           s.calibration.active ? s.calibration.step + 1 : 0);
+                           s.calibration.active ? s.calibration.step + 1 : 0, s.take.failed);
     s.uptime_ns = now() - start_ns_;
     return s;
 }
@@ -802,18 +802,86 @@ void Daemon::takeLoop() {
     std::optional<TakeWriter> take;
     FrameResult frame = Pipeline(config.layout, config.pipeline).makeResult();
     std::vector<TakeCommand> commands;
+    const std::int64_t min_free = config.recording.min_free_mb * 1024 * 1024;
 
-    auto closeTake = [&] {
+    auto publish = [&](const TakeInfo& info, bool recording) {
+        std::lock_guard lock(status_mutex_);
+        status_.take.recording = recording;
+        status_.take.current = info;
+    };
+    // A write that failed (full or read-only disk, a card pulled): the take stops as "failed"
+    // with the reason, the weights keep streaming, nothing escapes the thread.
+    auto failTake = [&](const std::string& why) {
         if (!take) return;
-        // Frames published before the stop still belong to the take.
-        while (take_queue_->pop(frame, std::chrono::milliseconds(0))) take->add(frame);
-        take->close();
+        recording_ = false;
+        take->fail(why);
         const TakeInfo info = take->info();
-        spdlog::info("take {} stopped: {} frames, {:.1f} s", info.id, info.frames, info.duration_s);
         take.reset();
+        spdlog::error("take {} failed after {} frames ({:.1f} s): {}", info.id, info.frames,
+                      info.duration_s, why);
         std::lock_guard lock(status_mutex_);
         status_.take.recording = false;
         status_.take.current = info;
+        status_.take.failed = true;
+        status_.take.last_error = "take " + info.id + " failed: " + why;
+    };
+    auto closeTake = [&] {
+        if (!take) return;
+        try {
+            // Frames published before the stop still belong to the take.
+            while (take_queue_->pop(frame, std::chrono::milliseconds(0))) take->add(frame);
+            take->close();
+        } catch (const std::exception& e) {
+            failTake(e.what());
+            return;
+        }
+        const TakeInfo info = take->info();
+        spdlog::info("take {} stopped: {} frames, {:.1f} s", info.id, info.frames, info.duration_s);
+        take.reset();
+        publish(info, false);
+    };
+    auto startTake = [&](const std::string& name) -> std::string {
+        bool read_only = false;
+        const std::int64_t free = freeBytes(config.recording.dir, &read_only);
+        if (read_only || (min_free > 0 && free >= 0 && free < min_free)) {
+            const std::string why =
+                read_only ? "the disk of " + config.recording.dir + " is mounted read-only"
+                          : "only " + std::to_string(free / (1024 * 1024)) +
+                                " MB free on the disk of " + config.recording.dir +
+                                " (recording.min_free_mb = " +
+                                std::to_string(config.recording.min_free_mb) + ")";
+            spdlog::error("take: cannot start: {}", why);
+            std::lock_guard lock(status_mutex_);
+            status_.take.last_error = why;
+            return why;
+        }
+        TakeMeta meta;
+        meta.name = name;
+        meta.config_hash = options_.config_hash;
+        const CameraStatus cam = camera_->status();
+        meta.camera = cam.info.description;
+        meta.fps = cam.info.fps > 0 ? cam.info.fps : config.camera.fps;
+        {
+            std::lock_guard lock(status_mutex_);
+            meta.profile = status_.profile;
+        }
+        try {
+            take.emplace(config.recording.dir, config.layout, meta);
+        } catch (const std::exception& e) {
+            take.reset();
+            spdlog::error("take: cannot start: {}", e.what());
+            std::lock_guard lock(status_mutex_);
+            status_.take.last_error = e.what();
+            return e.what();
+        }
+        recording_ = true;
+        spdlog::info("take {} recording into {}", take->info().id, take->info().path);
+        std::lock_guard lock(status_mutex_);
+        status_.take.recording = true;
+        status_.take.current = take->info();
+        status_.take.last_error.clear();
+        status_.take.failed = false;
+        return "";
     };
 
     while (true) {
@@ -836,42 +904,27 @@ void Daemon::takeLoop() {
                 c.answer.set_value("already recording " + take->info().id);
                 continue;
             }
-            TakeMeta meta;
-            meta.name = c.name;
-            meta.config_hash = options_.config_hash;
-            const CameraStatus cam = camera_->status();
-            meta.camera = cam.info.description;
-            meta.fps = cam.info.fps > 0 ? cam.info.fps : config.camera.fps;
-            {
-                std::lock_guard lock(status_mutex_);
-                meta.profile = status_.profile;
-            }
-            try {
-                take.emplace(config.recording.dir, config.layout, meta);
-                recording_ = true;
-                spdlog::info("take {} recording into {}", take->info().id, take->info().path);
-                std::lock_guard lock(status_mutex_);
-                status_.take.recording = true;
-                status_.take.current = take->info();
-                status_.take.last_error.clear();
-                c.answer.set_value("");
-            } catch (const std::exception& e) {
-                spdlog::error("take: cannot start: {}", e.what());
-                std::lock_guard lock(status_mutex_);
-                status_.take.last_error = e.what();
-                c.answer.set_value(e.what());
-            }
+            c.answer.set_value(startTake(c.name));
         }
         commands.clear();
         if (stopping_) break;
 
         if (take) {
             // Rows as frames arrive; fdatasync at least every 0.5 s (power-cut bound).
-            if (take_queue_->pop(frame, std::chrono::milliseconds(100))) take->add(frame);
-            if (take->syncDue()) {
-                take->sync();
-                std::lock_guard lock(status_mutex_);
-                status_.take.current = take->info();
+            try {
+                if (take_queue_->pop(frame, std::chrono::milliseconds(100))) take->add(frame);
+                if (take->syncDue()) {
+                    take->sync();
+                    publish(take->info(), true);
+                    // Stopped while the rows still end whole, before the disk is really full.
+                    const std::int64_t free = min_free > 0 ? freeBytes(config.recording.dir) : -1;
+                    if (free >= 0 && free < min_free / 2) {
+                        failTake("disk nearly full: " + std::to_string(free / (1024 * 1024)) +
+                                 " MB free on the disk of " + config.recording.dir);
+                    }
+                }
+            } catch (const std::exception& e) {
+                failTake(e.what());
             }
         } else {
             std::unique_lock lock(take_mutex_);
@@ -880,11 +933,7 @@ void Daemon::takeLoop() {
         }
     }
     recording_ = false;
-    try {
-        closeTake();
-    } catch (const std::exception& e) {
-        spdlog::error("take: closing failed: {}", e.what());
-    }
+    closeTake();
     std::lock_guard lock(take_mutex_);
     for (TakeCommand& c : take_commands_) c.answer.set_value("the daemon is stopping");
     take_commands_.clear();

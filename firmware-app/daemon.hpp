@@ -75,8 +75,9 @@ struct DaemonOptions {
 // A take as status shows it.
 struct TakeStatus {
     bool recording = false;
-    TakeInfo current;                 // valid while recording
-    std::string last_error;           // why the last start failed
+    TakeInfo current;                 // the take recording, or the last one (state, error)
+    std::string last_error;           // why the last start failed, or why the last take failed
+    bool failed = false;              // the last take failed (LED) until the next one starts
     std::vector<TakeInfo> recovered;  // closed at start after a crash
     std::uint64_t dropped = 0;        // frames the take queue dropped (a disk too slow)
 };

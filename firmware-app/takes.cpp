@@ -3,17 +3,21 @@
 #include "hal/clock.hpp"
 
 #include <fcntl.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <vector>
 
 #include "firmware-app/profile_io.hpp"
 #include "pipeline/error.hpp"
@@ -43,30 +47,86 @@ std::string sanitise(const std::string& name) {
     return out.substr(0, 64);
 }
 
-// Cuts a file back to its last '\n' and returns the number of complete lines.
 // Cuts `p` back to its first `max_lines` complete lines (all complete lines when negative);
-// returns how many it kept. Synced, so the cut survives the next power cut too.
+// returns how many it kept. Synced, so the cut survives the next power cut too. Streams the
+// file in blocks: an hour-long take is hundreds of MB, more than the box should hold in memory.
 std::int64_t truncateToLastLine(const fs::path& p, std::int64_t max_lines = -1) {
     std::ifstream in(p, std::ios::binary);
     if (!in) return 0;
-    std::ostringstream s;
-    s << in.rdbuf();
-    const std::string text = s.str();
-    std::size_t keep = 0;
+    std::vector<char> block(1 << 16);
+    std::uint64_t offset = 0;
+    std::uint64_t keep = 0;
     std::int64_t lines = 0;
-    for (std::size_t i = 0; i < text.size() && (max_lines < 0 || lines < max_lines); ++i) {
-        if (text[i] == '\n') {
-            keep = i + 1;
-            ++lines;
+    while (in && (max_lines < 0 || lines < max_lines)) {
+        in.read(block.data(), static_cast<std::streamsize>(block.size()));
+        const auto n = static_cast<std::size_t>(in.gcount());
+        if (n == 0) break;
+        for (std::size_t i = 0; i < n && (max_lines < 0 || lines < max_lines); ++i) {
+            if (block[i] == '\n') {
+                keep = offset + i + 1;
+                ++lines;
+            }
         }
+        offset += n;
     }
-    if (keep != text.size()) fs::resize_file(p, keep);
+    in.close();
+    std::error_code ec;
+    if (keep != fs::file_size(p, ec) && !ec) fs::resize_file(p, keep, ec);
     const int fd = ::open(p.c_str(), O_WRONLY | O_CLOEXEC);
     if (fd >= 0) {
         ::fsync(fd);
         ::close(fd);
     }
     return lines;
+}
+
+// The time_s (second column) of the last complete row of a CSV; 0 when there is none.
+double lastRowTime(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary | std::ios::ate);
+    if (!in) return 0.0;
+    const std::streamoff size = in.tellg();
+    // A row is at most a few kB: the tail holds the last one whole.
+    const std::streamoff from = std::max<std::streamoff>(0, size - 16384);
+    in.seekg(from);
+    std::string tail(static_cast<std::size_t>(size - from), '\0');
+    in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
+    if (tail.empty() || tail.back() != '\n') return 0.0;
+    tail.pop_back();
+    const std::size_t start = tail.rfind('\n');
+    const std::string row = start == std::string::npos ? tail : tail.substr(start + 1);
+    const std::size_t comma = row.find(',');
+    if (comma == std::string::npos) return 0.0;
+    char* end = nullptr;
+    const double t = std::strtod(row.c_str() + comma + 1, &end);
+    return end != row.c_str() + comma + 1 && std::isfinite(t) && t > 0.0 ? t : 0.0;
+}
+
+void syncDir(const fs::path& dir) {
+    const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd < 0) return;
+    ::fsync(fd);
+    ::close(fd);
+}
+
+// Rewrites `p` as `header` + its current text when it holds no complete line (a take cut off
+// before its header reached the disk).
+void restoreHeader(const fs::path& p, const std::vector<std::string>& columns) {
+    std::string header;
+    for (std::size_t i = 0; i < columns.size(); ++i) header += (i > 0 ? "," : "") + columns[i];
+    header += "\n";
+    writeFileAtomically(p.string(), header);
+}
+
+// Cuts both CSVs of a take to the frames both hold whole; returns that number of rows.
+std::int64_t cutToCommonRows(const fs::path& dir) {
+    const std::int64_t weight_rows = truncateToLastLine(dir / "weights.csv") - 1;
+    const std::int64_t marker_rows = truncateToLastLine(dir / "markers.csv") - 1;
+    // The two files are written row by row, so a crash can leave one a row ahead: cut the
+    // longer one to the frames both have, and the take is consistent.
+    const std::int64_t rows = std::max<std::int64_t>(0, std::min(weight_rows, marker_rows));
+    if (weight_rows > rows) truncateToLastLine(dir / "weights.csv", rows + 1);
+    if (marker_rows > rows) truncateToLastLine(dir / "markers.csv", rows + 1);
+    return rows;
 }
 
 std::optional<Json> readSidecar(const fs::path& dir) {
@@ -88,6 +148,7 @@ TakeInfo infoFrom(const fs::path& dir, const Json& j) {
     t.started_utc = j.value("started_utc", "");
     t.frames = j.value("frames", std::int64_t{0});
     t.duration_s = j.value("duration_s", 0.0);
+    t.error = j.value("error", "");
     return t;
 }
 
@@ -109,10 +170,16 @@ TakeWriter::TakeWriter(const std::string& root, const Layout& layout, const Take
     info_.name = meta.name;
     info_.state = "recording";
     info_.started_utc = utcStamp("%Y-%m-%dT%H:%M:%SZ");
+    // The take directory itself must survive a power cut: its entry in root is synced.
+    syncDir(root);
     weights_.emplace((dir / "weights.csv").string(), false);
     weights_->header(weightColumns(layout));
     markers_.emplace((dir / "markers.csv").string(), false);
     markers_->header(markerColumns(layout));
+    // Headers on the disk from the start: a take cut off in its first half second is still a
+    // readable (empty) take, not a 0-byte file.
+    weights_->sync();
+    markers_->sync();
     writeSidecar();
 }
 
@@ -158,8 +225,28 @@ void TakeWriter::close() {
     writeSidecar();
 }
 
+void TakeWriter::fail(const std::string& reason) {
+    if (closed_) return;
+    closed_ = true;
+    weights_.reset();  // closes without throwing (and without a final flush: the disk refused)
+    markers_.reset();
+    try {
+        info_.frames = cutToCommonRows(info_.path);
+        info_.duration_s = lastRowTime(fs::path(info_.path) / "weights.csv");
+    } catch (const std::exception&) {
+        // Left as they were: recovery cuts them at the next start.
+    }
+    info_.state = "failed";
+    info_.error = reason;
+    try {
+        writeSidecar();
+    } catch (const std::exception&) {
+        // Still "recording" on the disk: the next start recovers the take.
+    }
+}
+
 void TakeWriter::writeSidecar() {
-    const Json j = {{"format", "facebox-take"},      {"version", 1},
+    Json j = {{"format", "facebox-take"},      {"version", 1},
                     {"name", info_.name},            {"state", info_.state},
                     {"profile", meta_.profile},      {"config_hash", meta_.config_hash},
                     {"camera", meta_.camera},        {"fps", meta_.fps},
@@ -167,6 +254,7 @@ void TakeWriter::writeSidecar() {
                     {"started_monotonic_ns", mono_start_ns_},
                     {"frames", info_.frames},        {"duration_s", info_.duration_s},
                     {"files", {"weights.csv", "markers.csv"}}};
+    if (!info_.error.empty()) j["error"] = info_.error;
     writeFileAtomically((fs::path(info_.path) / "take.json").string(), j.dump(1) + "\n");
 }
 
@@ -182,26 +270,52 @@ std::vector<TakeInfo> listTakes(const std::string& root) {
     return takes;
 }
 
-std::vector<TakeInfo> recoverTakes(const std::string& root) {
+std::vector<TakeInfo> recoverTakes(const std::string& root, const Layout* layout,
+                                   const std::string& config_hash) {
     std::vector<TakeInfo> recovered;
     std::error_code ec;
     for (const auto& entry : fs::directory_iterator(root, ec)) {
         if (!entry.is_directory()) continue;
         auto j = readSidecar(entry.path());
         if (!j || j->value("state", "") != "recording") continue;
-        const std::int64_t weight_rows = truncateToLastLine(entry.path() / "weights.csv") - 1;
-        const std::int64_t marker_rows = truncateToLastLine(entry.path() / "markers.csv") - 1;
-        // The two files are written row by row, so a crash can leave one a row ahead: cut the
-        // longer one to the frames both have, and the take is consistent.
-        const std::int64_t rows = std::max<std::int64_t>(0, std::min(weight_rows, marker_rows));
-        if (weight_rows > rows) truncateToLastLine(entry.path() / "weights.csv", rows + 1);
-        if (marker_rows > rows) truncateToLastLine(entry.path() / "markers.csv", rows + 1);
-        (*j)["state"] = "recovered";
-        (*j)["frames"] = rows;
-        writeFileAtomically((entry.path() / "take.json").string(), j->dump(1) + "\n");
+        if (layout != nullptr && !config_hash.empty() && j->value("config_hash", "") == config_hash) {
+            const std::pair<const char*, std::vector<std::string>> files[] = {
+                {"weights.csv", weightColumns(*layout)}, {"markers.csv", markerColumns(*layout)}};
+            for (const auto& [file, columns] : files) {
+                try {
+                    if (truncateToLastLine(entry.path() / file) == 0) {
+                        restoreHeader(entry.path() / file, columns);
+                    }
+                } catch (const std::exception&) {
+                    // Left without a header; the frames count below still holds.
+                }
+            }
+        }
+        try {
+            const std::int64_t rows = cutToCommonRows(entry.path());
+            (*j)["state"] = "recovered";
+            (*j)["frames"] = rows;
+            (*j)["duration_s"] = rows > 0 ? lastRowTime(entry.path() / "weights.csv") : 0.0;
+            writeFileAtomically((entry.path() / "take.json").string(), j->dump(1) + "\n");
+        } catch (const std::exception&) {
+            continue;  // a full or read-only disk: tried again at the next start
+        }
         recovered.push_back(infoFrom(entry.path(), *j));
     }
     return recovered;
+}
+
+std::int64_t freeBytes(const std::string& dir, bool* read_only) {
+    fs::path p(dir);
+    std::error_code ec;
+    // The take root may not exist yet: ask the file system it will be made on.
+    while (!p.empty() && !fs::exists(p, ec) && p.has_parent_path() && p.parent_path() != p) {
+        p = p.parent_path();
+    }
+    struct statvfs st {};
+    if (::statvfs(p.empty() ? "." : p.c_str(), &st) != 0) return -1;
+    if (read_only != nullptr) *read_only = (st.f_flag & ST_RDONLY) != 0;
+    return static_cast<std::int64_t>(st.f_bavail) * static_cast<std::int64_t>(st.f_frsize);
 }
 
 }  // namespace facebox

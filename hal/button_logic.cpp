@@ -203,6 +203,7 @@ std::string_view ledStateName(LedState state) {
         case LedState::Tracking: return "tracking";
         case LedState::Calibrating: return "calibrating";
         case LedState::Recording: return "recording";
+        case LedState::TakeFailed: return "take failed";
     }
     return "?";
 }
@@ -213,6 +214,7 @@ std::vector<LedPattern::Segment> LedPattern::patternFor(LedState state, int step
         case LedState::Searching: return {{true, 125 * kMs}, {false, 125 * kMs}};
         case LedState::Tracking: return {{true, 0}};
         case LedState::Recording: return {{false, 100 * kMs}, {true, 900 * kMs}};
+        case LedState::TakeFailed: return {{true, 50 * kMs}, {false, 50 * kMs}};
         case LedState::Calibrating: {
             std::vector<Segment> s;
             for (int i = 0; i < std::max(step, 1); ++i) {
@@ -273,10 +275,12 @@ std::int64_t LedPattern::nextChangeNs(std::int64_t now_ns) const {
     return kNoDeadline;
 }
 
-LedState chooseLedState(bool camera_ok, bool tracking, bool recording, int calibration_step) {
+LedState chooseLedState(bool camera_ok, bool tracking, bool recording, int calibration_step,
+                        bool take_failed) {
     if (!camera_ok) return LedState::NoCamera;
     if (calibration_step > 0) return LedState::Calibrating;
     if (recording) return LedState::Recording;
+    if (take_failed) return LedState::TakeFailed;
     return tracking ? LedState::Tracking : LedState::Searching;
 }
 

@@ -151,7 +151,7 @@ private:
 void orderByTime(std::vector<ButtonEvent>& out, std::size_t from);
 
 // What the status LED shows, in priority order as chooseLedState() picks it.
-enum class LedState { NoCamera, Searching, Tracking, Calibrating, Recording };
+enum class LedState { NoCamera, Searching, Tracking, Calibrating, Recording, TakeFailed };
 
 std::string_view ledStateName(LedState state);
 
@@ -162,6 +162,7 @@ std::string_view ledStateName(LedState state);
 //   Tracking         on                                        steady on
 //   Calibrating N    N x (on 200, off 300), then off 1200      N short blinks, pause
 //   Recording        off 100, on 900                (1 Hz)     on with a short dark blip
+//   TakeFailed       on 50, off 50                  (10 Hz)    frantic flicker: look at the page
 // Calibrating's pause (1.5 s dark) is three times its longest gap, so the count is easy to
 // read; its 200 ms flashes are far shorter than NoCamera's 1 s ones.
 class LedPattern {
@@ -202,8 +203,10 @@ private:
 };
 
 // Which state the LED shows when several apply: no camera (nothing else works), then
-// calibrating (the stage hand is pressing buttons and needs the step), then recording, then
-// searching (camera up, markers not found) or tracking. calibration_step 0: not calibrating.
-LedState chooseLedState(bool camera_ok, bool tracking, bool recording, int calibration_step);
+// calibrating (the stage hand is pressing buttons and needs the step), then recording, then a
+// take that failed (disk full: until the next take starts), then searching (camera up, markers
+// not found) or tracking. calibration_step 0: not calibrating.
+LedState chooseLedState(bool camera_ok, bool tracking, bool recording, int calibration_step,
+                        bool take_failed = false);
 
 }  // namespace facebox

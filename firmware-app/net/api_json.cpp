@@ -96,8 +96,10 @@ double us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
 }  // namespace
 
 json takeJson(const TakeInfo& t) {
-    return {{"id", t.id},         {"name", t.name},     {"state", t.state},
-            {"started_utc", t.started_utc}, {"frames", t.frames}, {"duration_s", t.duration_s}};
+    json j = {{"id", t.id},         {"name", t.name},     {"state", t.state},
+              {"started_utc", t.started_utc}, {"frames", t.frames}, {"duration_s", t.duration_s}};
+    if (!t.error.empty()) j["error"] = t.error;
+    return j;
 }
 
 json calibrationJson(const CalibrationStatus& c, int capture_frames) {

@@ -516,6 +516,11 @@ TEST(LedPattern, ChooseStateByPriority) {
     EXPECT_EQ(chooseLedState(true, false, true, 0), LedState::Recording);
     EXPECT_EQ(chooseLedState(true, false, false, 0), LedState::Searching);
     EXPECT_EQ(chooseLedState(true, true, false, 0), LedState::Tracking);
+    // A failed take shows until the next one starts, over tracking but under the rest.
+    EXPECT_EQ(chooseLedState(true, true, false, 0, true), LedState::TakeFailed);
+    EXPECT_EQ(chooseLedState(true, true, true, 0, true), LedState::Recording);
+    EXPECT_EQ(chooseLedState(true, true, false, 1, true), LedState::Calibrating);
+    EXPECT_EQ(chooseLedState(false, true, false, 0, true), LedState::NoCamera);
 }
 
 }  // namespace

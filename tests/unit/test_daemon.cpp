@@ -12,7 +12,10 @@
 #include <fstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "../support/run_command.hpp"
+#include "../support/tiny_fs.hpp"
 #include "firmware-app/default_config.hpp"
 #include "firmware-app/profile_io.hpp"
 #include "hal/synth/session.hpp"
@@ -309,6 +312,126 @@ TEST(Daemon, StopClosesARunningTake) {
     EXPECT_EQ(takes[0].state, "complete");
     EXPECT_EQ(takes[0].name, "opening night");
     EXPECT_EQ(takes[0].frames, 5);
+}
+
+std::string sidecar_state(const std::string& take) {
+    std::ifstream in(take + "/take.json");
+    const auto j = nlohmann::json::parse(in, nullptr, false);
+    return j.is_object() ? j.value("state", "") : "";
+}
+
+// Every row of a CSV has as many fields as its header.
+void expectWholeRows(const std::string& path) {
+    std::ifstream in(path);
+    std::string header, line;
+    ASSERT_TRUE(std::getline(in, header)) << path << ": no header";
+    const auto fields = std::count(header.begin(), header.end(), ',');
+    int n = 0;
+    while (std::getline(in, line)) {
+        EXPECT_EQ(std::count(line.begin(), line.end(), ','), fields) << path << " row " << n;
+        ++n;
+    }
+}
+
+// Issue 10: a take on a disk that fills up used to throw out of the take thread (abort,
+// exit 134). Now the take stops as failed, the box keeps solving and streaming.
+TEST(Daemon, AFullDiskFailsTheTakeCleanlyAndTheWeightsKeepFlowing) {
+    Rig rig("daemon_full_disk", 0.0, false);
+    testing::TinyTmpfs disk(rig.config().recording.dir, 96);
+    if (!disk.error().empty()) GTEST_SKIP() << disk.error();
+    rig.config().recording.min_free_mb = 0;  // no early stop: the disk really fills
+    rig.start();
+    rig.show(rig.session().schedule().performance_start);
+    auto started = rig.daemon().startTake("full");
+    ASSERT_EQ(started.get(), "");
+    Daemon& d = rig.daemon();
+    // About 1 kB a frame: 96 kB are full after some 90 frames.
+    for (int i = 0; i < 400 && d.status().take.recording; ++i) {
+        rig.show(rig.session().schedule().performance_start + i % 100);
+        rig.feed(1);
+    }
+    ASSERT_TRUE(waitFor([&] { return !d.status().take.recording; }, 3s)) << "the disk never filled";
+    DaemonStatus s = d.status();
+    EXPECT_EQ(s.take.current.state, "failed");
+    EXPECT_TRUE(s.take.failed);
+    EXPECT_NE(s.take.last_error.find("No space left on device"), std::string::npos) << s.take.last_error;
+    EXPECT_NE(s.take.current.error.find("No space left on device"), std::string::npos);
+    EXPECT_GT(s.take.current.frames, 20);
+    // The box goes on: frames are solved and published after the failure.
+    const std::uint64_t frames = s.frames;
+    rig.feed(5);
+    EXPECT_GE(d.status().frames, frames + 5);
+    EXPECT_EQ(d.status().led, LedState::TakeFailed) << "the LED says so until the next take";
+    // What is on the disk is whole rows, and the same number in both files.
+    expectWholeRows(s.take.current.path + "/weights.csv");
+    expectWholeRows(s.take.current.path + "/markers.csv");
+    EXPECT_EQ(lineCount(s.take.current.path + "/weights.csv"),
+              lineCount(s.take.current.path + "/markers.csv"));
+    // A new take on the full disk is refused with the reason, not a crash.
+    const std::string again = d.startTake("again").get();
+    EXPECT_FALSE(again.empty());
+    EXPECT_FALSE(d.status().take.recording);
+    rig.stop();
+    EXPECT_EQ(rig.exitCode(), 0);
+    // Whatever the sidecar could say on the full disk, once there is room again the next start
+    // finds a usable take.
+    ASSERT_TRUE(disk.resize(512));
+    const auto recovered = recoverTakes(rig.config().recording.dir);
+    for (const TakeInfo& t : listTakes(rig.config().recording.dir)) {
+        if (t.id != s.take.current.id) continue;
+        EXPECT_TRUE(t.state == "failed" || t.state == "recovered") << t.state;
+        EXPECT_EQ(t.frames, lineCount(t.path + "/weights.csv") - 1);
+    }
+}
+
+// recording.min_free_mb: a take does not start on a nearly full disk, and one running stops
+// (cleanly, as failed) when free space falls below half the threshold.
+TEST(Daemon, ATakeIsRefusedOnANearlyFullDiskAndStoppedBeforeItFills) {
+    Rig rig("daemon_low_disk", 0.0, false);
+    testing::TinyTmpfs disk(rig.config().recording.dir, 4096);
+    if (!disk.error().empty()) GTEST_SKIP() << disk.error();
+    rig.config().recording.min_free_mb = 2;
+    rig.start();
+    Daemon& d = rig.daemon();
+    rig.show(rig.session().schedule().performance_start);
+    ASSERT_EQ(d.startTake("low").get(), "");
+    rig.feed(10);
+    testing::fillUntil(rig.config().recording.dir, 700);  // under 1 MB (half of 2) free
+    const auto end = std::chrono::steady_clock::now() + 5s;
+    while (d.status().take.recording && std::chrono::steady_clock::now() < end) rig.feed(1);
+    ASSERT_FALSE(d.status().take.recording) << "still recording with 700 kB free";
+    const DaemonStatus s = d.status();
+    EXPECT_EQ(s.take.current.state, "failed");
+    EXPECT_NE(s.take.current.error.find("disk nearly full"), std::string::npos) << s.take.current.error;
+    EXPECT_EQ(sidecar_state(s.take.current.path), "failed") << "there was room to say so";
+    expectWholeRows(s.take.current.path + "/weights.csv");
+    EXPECT_EQ(d.status().led, LedState::TakeFailed);
+
+    const std::string refused = d.startTake("refused").get();
+    EXPECT_NE(refused.find("MB free"), std::string::npos) << refused;
+    EXPECT_NE(refused.find("recording.min_free_mb = 2"), std::string::npos) << refused;
+    EXPECT_EQ(d.status().take.last_error, refused);
+
+    std::filesystem::remove(rig.config().recording.dir + "/filler");
+    ASSERT_EQ(d.startTake("room again").get(), "");
+    EXPECT_FALSE(d.status().take.failed);
+    EXPECT_EQ(d.status().led, LedState::Recording);
+    rig.stop();
+    EXPECT_EQ(rig.exitCode(), 0);
+}
+
+TEST(Daemon, AReadOnlyRecordingDiskRefusesTheTakeWithTheReason) {
+    Rig rig("daemon_ro_disk", 0.0, false);
+    testing::TinyTmpfs disk(rig.config().recording.dir, 1024, true);
+    if (!disk.error().empty()) GTEST_SKIP() << disk.error();
+    rig.start();
+    const std::string answer = rig.daemon().startTake("ro").get();
+    EXPECT_NE(answer.find("read-only"), std::string::npos) << answer;
+    EXPECT_EQ(rig.daemon().status().take.last_error, answer);
+    EXPECT_FALSE(rig.daemon().status().take.recording);
+    rig.feed(3);  // and the box goes on
+    rig.stop();
+    EXPECT_EQ(rig.exitCode(), 0);
 }
 
 TEST(Daemon, KeepsRunningThroughAnUnplugAndStreamsAgainAfterReplug) {

@@ -118,7 +118,92 @@ TEST(Takes, TakeCutBySigkillIsRecoveredAtRestart) {
         }
     }
     EXPECT_EQ(sidecar(recovered[0].path).at("state"), "recovered");
+    // The duration is the last surviving row's time, not 0.
+    const auto rows = lines(recovered[0].path + "/weights.csv");
+    const double last_t = std::stod(rows.back().substr(rows.back().find(',') + 1));
+    EXPECT_GT(last_t, 1.9);
+    EXPECT_NEAR(recovered[0].duration_s, last_t, 1e-6);
+    EXPECT_NEAR(sidecar(recovered[0].path).at("duration_s").get<double>(), last_t, 1e-6);
     EXPECT_EQ(recoverTakes(root.path().string()).size(), 0U) << "recovered once";
+}
+
+// A take killed before its first 0.5 s sync: the headers were synced when it started, so
+// recovery finds a readable, empty take, never a 0-byte CSV.
+TEST(Takes, HeadersAreOnTheDiskWhenTheTakeStarts) {
+    testing::TempDir root("takes_header");
+    const Layout l = twoMarkers();
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+        TakeWriter w(root.path().string(), l, TakeMeta{"early", "actor", "abc", "demo", 30});
+        for (int i = 0; i < 3; ++i) w.add(frameAt(i));  // in the stdio buffer only
+        ::raise(SIGKILL);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    const auto recovered = recoverTakes(root.path().string());
+    ASSERT_EQ(recovered.size(), 1U);
+    EXPECT_EQ(recovered[0].frames, 0);
+    EXPECT_EQ(recovered[0].duration_s, 0.0);
+    EXPECT_EQ(lines(recovered[0].path + "/weights.csv"), std::vector<std::string>{"frame,time_s,jawOpen"});
+    EXPECT_EQ(lines(recovered[0].path + "/markers.csv"),
+              std::vector<std::string>{"frame,time_s,a_x,a_y,b_x,b_y"});
+}
+
+// An older take (or one cut in the instant between creating a file and syncing its header)
+// with a 0-byte CSV gets its header back when the config is the one it was made with.
+TEST(Takes, RecoveryRestoresAMissingHeaderForTheSameConfig) {
+    testing::TempDir root("takes_noheader");
+    const Layout l = twoMarkers();
+    std::string path;
+    {
+        TakeWriter w(root.path().string(), l, TakeMeta{"x", "actor", "cfg1", "demo", 30});
+        w.close();
+        path = w.info().path;
+    }
+    auto cut = [&](const std::string& hash) {
+        std::ofstream(path + "/weights.csv", std::ios::trunc).flush();
+        std::ofstream(path + "/markers.csv", std::ios::trunc).flush();
+        auto j = sidecar(path);
+        j["state"] = "recording";
+        j["config_hash"] = hash;
+        std::ofstream(path + "/take.json") << j.dump();
+    };
+    cut("other");
+    ASSERT_EQ(recoverTakes(root.path().string(), &l, "cfg1").size(), 1U);
+    EXPECT_TRUE(lines(path + "/weights.csv").empty()) << "another config: its header is unknown";
+    cut("cfg1");
+    ASSERT_EQ(recoverTakes(root.path().string(), &l, "cfg1").size(), 1U);
+    EXPECT_EQ(lines(path + "/weights.csv"), std::vector<std::string>{"frame,time_s,jawOpen"});
+    EXPECT_EQ(lines(path + "/markers.csv").size(), 1U);
+}
+
+// fail() after a refused write: whole rows kept, both files equally long, the sidecar says
+// why, and nothing throws.
+TEST(Takes, FailKeepsWholeRowsAndSaysWhy) {
+    testing::TempDir root("takes_fail");
+    const Layout l = twoMarkers();
+    TakeWriter w(root.path().string(), l, TakeMeta{"f", "actor", "abc", "demo", 30});
+    for (int i = 0; i < 20; ++i) w.add(frameAt(i));
+    w.sync();
+    // A torn row, as a disk that filled in the middle of a write leaves it.
+    std::ofstream(w.info().path + "/weights.csv", std::ios::app) << "1020,0.66";
+    w.fail("markers.csv: write failed: No space left on device");
+    EXPECT_EQ(w.info().state, "failed");
+    EXPECT_EQ(w.info().frames, 20);
+    EXPECT_NEAR(w.info().duration_s, 19 * 0.033333333, 1e-5);
+    EXPECT_EQ(lines(w.info().path + "/weights.csv").size(), 21U);
+    EXPECT_EQ(lines(w.info().path + "/markers.csv").size(), 21U);
+    const auto j = sidecar(w.info().path);
+    EXPECT_EQ(j.at("state"), "failed");
+    EXPECT_EQ(j.at("error"), "markers.csv: write failed: No space left on device");
+    w.fail("again");  // idempotent
+    w.close();        // and a failed take stays failed
+    EXPECT_EQ(sidecar(w.info().path).at("state"), "failed");
+    const auto listed = listTakes(root.path().string());
+    ASSERT_EQ(listed.size(), 1U);
+    EXPECT_EQ(listed[0].error, "markers.csv: write failed: No space left on device");
+    EXPECT_EQ(recoverTakes(root.path().string()).size(), 0U) << "a failed take is closed";
 }
 
 TEST(Takes, RecoveryCutsBothFilesToTheFramesBothHave) {
