@@ -133,7 +133,8 @@ void parseCalibration(const TableReader& r, CalibrationConfig& c) {
 }
 
 void parseHttp(const TableReader& r, HttpConfig& h) {
-    r.allowOnly({"listen", "token", "preview_fps", "preview_width"});
+    r.allowOnly({"listen", "token", "preview_fps", "preview_width", "max_clients",
+                 "max_clients_per_address"});
     if (auto v = r.string("listen")) {
         if (!config_detail::isHostPort(*v, true)) {
             r.failKey("listen", "expected host:port (e.g. \"0.0.0.0:8080\"), got " + quoted(*v));
@@ -150,6 +151,8 @@ void parseHttp(const TableReader& r, HttpConfig& h) {
     }
     if (auto v = r.intIn("preview_fps", 1, 60)) h.preview_fps = *v;
     if (auto v = r.intIn("preview_width", 16, 8192)) h.preview_width = *v;
+    if (auto v = r.intIn("max_clients", 4, 65536)) h.max_clients = *v;
+    if (auto v = r.intIn("max_clients_per_address", 1, 65536)) h.max_clients_per_address = *v;
 }
 
 void parseGpio(const TableReader& r, GpioConfig& g) {

@@ -42,6 +42,10 @@ struct HttpConfig {
     std::string token;
     int preview_fps = 15;
     int preview_width = 640;
+    // Open TCP connections (HTTP, WebSocket, MJPEG) in all and from one client address; the
+    // rest are refused at once with 503. Kept below the process's file descriptor limit.
+    int max_clients = 256;
+    int max_clients_per_address = 32;
 };
 
 enum class OutputType { Vmc, Osc, LiveLink };

@@ -79,6 +79,11 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   add_test(NAME network_e2e
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_network.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
   set_tests_properties(network_e2e PROPERTIES LABELS e2e TIMEOUT 300)
+  # Hostile and careless clients: endless WebSocket messages, connection caps, EMFILE, clients
+  # that vanish, bytes that are not UTF-8 (issue 10).
+  add_test(NAME network_hostile
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_hostile.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(network_hostile PROPERTIES LABELS e2e TIMEOUT 300)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)

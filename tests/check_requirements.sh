@@ -67,6 +67,7 @@ stdlib=$(/usr/bin/python3 -c 'import sys; print("\n".join(sys.stdlib_module_name
 used=$( {
     for f in $scripts; do
         case $f in
+            tests/check_requirements.sh) ;;  # its own patterns are not uses
             *.py)
                 sed -n 's/^[[:space:]]*import \([A-Za-z0-9_]*\).*/python \1/p; s/^[[:space:]]*from \([A-Za-z0-9_]*\) import.*/python \1/p' "$f"
                 sed -n 's/.*shutil\.which("\([^"]*\)").*/command \1/p' "$f" ;;

@@ -171,6 +171,13 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
             {"usb_hotplug", s.usb_hotplug},
             {"outputs", outputs},
             {"websocket_clients", net.websocket_clients},
+            {"network",
+             {{"http_connections", net.http_connections},
+              {"max_clients", net.max_clients},
+              {"http_refused", net.http_refused},
+              {"http_requests", net.http_requests},
+              {"http_errors", net.http_errors},
+              {"accept_errors", net.accept_errors}}},
             {"websocket", [&] {
                  json list = json::array();
                  for (const WebSocketClientStats& c : net.clients) {
@@ -311,6 +318,14 @@ std::string metricsText(const DaemonStatus& s, const Config& config, const NetSt
     m.value("facebox_websocket_dropped_total", net.websocket_dropped);
     m.family("facebox_http_requests_total", "counter", "HTTP requests answered.");
     m.value("facebox_http_requests_total", net.http_requests);
+    m.family("facebox_http_connections", "gauge", "Open TCP connections (HTTP, WebSocket, MJPEG).");
+    m.value("facebox_http_connections", net.http_connections);
+    m.family("facebox_http_refused_total", "counter",
+             "Connections refused over http.max_clients or http.max_clients_per_address.");
+    m.value("facebox_http_refused_total", net.http_refused);
+    m.family("facebox_http_accept_errors_total", "counter",
+             "accept() failures, e.g. out of file descriptors.");
+    m.value("facebox_http_accept_errors_total", net.accept_errors);
     m.family("facebox_camera_state", "gauge", "1 for the camera's current state.");
     for (CameraState st : {CameraState::Absent, CameraState::Opening, CameraState::Streaming,
                            CameraState::Lost}) {

@@ -61,6 +61,10 @@ struct NetStats {
     std::uint64_t websocket_dropped = 0;
     std::uint64_t http_requests = 0;
     std::uint64_t http_errors = 0;  // 4xx and 5xx answers
+    int http_connections = 0;          // open TCP connections (HTTP, WebSocket, MJPEG)
+    int max_clients = 0;               // the cap in effect (http.max_clients, fitted to fds)
+    std::uint64_t http_refused = 0;    // connections refused by the caps (503)
+    std::uint64_t accept_errors = 0;   // accept() failures (out of file descriptors...)
     std::uint64_t preview_frames = 0;
     double latency_p50_ms = 0.0;
     double latency_p99_ms = 0.0;

@@ -1,7 +1,10 @@
 // HTTP, WebSocket and UDP on one Asio loop (see network.hpp, docs/API.md).
 #include "firmware-app/net/network.hpp"
 
+#include <pthread.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
 #include <time.h>
 
 #include <boost/asio.hpp>
@@ -16,6 +19,7 @@
 #include <optional>
 #include <regex>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include "firmware-app/net/preview.hpp"
@@ -42,6 +46,18 @@ constexpr std::size_t kBodyLimit = 64 * 1024;
 constexpr std::size_t kHeaderLimit = 8 * 1024;
 constexpr auto kRequestTimeout = 10s;
 constexpr const char* kServer = "facebox";
+// The API's own client messages are tiny (nothing is read from /api/stream clients but pings
+// and close frames): a message longer than this is an attack or a bug, and is cut off.
+constexpr std::size_t kWebSocketMessageLimit = 4096;
+// A WebSocket write stuck this long (the client's window full, it reads nothing) means a client
+// that is gone or hostile: its connection is closed.
+constexpr std::int64_t kStalledWriteNs = 10'000'000'000;
+// File descriptors kept free of connections for the camera, takes, profiles and libraries.
+constexpr int kReservedFds = 64;
+// Refused connections still draining their request before the close (so the 503 reaches the
+// client instead of a reset); past this many they are closed at once.
+constexpr int kMaxLingering = 64;
+constexpr auto kAcceptBackoff = 100ms;
 
 }  // namespace
 
@@ -97,15 +113,22 @@ struct Response {
 using Request = http::request<http::string_body>;
 using Reply = std::function<void(Response)>;
 
+// Strings in answers may hold any bytes a client sent (a path, a take id): invalid UTF-8 is
+// replaced (U+FFFD), never an exception.
+template <class Json>
+std::string dumpSafely(const Json& j) {
+    return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+}
+
 Response jsonResponse(const json& j, http::status status = http::status::ok) {
     Response r;
     r.status = status;
-    r.body = j.dump();
+    r.body = dumpSafely(j);
     return r;
 }
 Response orderedJsonResponse(const nlohmann::ordered_json& j) {
     Response r;
-    r.body = j.dump();
+    r.body = dumpSafely(j);
     return r;
 }
 Response errorResponse(http::status status, const std::string& message) {
@@ -114,6 +137,9 @@ Response errorResponse(http::status status, const std::string& message) {
 
 class WsSession;
 class MjpegSession;
+class ConnectionSlot;
+
+void nameThread(const char* name) { pthread_setname_np(pthread_self(), name); }
 
 struct Output {
     OutputStats stats;
@@ -143,7 +169,6 @@ struct NetworkService::Impl : std::enable_shared_from_this<NetworkService::Impl>
     std::vector<Route> routes;
     std::vector<Output> outputs;
     std::vector<std::weak_ptr<WsSession>> ws_sessions;  // loop thread only
-    std::atomic<int> ws_clients{0};
     mutable std::mutex latency_mutex;  // the loop adds; stats() may read from any thread
     LatencyStats latency;
     std::shared_ptr<DropOldestQueue<FrameResult>> queue;
@@ -170,16 +195,29 @@ struct NetworkService::Impl : std::enable_shared_from_this<NetworkService::Impl>
     mutable std::mutex stats_mutex;
     NetStats counters;
 
+    // Connection caps (loop thread only, but `connections` is read by stats()).
+    int max_clients = 0;
+    std::unordered_map<std::string, int> clients_by_address;
+    std::atomic<int> connections{0};
+    std::atomic<int> ws_open{0};
+    int lingering = 0;
+    std::unique_ptr<asio::steady_timer> accept_timer;
+    std::int64_t fd_warning_at_ns = 0;
+
     // --- setup ---
     void bind();
+    void fitToFdLimit();
     void openOutputs();
     void buildRoutes();
     void accept();
+    void onAccept(beast::error_code ec, tcp::socket socket);
+    void refuse(tcp::socket socket, const std::string& why);
 
     // --- loop work ---
     void onFrame();
     void broadcast(const std::shared_ptr<const std::string>& message);
     void route(const Request& req, Reply reply);
+    void routeUnguarded(const Request& req, Reply& reply);
     void pollSnapshot(std::uint64_t seq_before, Reply reply, int left);
     void resolveOutput(std::size_t i);
     NetStats snapshotStats() const;
@@ -195,16 +233,45 @@ struct NetworkService::Impl : std::enable_shared_from_this<NetworkService::Impl>
     }
 };
 
+// ---- connections ---------------------------------------------------------------------------
+
+// One open TCP connection as http.max_clients and http.max_clients_per_address count it. The
+// HTTP session holds it, and hands it on with the socket to a WebSocket or MJPEG session, so a
+// connection is counted once whatever it turns into, and uncounted when it closes.
+class ConnectionSlot {
+  public:
+    ConnectionSlot(NetworkService::Impl& impl, std::string address)
+        : impl_(&impl), address_(std::move(address)) {
+        ++impl_->clients_by_address[address_];
+        ++impl_->connections;
+    }
+    ~ConnectionSlot() {
+        if (auto it = impl_->clients_by_address.find(address_); it != impl_->clients_by_address.end()) {
+            if (--it->second <= 0) impl_->clients_by_address.erase(it);
+        }
+        --impl_->connections;
+    }
+    ConnectionSlot(const ConnectionSlot&) = delete;
+    ConnectionSlot& operator=(const ConnectionSlot&) = delete;
+
+  private:
+    NetworkService::Impl* impl_;
+    std::string address_;
+};
+
 // ---- WebSocket: /api/stream ---------------------------------------------------------------
 
 class WsSession : public std::enable_shared_from_this<WsSession> {
   public:
-    WsSession(beast::tcp_stream&& stream, std::shared_ptr<NetworkService::Impl> impl)
-        : ws_(std::move(stream)), impl_(std::move(impl)) {
+    WsSession(beast::tcp_stream&& stream, std::shared_ptr<NetworkService::Impl> impl,
+              std::unique_ptr<ConnectionSlot> slot)
+        : ws_(std::move(stream)), impl_(std::move(impl)), slot_(std::move(slot)) {
         beast::error_code ec;
         const auto ep = beast::get_lowest_layer(ws_).socket().remote_endpoint(ec);
         if (!ec) peer_ = ep.address().to_string() + ":" + std::to_string(ep.port());
+        ws_.read_message_max(kWebSocketMessageLimit);
     }
+    ~WsSession() { markClosed(); }
 
     void run(Request req) {
         beast::get_lowest_layer(ws_).expires_never();
@@ -213,15 +280,25 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
         // that creeps up is the classic failure of face streaming tools), and its drops show.
         beast::error_code ec;
         beast::get_lowest_layer(ws_).socket().set_option(asio::socket_base::send_buffer_size(32 * 1024), ec);
-        ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+        // A client that sends nothing at all for 20 s (not even the pong to our ping, which
+        // every browser answers by itself) is gone: the connection is closed.
+        websocket::stream_base::timeout timeouts{};
+        timeouts.handshake_timeout = 10s;
+        timeouts.idle_timeout = 20s;
+        timeouts.keep_alive_pings = true;
+        ws_.set_option(timeouts);
         ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
             res.set(http::field::server, kServer);
         }));
         ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
-            if (ec) return;
+            if (ec) {
+                self->shutdown();
+                return;
+            }
             self->ws_.text(true);
             self->impl_->ws_sessions.push_back(self);
-            ++self->impl_->ws_clients;
+            self->counted_ = true;
+            ++self->impl_->ws_open;
             self->read();
         });
     }
@@ -229,6 +306,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     // Loop thread. Newest wins: one message in flight, one pending.
     void send(const std::shared_ptr<const std::string>& message) {
         if (closed_) return;
+        if (writing_ && monotonicNowNs() - write_started_ns_ > kStalledWriteNs) {
+            shutdown();  // it has read nothing for 10 s
+            return;
+        }
         if (writing_) {
             if (pending_) {
                 ++dropped_;
@@ -246,15 +327,31 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     [[nodiscard]] const std::string& peer() const { return peer_; }
 
   private:
+    // Closed for good: the socket too, which ends any read or write still pending, so the
+    // session (and its descriptor) goes as soon as their handlers have run.
+    void shutdown() {
+        markClosed();
+        beast::error_code ec;
+        beast::get_lowest_layer(ws_).socket().close(ec);
+    }
+    void markClosed() {
+        if (!closed_) closed_ = true;
+        if (counted_) {
+            counted_ = false;
+            --impl_->ws_open;
+        }
+    }
+
     void write(const std::shared_ptr<const std::string>& message) {
         writing_ = true;
+        write_started_ns_ = monotonicNowNs();
         in_flight_ = message;
         ws_.async_write(asio::buffer(*in_flight_),
                         [self = shared_from_this()](beast::error_code ec, std::size_t) {
                             self->writing_ = false;
                             self->in_flight_.reset();
                             if (ec) {
-                                self->closed_ = true;
+                                self->shutdown();
                                 return;
                             }
                             ++self->sent_;
@@ -270,10 +367,11 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
                         });
     }
     void read() {
-        // Clients send nothing we need; reading keeps pings, pongs and close working.
+        // Clients send nothing we need; reading keeps pings, pongs and close working. A close
+        // frame, a message over the limit, a timeout or a reset all end the connection here.
         ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
             if (ec) {
-                self->closed_ = true;
+                self->shutdown();
                 return;
             }
             self->buffer_.consume(self->buffer_.size());
@@ -283,11 +381,14 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
     websocket::stream<beast::tcp_stream> ws_;
     std::shared_ptr<NetworkService::Impl> impl_;
+    std::unique_ptr<ConnectionSlot> slot_;
     beast::flat_buffer buffer_;
     std::shared_ptr<const std::string> in_flight_;
     std::shared_ptr<const std::string> pending_;
+    std::int64_t write_started_ns_ = 0;
     bool writing_ = false;
     bool closed_ = false;
+    bool counted_ = false;
     std::uint64_t sent_ = 0;
     std::uint64_t dropped_ = 0;
     std::string peer_;
@@ -297,8 +398,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
 class MjpegSession : public std::enable_shared_from_this<MjpegSession> {
   public:
-    MjpegSession(beast::tcp_stream&& stream, std::shared_ptr<NetworkService::Impl> impl)
-        : stream_(std::move(stream)), timer_(stream_.get_executor()), impl_(std::move(impl)) {
+    MjpegSession(beast::tcp_stream&& stream, std::shared_ptr<NetworkService::Impl> impl,
+                 std::unique_ptr<ConnectionSlot> slot)
+        : stream_(std::move(stream)), timer_(stream_.get_executor()), impl_(std::move(impl)),
+          slot_(std::move(slot)) {
         ++impl_->preview_watchers;
     }
     ~MjpegSession() { --impl_->preview_watchers; }
@@ -347,6 +450,7 @@ class MjpegSession : public std::enable_shared_from_this<MjpegSession> {
     beast::tcp_stream stream_;
     asio::steady_timer timer_;
     std::shared_ptr<NetworkService::Impl> impl_;
+    std::unique_ptr<ConnectionSlot> slot_;
     std::string header_;
     std::string part_header_;
     std::shared_ptr<const std::vector<std::uint8_t>> current_;
@@ -357,8 +461,9 @@ class MjpegSession : public std::enable_shared_from_this<MjpegSession> {
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
   public:
-    HttpSession(tcp::socket&& socket, std::shared_ptr<NetworkService::Impl> impl)
-        : stream_(std::move(socket)), impl_(std::move(impl)) {}
+    HttpSession(tcp::socket&& socket, std::shared_ptr<NetworkService::Impl> impl,
+                std::unique_ptr<ConnectionSlot> slot)
+        : stream_(std::move(socket)), impl_(std::move(impl)), slot_(std::move(slot)) {}
 
     void run() { read(); }
 
@@ -396,7 +501,18 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
             send(errorResponse(status, message), 11);
             return;
         }
-        Request req = parser_->release();
+        // Nothing a request holds may take the loop down: an unexpected error is a short 500
+        // of ours (the library's text stays in the log), and the connection goes on.
+        try {
+            dispatch(parser_->release());
+        } catch (const std::exception& e) {
+            spdlog::error("http: internal error: {}", e.what());
+            keep_alive_ = false;
+            send(errorResponse(http::status::internal_server_error, "internal error"), version_);
+        }
+    }
+
+    void dispatch(Request req) {
         keep_alive_ = req.keep_alive();
         version_ = req.version();
         const std::string target(req.target());
@@ -408,11 +524,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
                      version_);
                 return;
             }
-            std::make_shared<WsSession>(std::move(stream_), impl_)->run(std::move(req));
+            std::make_shared<WsSession>(std::move(stream_), impl_, std::move(slot_))->run(std::move(req));
             return;
         }
         if (path == "/preview.mjpeg" && req.method() == http::verb::get) {
-            std::make_shared<MjpegSession>(std::move(stream_), impl_)->run();
+            std::make_shared<MjpegSession>(std::move(stream_), impl_, std::move(slot_))->run();
             return;
         }
         impl_->route(req, [self = shared_from_this()](Response r) {
@@ -481,6 +597,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     beast::flat_buffer buffer_;
     std::optional<http::request_parser<http::string_body>> parser_;
     std::shared_ptr<NetworkService::Impl> impl_;
+    std::unique_ptr<ConnectionSlot> slot_;
     bool keep_alive_ = false;
     unsigned version_ = 11;
 };
@@ -672,6 +789,15 @@ void NetworkService::Impl::pollSnapshot(std::uint64_t seq_before, Reply reply, i
 }
 
 void NetworkService::Impl::route(const Request& req, Reply reply) {
+    try {
+        routeUnguarded(req, reply);
+    } catch (const std::exception& e) {
+        spdlog::error("http: internal error: {}", e.what());
+        reply(errorResponse(http::status::internal_server_error, "internal error"));
+    }
+}
+
+void NetworkService::Impl::routeUnguarded(const Request& req, Reply& reply) {
     const std::string target(req.target());
     const std::string path = target.substr(0, target.find('?'));
     bool path_known = false;
@@ -692,11 +818,7 @@ void NetworkService::Impl::route(const Request& req, Reply reply) {
                 return;
             }
         }
-        try {
-            r.handler(req, m, reply);
-        } catch (const std::exception& e) {
-            reply(errorResponse(http::status::internal_server_error, e.what()));
-        }
+        r.handler(req, m, reply);
         return;
     }
     if (path_known) {
@@ -784,15 +906,130 @@ void NetworkService::Impl::resolveOutput(std::size_t i) {
         });
 }
 
+void NetworkService::Impl::fitToFdLimit() {
+    // The unit's LimitNOFILE bounds every descriptor the process has: connections must leave
+    // room for the camera, takes and libraries, or accept() fails (EMFILE) under load.
+    rlimit lim{};
+    if (::getrlimit(RLIMIT_NOFILE, &lim) == 0 && lim.rlim_cur < lim.rlim_max) {
+        lim.rlim_cur = lim.rlim_max;  // a soft limit below the hard one is ours to raise
+        ::setrlimit(RLIMIT_NOFILE, &lim);
+        ::getrlimit(RLIMIT_NOFILE, &lim);
+    }
+    max_clients = config.http.max_clients;
+    if (lim.rlim_cur != RLIM_INFINITY &&
+        static_cast<rlim_t>(max_clients + kReservedFds) > lim.rlim_cur) {
+        const int fitted = std::max(4, static_cast<int>(lim.rlim_cur) - kReservedFds);
+        spdlog::warn("http: max_clients {} does not fit the file descriptor limit {}: {} clients",
+                     max_clients, lim.rlim_cur, fitted);
+        max_clients = fitted;
+    }
+}
+
 void NetworkService::Impl::accept() {
     acceptor->async_accept(asio::make_strand(*ioc), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
-        if (ec) {
-            if (ec == asio::error::operation_aborted || !self->running) return;
-        } else {
-            std::make_shared<HttpSession>(std::move(socket), self)->run();
-        }
-        self->accept();
+        self->onAccept(ec, std::move(socket));
     });
+}
+
+void NetworkService::Impl::onAccept(beast::error_code ec, tcp::socket socket) {
+    if (ec == asio::error::operation_aborted || !running) return;
+    if (ec) {
+        {
+            std::lock_guard lock(stats_mutex);
+            ++counters.accept_errors;
+        }
+        const bool out_of_fds = ec == asio::error::no_descriptors ||
+                                ec.value() == ENFILE || ec == asio::error::no_buffer_space ||
+                                ec == asio::error::no_memory;
+        if (!out_of_fds) {
+            accept();  // the client went away between SYN and accept: nothing to wait for
+            return;
+        }
+        // Out of descriptors: trying again at once would spin a core until one is free. The
+        // pending clients wait in the listen backlog meanwhile.
+        const std::int64_t now = monotonicNowNs();
+        if (now - fd_warning_at_ns > 10'000'000'000) {
+            fd_warning_at_ns = now;
+            spdlog::warn("http: out of file descriptors ({}): new connections wait; raise "
+                         "LimitNOFILE or lower http.max_clients ({} now)", ec.message(), max_clients);
+        }
+        accept_timer = std::make_unique<asio::steady_timer>(*ioc, kAcceptBackoff);
+        accept_timer->async_wait([self = shared_from_this()](beast::error_code te) {
+            if (!te && self->running) self->accept();
+        });
+        return;
+    }
+    beast::error_code ep_ec;
+    const auto endpoint = socket.remote_endpoint(ep_ec);
+    const std::string address = ep_ec ? std::string("?") : endpoint.address().to_string();
+    const auto it = clients_by_address.find(address);
+    const int from_address = it == clients_by_address.end() ? 0 : it->second;
+    if (connections.load() >= max_clients) {
+        refuse(std::move(socket), "too many connections to this box (http.max_clients = " +
+                                      std::to_string(max_clients) + ")");
+    } else if (from_address >= config.http.max_clients_per_address) {
+        refuse(std::move(socket), "too many connections from " + address +
+                                      " (http.max_clients_per_address = " +
+                                      std::to_string(config.http.max_clients_per_address) + ")");
+    } else {
+        std::make_shared<HttpSession>(std::move(socket), shared_from_this(),
+                                      std::make_unique<ConnectionSlot>(*this, address))
+            ->run();
+    }
+    accept();
+}
+
+// A refused connection costs one non-blocking write and a short drain: the 503 is written
+// at once, the write side shut, and what the client sends is read away (at most 2 s) so that
+// its request arriving after our close does not turn the answer into a reset. Past
+// kMaxLingering such sockets, a refusal is an immediate close.
+void NetworkService::Impl::refuse(tcp::socket socket, const std::string& why) {
+    {
+        std::lock_guard lock(stats_mutex);
+        ++counters.http_refused;
+    }
+    const std::string body = dumpSafely(json{{"error", why}});
+    const std::string answer =
+        "HTTP/1.1 503 Service Unavailable\r\nServer: facebox\r\nContent-Type: application/json\r\n"
+        "Retry-After: 2\r\nConnection: close\r\nContent-Length: " +
+        std::to_string(body.size()) + "\r\n\r\n" + body;
+    beast::error_code ec;
+    socket.non_blocking(true, ec);
+    (void)::send(socket.native_handle(), answer.data(), answer.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+    socket.shutdown(tcp::socket::shutdown_send, ec);
+    if (lingering >= kMaxLingering) {
+        socket.close(ec);
+        return;
+    }
+    struct Drain : std::enable_shared_from_this<Drain> {
+        Drain(tcp::socket s, NetworkService::Impl& i) : socket(std::move(s)), timer(i.ioc->get_executor()), impl(i) {
+            ++impl.lingering;
+        }
+        ~Drain() { --impl.lingering; }
+        void start() {
+            timer.expires_after(2s);
+            timer.async_wait([self = shared_from_this()](beast::error_code te) {
+                if (te) return;
+                beast::error_code ec;
+                self->socket.close(ec);
+            });
+            read();
+        }
+        void read() {
+            socket.async_read_some(asio::buffer(buf), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                if (ec) {
+                    self->timer.cancel();
+                    return;
+                }
+                self->read();
+            });
+        }
+        tcp::socket socket;
+        asio::steady_timer timer;
+        NetworkService::Impl& impl;
+        std::array<char, 1024> buf{};
+    };
+    std::make_shared<Drain>(std::move(socket), *this)->start();
 }
 
 // ---- per-frame work on the loop -----------------------------------------------------------
@@ -858,7 +1095,6 @@ void NetworkService::Impl::broadcast(const std::shared_ptr<const std::string>& m
         auto s = w.lock();
         return !s || !s->open();
     });
-    ws_clients = static_cast<int>(ws_sessions.size());
     std::vector<WebSocketClientStats> clients;
     for (const auto& w : ws_sessions) {
         if (auto s = w.lock()) {
@@ -877,7 +1113,9 @@ NetStats NetworkService::Impl::snapshotStats() const {
         s = counters;
         for (const Output& o : outputs) s.outputs.push_back(o.stats);
     }
-    s.websocket_clients = ws_clients.load();
+    s.websocket_clients = ws_open.load();
+    s.http_connections = connections.load();
+    s.max_clients = max_clients;
     {
         std::lock_guard lock(latency_mutex);
         s.latency_p50_ms = latency.percentile(50);
@@ -967,6 +1205,7 @@ void NetworkService::Impl::previewLoop() {
 NetworkService::NetworkService(Daemon& daemon, const Config& config)
     : impl_(std::make_shared<Impl>(daemon, config)) {
     impl_->bind();
+    impl_->fitToFdLimit();
     impl_->buildRoutes();
     impl_->openOutputs();
     impl_->queue = daemon.addConsumer("network", 2);
@@ -983,6 +1222,7 @@ void NetworkService::start() {
     if (impl_->running.exchange(true)) return;
     impl_->accept();
     impl_->io_thread = std::thread([impl = impl_] {
+        nameThread("fb-net");
         for (;;) {
             try {
                 impl->ioc->run();
@@ -992,8 +1232,14 @@ void NetworkService::start() {
             }
         }
     });
-    impl_->pump_thread = std::thread([impl = impl_] { impl->pumpLoop(); });
-    impl_->preview_thread = std::thread([impl = impl_] { impl->previewLoop(); });
+    impl_->pump_thread = std::thread([impl = impl_] {
+        nameThread("fb-net-pump");
+        impl->pumpLoop();
+    });
+    impl_->preview_thread = std::thread([impl = impl_] {
+        nameThread("fb-preview");
+        impl->previewLoop();
+    });
 }
 
 void NetworkService::stop() {
@@ -1010,6 +1256,7 @@ void NetworkService::stop() {
     // Sockets of ours go before the io_context whose services they use; then the io_context,
     // destroying the pending handlers and the sessions they own while the rest of Impl lives.
     impl_->acceptor.reset();
+    impl_->accept_timer.reset();
     for (Output& o : impl_->outputs) o.socket.reset();
     impl_->ws_sessions.clear();
     impl_->ioc.reset();
