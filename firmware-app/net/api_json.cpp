@@ -143,6 +143,7 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
     take["recording"] = s.take.recording;
     take["last_error"] = s.take.last_error;
     take["dropped"] = s.take.dropped;
+    take["failed"] = s.take.failed;
     json recovered = json::array();
     for (const TakeInfo& t : s.take.recovered) recovered.push_back(takeJson(t));
     take["recovered"] = recovered;
