@@ -46,8 +46,11 @@ class Box:
             config = f.read()
         config = config.replace("/var/lib/facebox/profiles", os.path.join(self.dir, "profiles"))
         config = config.replace("/var/lib/facebox/takes", os.path.join(self.dir, "takes"))
-        config = re.sub(r"^\[http\]\n", "[http]\nmax_clients = %d\nmax_clients_per_address = %d\n"
-                        % (MAX_CLIENTS, PER_ADDRESS), config, count=1, flags=re.M)
+        config, n1 = re.subn(r"^max_clients = \d+", "max_clients = %d" % MAX_CLIENTS, config,
+                             flags=re.M)
+        config, n2 = re.subn(r"^max_clients_per_address = \d+",
+                             "max_clients_per_address = %d" % PER_ADDRESS, config, flags=re.M)
+        assert n1 == 1 and n2 == 1, "the shipped config sets both caps"
         self.config = os.path.join(self.dir, "facebox.toml")
         with open(self.config, "w") as f:
             f.write(config)
