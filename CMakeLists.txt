@@ -10,6 +10,13 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
+# ccache, when there is one: CI builds two presets from a clean clone each time, and
+# scripts/test.sh sets CCACHE_BASEDIR so that clones in other folders share the cache.
+find_program(FACEBOX_CCACHE ccache)
+if(FACEBOX_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${FACEBOX_CCACHE})
+endif()
+
 option(FACEBOX_PIPELINE_ONLY "Build only pipeline/ and its tests (cross builds)" OFF)
 option(FACEBOX_WERROR "Treat warnings as errors" OFF)
 

@@ -18,7 +18,7 @@ for a in "$@"; do
 done
 
 packages=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git ccache
   libeigen3-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
   libtomlplusplus-dev nlohmann-json3-dev libspdlog-dev libcli11-dev

@@ -133,16 +133,26 @@ void collectArgs(lo_message m, OscMsg& out) {
     out.types = lo_message_get_types(m);
     lo_arg** argv = lo_message_get_argv(m);
     for (std::size_t k = 0; k < out.types.size(); ++k) {
+        // liblo points into the packed message: an lo_arg* there is only 4-byte aligned, less
+        // than the union's own alignment, so reading a member through it is undefined behaviour
+        // (UBSan says so). The bytes are copied out instead.
+        const auto* raw = reinterpret_cast<const char*>(argv[k]);
         switch (out.types[k]) {
             case LO_STRING:
-                out.s.emplace_back(&argv[k]->s);
+                out.s.emplace_back(raw);
                 break;
-            case LO_FLOAT:
-                out.f.push_back(argv[k]->f);
+            case LO_FLOAT: {
+                float f = 0;
+                std::memcpy(&f, raw, sizeof f);
+                out.f.push_back(f);
                 break;
-            case LO_INT32:
-                out.i.push_back(argv[k]->i);
+            }
+            case LO_INT32: {
+                std::int32_t i = 0;
+                std::memcpy(&i, raw, sizeof i);
+                out.i.push_back(i);
                 break;
+            }
             default:
                 ADD_FAILURE() << "unexpected OSC type " << out.types[k] << " at " << out.path;
         }
