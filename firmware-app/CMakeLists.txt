@@ -20,9 +20,17 @@ add_library(facebox_app STATIC
   offline.cpp
   profile_store.cpp
   daemon.cpp
+  box_state.cpp
+  host_port.cpp
   net/udp_encoders.cpp
   net/preview.cpp
+  net/preview_service.cpp
   net/api_json.cpp
+  net/router.cpp
+  net/api_routes.cpp
+  net/http_server.cpp
+  net/streams.cpp
+  net/udp_outputs.cpp
   net/network.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})

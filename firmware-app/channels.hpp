@@ -9,7 +9,9 @@
 //                      ring is full the oldest item is overwritten and counted as dropped.
 //                      pop() swaps the item out, so the consumer's buffer goes back into the
 //                      ring and no vector ever reallocates (T's copy-assignment must reuse
-//                      capacity, as std::vector's does for equal sizes).
+//                      capacity, as std::vector's does for equal sizes). A consumer with
+//                      an event loop of its own (the network) waits on an eventfd instead of
+//                      in pop(): setNotifyFd() makes every push() also add 1 to it.
 //
 // Producers hold the mutex only to move or copy one item; a consumer holds it only to swap
 // one out. That short critical section is the only contact between the threads: a consumer
@@ -17,6 +19,8 @@
 // Written by hand: std has no bounded drop-oldest queue, and Boost.Lockfree's spsc_queue
 // refuses to push when full instead of overwriting.
 #pragma once
+
+#include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -118,7 +122,15 @@ class DropOldestQueue {
             ++pushed_;
         }
         ready_.notify_one();
+        if (notify_fd_ >= 0) {
+            const std::uint64_t one = 1;
+            [[maybe_unused]] const ssize_t n = ::write(notify_fd_, &one, sizeof one);
+        }
     }
+
+    // An eventfd (owned by the consumer) that each push() signals; set before the producer
+    // starts, -1 for none.
+    void setNotifyFd(int fd) { notify_fd_ = fd; }
 
     // Waits up to `timeout` for an item and swaps it into `out`. False on timeout, or when
     // closed and empty (items pushed before close() are still handed out: a take is flushed
@@ -169,6 +181,7 @@ class DropOldestQueue {
     std::uint64_t pushed_ = 0;
     std::uint64_t dropped_ = 0;
     bool closed_ = false;
+    int notify_fd_ = -1;
 };
 
 }  // namespace facebox

@@ -312,8 +312,6 @@ Config loadConfig(const std::string& path) {
     return parseConfig(text.str(), path);
 }
 
-namespace {
-
 const char* outputTypeName(OutputType type) {
     switch (type) {
         case OutputType::Vmc:
@@ -325,6 +323,8 @@ const char* outputTypeName(OutputType type) {
     }
     return "?";
 }
+
+namespace {
 
 const char* nameStyleName(NameStyle style) {
     switch (style) {

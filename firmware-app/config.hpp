@@ -49,6 +49,8 @@ struct HttpConfig {
 };
 
 enum class OutputType { Vmc, Osc, LiveLink };
+// "vmc" | "osc" | "livelink", as the config and the API write them.
+const char* outputTypeName(OutputType type);
 enum class NameStyle { Camel, Pascal, Underscore };  // jawOpen | JawOpen | eyeBlink_L
 
 struct OutputConfig {

@@ -1,5 +1,6 @@
 // TableReader and the helpers behind every config error message (config_reader.hpp).
 #include "firmware-app/config_reader.hpp"
+#include "firmware-app/host_port.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -113,19 +114,9 @@ bool isValidName(std::string_view name) {
 }
 
 bool isHostPort(std::string_view text, bool allow_any_port) {
-    const auto colon = text.rfind(':');
-    if (colon == std::string_view::npos || colon == 0) return false;
-    const std::string_view host = text.substr(0, colon);
-    const std::string_view port = text.substr(colon + 1);
-    if (port.empty() || port.size() > 5) return false;
-    if (!std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; })) {
-        return false;
-    }
-    const long number = std::stol(std::string(port));
-    if (number < (allow_any_port ? 0 : 1) || number > 65535) return false;
-    if (host.front() == '[') return host.size() > 2 && host.back() == ']';
-    // An unbracketed colon means an IPv6 address without brackets: ambiguous with the port.
-    return host.find_first_of(": \t") == std::string_view::npos;
+    // The config insists on an explicit port; the parsing itself is the network's too.
+    std::string error;
+    return parseHostPort(text, HostPortRules{std::nullopt, allow_any_port}, error).has_value();
 }
 
 TableReader::TableReader(const std::string& file, const toml::table& table, std::string context)

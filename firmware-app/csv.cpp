@@ -6,7 +6,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
-#include "pipeline/error.hpp"
+#include "firmware-app/io_error.hpp"
 
 namespace facebox {
 
@@ -29,7 +29,7 @@ CsvWriter::CsvWriter(std::string path, bool atomic)
     : path_(std::move(path)), write_path_(atomic ? path_ + ".partial" : path_), atomic_(atomic) {
     file_ = std::fopen(write_path_.c_str(), "wb");
     if (file_ == nullptr) {
-        throw Error(path_ + ": cannot write: " + std::strerror(errno));
+        throw IoError(path_ + ": cannot write", errno);
     }
     line_.resize(4096);
 }
@@ -55,7 +55,7 @@ void CsvWriter::appendNumber(double v, int decimals) {
 void CsvWriter::endRow() {
     append("\n", 1);
     if (std::fwrite(line_.data(), 1, len_, file_) != len_) {
-        throw Error(path_ + ": write failed: " + std::strerror(errno));
+        throw IoError(path_ + ": write failed", errno);
     }
     len_ = 0;
 }
@@ -98,14 +98,14 @@ void CsvWriter::markersRow(std::uint64_t frame, double time_s,
 
 void CsvWriter::flush() {
     if (file_ != nullptr && std::fflush(file_) != 0) {
-        throw Error(path_ + ": write failed: " + std::strerror(errno));
+        throw IoError(path_ + ": write failed", errno);
     }
 }
 
 void CsvWriter::sync() {
     flush();
     if (file_ != nullptr && ::fdatasync(fileno(file_)) != 0) {
-        throw Error(path_ + ": sync failed: " + std::strerror(errno));
+        throw IoError(path_ + ": sync failed", errno);
     }
 }
 
@@ -115,9 +115,9 @@ void CsvWriter::commit() {
     const bool synced = ::fsync(fileno(file_)) == 0;
     const bool closed = std::fclose(file_) == 0;
     file_ = nullptr;
-    if (!synced || !closed) throw Error(path_ + ": write failed: " + std::strerror(errno));
+    if (!synced || !closed) throw IoError(path_ + ": write failed", errno);
     if (atomic_ && std::rename(write_path_.c_str(), path_.c_str()) != 0) {
-        throw Error(path_ + ": cannot rename into place: " + std::strerror(errno));
+        throw IoError(path_ + ": cannot rename into place", errno);
     }
 }
 

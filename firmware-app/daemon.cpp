@@ -19,6 +19,7 @@
 #include <ctime>
 #include <numeric>
 
+#include "firmware-app/io_error.hpp"
 #include "firmware-app/profile_io.hpp"
 #include "hal/camera.hpp"
 #include "hal/usb_camera.hpp"
@@ -44,11 +45,15 @@ void drainEventFd(int fd) {
     [[maybe_unused]] const ssize_t n = ::read(fd, &value, sizeof value);
 }
 
-template <class T>
-std::future<T> ready(T value) {
-    std::promise<T> p;
-    p.set_value(std::move(value));
-    return p.get_future();
+// A CommandDone that fulfils a future (the tests' and the command line's form of a command).
+std::pair<CommandDone, std::future<CommandResult>> futureDone() {
+    auto promise = std::make_shared<std::promise<CommandResult>>();
+    std::future<CommandResult> future = promise->get_future();
+    return {[promise](const CommandResult& r) { promise->set_value(r); }, std::move(future)};
+}
+
+CommandResult stoppingResult() {
+    return CommandResult::failed(CommandError::Unavailable, "the daemon is stopping");
 }
 
 const char* actionName(CalibrationAction a) {
@@ -177,7 +182,7 @@ Daemon::Daemon(DaemonOptions options)
             "calibrated (REST, then POSE for each group)");
     }
 
-    FrameResult prototype = Pipeline(config.layout, config.pipeline).makeResult();
+    FrameResult prototype = makeFrameResult(config.layout);
     preview_result_ = prototype;
     take_queue_ = std::make_shared<DropOldestQueue<FrameResult>>(kTakeQueueFrames, prototype);
     if (options_.print) {
@@ -214,7 +219,7 @@ std::int64_t Daemon::now() const {
 std::shared_ptr<DropOldestQueue<FrameResult>> Daemon::addConsumer(const std::string& name,
                                                                   std::size_t capacity) {
     auto queue = std::make_shared<DropOldestQueue<FrameResult>>(
-        capacity, Pipeline(options_.config.layout, options_.config.pipeline).makeResult());
+        capacity, makeFrameResult(options_.config.layout));
     consumers_.push_back({name, queue});
     return queue;
 }
@@ -234,8 +239,13 @@ void Daemon::setPreviewWanted(bool wanted, double max_fps) {
     preview_wanted_ = wanted;
 }
 
-bool Daemon::takePreview(std::vector<std::uint8_t>& bytes, FrameView& view, FrameResult& result) {
-    std::lock_guard lock(preview_mutex_);
+bool Daemon::takePreview(std::vector<std::uint8_t>& bytes, FrameView& view, FrameResult& result,
+                         std::chrono::milliseconds timeout) {
+    std::unique_lock lock(preview_mutex_);
+    if (!preview_cv_.wait_for(lock, timeout, [&] { return preview_fresh_ || preview_wake_; })) {
+        return false;
+    }
+    preview_wake_ = false;
     if (!preview_fresh_) return false;
     bytes.swap(preview_bytes_);
     view = preview_view_;
@@ -244,53 +254,78 @@ bool Daemon::takePreview(std::vector<std::uint8_t>& bytes, FrameView& view, Fram
     return true;
 }
 
+void Daemon::wakePreview() {
+    {
+        std::lock_guard lock(preview_mutex_);
+        preview_wake_ = true;
+    }
+    preview_cv_.notify_all();
+}
+
 void Daemon::wakeControl() {
     signalEventFd(control_wake_fd_);
 }
 
 // --- commands ----------------------------------------------------------------------------
 
-std::future<std::string> Daemon::calibrate(CalibrationAction action) {
-    if (stopping_) return ready<std::string>("the daemon is stopping");
+void Daemon::calibrate(CalibrationAction action, CommandDone done) {
+    if (stopping_) {
+        done(stoppingResult());
+        return;
+    }
     Command c{Command::Kind::Calibrate};
     c.action = action;
-    std::future<std::string> f = c.answer.get_future();
+    c.done = std::move(done);
     std::lock_guard lock(command_mutex_);
     commands_.push_back(std::move(c));
-    return f;
 }
 
-std::future<std::string> Daemon::startTake(const std::string& name) {
-    TakeCommand c{true, name, {}};
-    std::future<std::string> f = c.answer.get_future();
+void Daemon::startTake(const std::string& name, CommandDone done) {
     {
         std::lock_guard lock(take_mutex_);
-        take_commands_.push_back(std::move(c));
+        take_commands_.push_back(TakeCommand{true, name, std::move(done)});
     }
     take_cv_.notify_all();
-    return f;
 }
 
-std::future<std::string> Daemon::stopTake() {
-    TakeCommand c{false, {}, {}};
-    std::future<std::string> f = c.answer.get_future();
+void Daemon::stopTake(CommandDone done) {
     {
         std::lock_guard lock(take_mutex_);
-        take_commands_.push_back(std::move(c));
+        take_commands_.push_back(TakeCommand{false, {}, std::move(done)});
     }
     take_cv_.notify_all();
-    return f;
 }
 
-std::future<std::string> Daemon::activateProfile(const std::string& name) {
-    std::promise<std::string> p;
-    std::future<std::string> f = p.get_future();
+void Daemon::activateProfile(const std::string& name, CommandDone done) {
     {
         std::lock_guard lock(job_mutex_);
-        activations_.emplace_back(name, std::move(p));
+        activations_.emplace_back(name, std::move(done));
     }
     wakeControl();
-    return f;
+}
+
+std::future<CommandResult> Daemon::calibrate(CalibrationAction action) {
+    auto [done, future] = futureDone();
+    calibrate(action, std::move(done));
+    return std::move(future);
+}
+
+std::future<CommandResult> Daemon::startTake(const std::string& name) {
+    auto [done, future] = futureDone();
+    startTake(name, std::move(done));
+    return std::move(future);
+}
+
+std::future<CommandResult> Daemon::stopTake() {
+    auto [done, future] = futureDone();
+    stopTake(std::move(done));
+    return std::move(future);
+}
+
+std::future<CommandResult> Daemon::activateProfile(const std::string& name) {
+    auto [done, future] = futureDone();
+    activateProfile(name, std::move(done));
+    return std::move(future);
 }
 
 std::vector<ProfileEntry> Daemon::profiles() const {
@@ -301,19 +336,20 @@ void Daemon::applyCommand(Command& command, Pipeline& pipeline,
                           CalibrationController& calibration) {
     switch (command.kind) {
         case Command::Kind::Calibrate: {
-            std::string answer = calibration.apply(command.action);
-            if (answer.empty()) {
+            std::string refusal = calibration.apply(command.action);
+            if (refusal.empty()) {
                 spdlog::info("calibration: {}", actionName(command.action));
+                command.done(CommandResult::done());
             } else {
-                spdlog::warn("calibration: {} refused: {}", actionName(command.action), answer);
+                spdlog::warn("calibration: {} refused: {}", actionName(command.action), refusal);
+                command.done(CommandResult::failed(CommandError::Refused, std::move(refusal)));
             }
-            command.answer.set_value(std::move(answer));
             break;
         }
         case Command::Kind::ActivateProfile:
             pipeline.setProfile(command.profile, true);
             setActiveProfile(command.profile, command.profile_path, std::move(command.warnings));
-            command.answer.set_value("");
+            command.done(CommandResult::done());
             break;
     }
 }
@@ -329,12 +365,13 @@ void Daemon::setActiveProfile(std::shared_ptr<const Profile> profile, const std:
 
 // --- status ------------------------------------------------------------------------------
 
-std::string Daemon::stateName(const DaemonStatus& s) const {
-    if (!s.camera.streaming) return "no camera";
-    if (s.calibration.active) return "calibrating";
-    if (!s.have_result) return "searching";
+BoxState Daemon::boxState(const DaemonStatus& s) const {
+    if (!s.camera.streaming) return BoxState::NoCamera;
+    if (s.calibration.active) return BoxState::Calibrating;
+    if (!s.have_result) return BoxState::Searching;
     // Tracking while most markers are found; a face out of view or covered reads as searching.
-    return s.latest.lost * 2 > static_cast<int>(s.latest.markers.size()) ? "searching" : "tracking";
+    return s.latest.lost * 2 > static_cast<int>(s.latest.markers.size()) ? BoxState::Searching
+                                                                          : BoxState::Tracking;
 }
 
 DaemonStatus Daemon::status() const {
@@ -352,9 +389,9 @@ DaemonStatus Daemon::status() const {
         s.consumers.push_back({c.name, c.queue->pushed(), c.queue->dropped()});
     }
     // A result older than 2 s is from a camera that went away: do not show it as tracking.
-    s.state = stateName(s);
+    s.state = boxState(s);
     // Calibrating step N blinks N times: the rest pose is step 1, group g is step g + 1.
-    s.led = chooseLedState(s.camera.streaming, s.state == "tracking", s.take.recording,
+    s.led = chooseLedState(s.camera.streaming, s.state == BoxState::Tracking, s.take.recording,
                            s.calibration.active ? s.calibration.step + 1 : 0, s.take.failed);
     s.uptime_ns = now() - start_ns_;
     return s;
@@ -478,7 +515,7 @@ void Daemon::controlLoop(int signal_fd) {
     LedPattern led(LedState::NoCamera, 1, now());
     std::vector<ButtonEvent> events;
     std::int64_t next_status_ns = 0;
-    std::string last_state;
+    std::optional<BoxState> last_state;
     // --record: the take starts with the first frames, so its sidecar names the camera.
     std::optional<std::string> record_at_start = options_.record_at_start;
 
@@ -487,7 +524,7 @@ void Daemon::controlLoop(int signal_fd) {
         // The LED follows the box state (its priority rules are chooseLedState's).
         const DaemonStatus s = status();
         if (record_at_start && s.camera.streaming) {
-            (void)startTake(*record_at_start);  // the take thread logs how it went
+            startTake(*record_at_start, [](const CommandResult&) {});  // the take thread logs it
             record_at_start.reset();
         }
         if (panel_) {
@@ -495,13 +532,14 @@ void Daemon::controlLoop(int signal_fd) {
             panel_->setLed(led.levelAt(t));
         }
         if (s.state != last_state) {
-            spdlog::info("state: {}", s.state);
+            spdlog::info("state: {}", boxStateName(s.state));
             last_state = s.state;
         }
         if (options_.notify_systemd && t >= next_status_ns) {
             char text[160];
             std::snprintf(text, sizeof text, "STATUS=%s, %.1f fps, %" PRIu64 " frames%s",
-                          s.state.c_str(), s.fps, s.frames, s.take.recording ? ", recording" : "");
+                          std::string(boxStateName(s.state)).c_str(), s.fps, s.frames,
+                          s.take.recording ? ", recording" : "");
             sd_notify(0, text);
             next_status_ns = t + 1'000'000'000;
         }
@@ -538,16 +576,23 @@ void Daemon::controlLoop(int signal_fd) {
 
         // Jobs: finished calibrations to save, profiles to activate.
         std::vector<std::shared_ptr<const Profile>> to_save;
-        std::vector<std::pair<std::string, std::promise<std::string>>> activations;
+        std::vector<std::pair<std::string, CommandDone>> activations;
         {
             std::lock_guard lock(job_mutex_);
             to_save.swap(profiles_to_save_);
             activations.swap(activations_);
         }
         for (auto& p : to_save) saveFinishedProfile(std::move(p));
-        for (auto& [name, answer] : activations) {
+        for (auto& [name, done] : activations) {
             std::string error;
+            CommandError kind = CommandError::Refused;
             try {
+                const auto known = store_.list();
+                if (std::none_of(known.begin(), known.end(),
+                                 [&](const ProfileEntry& p) { return p.name == name; })) {
+                    kind = CommandError::NotFound;
+                    throw Error("no profile '" + name + "' in " + store_.dir());
+                }
                 store_.activate(name);
                 const std::string path = *store_.activePath();
                 std::string warning;
@@ -558,7 +603,7 @@ void Daemon::controlLoop(int signal_fd) {
                 c.profile_path = path;
                 c.warnings = c.profile->quality.warnings;
                 spdlog::info("profile: {} activated", name);
-                c.answer = std::move(answer);
+                c.done = std::move(done);
                 std::lock_guard lock(command_mutex_);
                 commands_.push_back(std::move(c));
                 continue;
@@ -566,7 +611,7 @@ void Daemon::controlLoop(int signal_fd) {
                 error = e.what();
             }
             spdlog::warn("profile: cannot activate {}: {}", name, error);
-            answer.set_value(error);
+            done(CommandResult::failed(kind, error));
         }
     }
     if (panel_) panel_->setLed(false);
@@ -578,7 +623,14 @@ void Daemon::onButton(const ButtonEvent& e) {
         if (e.action != ButtonAction::Press) return;
         const bool recording = recording_.load();
         spdlog::info("button: RECORD ({} the take)", recording ? "stop" : "start");
-        (void)(recording ? stopTake() : startTake(""));
+        auto log = [](const CommandResult& r) {
+            if (!r.ok()) spdlog::warn("button: RECORD: {}", r.message);
+        };
+        if (recording) {
+            stopTake(log);
+        } else {
+            startTake("", log);
+        }
         return;
     }
     CalibrationAction action = CalibrationAction::Rest;
@@ -590,7 +642,7 @@ void Daemon::onButton(const ButtonEvent& e) {
     }
     spdlog::info("button: {} {}", e.button == Button::Rest ? "REST" : "POSE",
                  e.action == ButtonAction::Hold ? "held" : "pressed");
-    (void)calibrate(action);  // answered (and logged) by the pipeline thread
+    calibrate(action, [](const CommandResult&) {});  // answered (and logged) by the pipeline thread
 }
 
 void Daemon::saveFinishedProfile(std::shared_ptr<const Profile> profile) {
@@ -666,6 +718,7 @@ void Daemon::cameraLoop() {
         mgr.tick();
         if (mgr.state() != last) {
             const CameraStatus st = mgr.status();
+            camera_fps_.store(st.streaming ? st.info.fps : 0.0, std::memory_order_relaxed);
             if (st.streaming) {
                 spdlog::info("camera: streaming {}", st.info.description);
             } else if (last == CameraState::Streaming || st.error_text != last_error) {
@@ -755,11 +808,14 @@ void Daemon::pipelineLoop() {
                 wakeControl();
             }
             if (preview) {
-                std::lock_guard lock(preview_mutex_);
-                preview_bytes_.swap(preview_scratch);  // O(1); the view follows the buffer
-                preview_view_ = preview_view;
-                preview_result_ = result;
-                preview_fresh_ = true;
+                {
+                    std::lock_guard lock(preview_mutex_);
+                    preview_bytes_.swap(preview_scratch);  // O(1); the view follows the buffer
+                    preview_view_ = preview_view;
+                    preview_result_ = result;
+                    preview_fresh_ = true;
+                }
+                preview_cv_.notify_one();
                 next_preview_ns = t + preview_interval_ns_.load(std::memory_order_relaxed);
             }
             ++frames;
@@ -793,14 +849,14 @@ void Daemon::pipelineLoop() {
     }
     // Commands that arrived too late still get an answer.
     std::lock_guard lock(command_mutex_);
-    for (Command& c : commands_) c.answer.set_value("the daemon is stopping");
+    for (Command& c : commands_) c.done(stoppingResult());
     commands_.clear();
 }
 
 void Daemon::takeLoop() {
     const Config& config = options_.config;
     std::optional<TakeWriter> take;
-    FrameResult frame = Pipeline(config.layout, config.pipeline).makeResult();
+    FrameResult frame = makeFrameResult(config.layout);
     std::vector<TakeCommand> commands;
     const std::int64_t min_free = config.recording.min_free_mb * 1024 * 1024;
 
@@ -840,7 +896,7 @@ void Daemon::takeLoop() {
         take.reset();
         publish(info, false);
     };
-    auto startTake = [&](const std::string& name) -> std::string {
+    auto startTake = [&](const std::string& name) -> CommandResult {
         bool read_only = false;
         const std::int64_t free = freeBytes(config.recording.dir, &read_only);
         if (read_only || (min_free > 0 && free >= 0 && free < min_free)) {
@@ -853,7 +909,7 @@ void Daemon::takeLoop() {
             spdlog::error("take: cannot start: {}", why);
             std::lock_guard lock(status_mutex_);
             status_.take.last_error = why;
-            return why;
+            return CommandResult::failed(CommandError::NoSpace, why);
         }
         TakeMeta meta;
         meta.name = name;
@@ -872,7 +928,10 @@ void Daemon::takeLoop() {
             spdlog::error("take: cannot start: {}", e.what());
             std::lock_guard lock(status_mutex_);
             status_.take.last_error = e.what();
-            return e.what();
+            const auto* io = dynamic_cast<const IoError*>(&e);
+            return CommandResult::failed(io != nullptr && io->noSpace() ? CommandError::NoSpace
+                                                                         : CommandError::Internal,
+                                         e.what());
         }
         recording_ = true;
         spdlog::info("take {} recording into {}", take->info().id, take->info().path);
@@ -881,7 +940,7 @@ void Daemon::takeLoop() {
         status_.take.current = take->info();
         status_.take.last_error.clear();
         status_.take.failed = false;
-        return "";
+        return CommandResult::done();
     };
 
     while (true) {
@@ -892,19 +951,20 @@ void Daemon::takeLoop() {
         for (TakeCommand& c : commands) {
             if (!c.start) {
                 if (!take) {
-                    c.answer.set_value("not recording");
+                    c.done(CommandResult::failed(CommandError::Refused, "not recording"));
                     continue;
                 }
                 recording_ = false;
                 closeTake();
-                c.answer.set_value("");
+                c.done(CommandResult::done());
                 continue;
             }
             if (take) {
-                c.answer.set_value("already recording " + take->info().id);
+                c.done(CommandResult::failed(CommandError::Refused,
+                                             "already recording " + take->info().id));
                 continue;
             }
-            c.answer.set_value(startTake(c.name));
+            c.done(startTake(c.name));
         }
         commands.clear();
         if (stopping_) break;
@@ -935,13 +995,13 @@ void Daemon::takeLoop() {
     recording_ = false;
     closeTake();
     std::lock_guard lock(take_mutex_);
-    for (TakeCommand& c : take_commands_) c.answer.set_value("the daemon is stopping");
+    for (TakeCommand& c : take_commands_) c.done(stoppingResult());
     take_commands_.clear();
 }
 
 void Daemon::printLoop() {
     const Config& config = options_.config;
-    FrameResult frame = Pipeline(config.layout, config.pipeline).makeResult();
+    FrameResult frame = makeFrameResult(config.layout);
     std::vector<int> order(config.layout.blendshapes.size());
     std::uint64_t n = 0;
     while (!stopping_ || print_queue_->size() > 0) {

@@ -32,8 +32,10 @@
 #include <thread>
 #include <vector>
 
+#include "firmware-app/box_state.hpp"
 #include "firmware-app/calibration_controller.hpp"
 #include "firmware-app/channels.hpp"
+#include "firmware-app/command_result.hpp"
 #include "firmware-app/config.hpp"
 #include "firmware-app/profile_store.hpp"
 #include "firmware-app/takes.hpp"
@@ -90,7 +92,7 @@ struct ConsumerStatus {
 
 // A consistent snapshot of the whole box for logs, the LED and the status page (issue 4).
 struct DaemonStatus {
-    std::string state;  // "no camera" | "searching" | "tracking" | "calibrating"
+    BoxState state = BoxState::NoCamera;
     LedState led = LedState::NoCamera;
     CameraStatus camera;
     std::uint64_t frames = 0;           // processed by the pipeline
@@ -130,28 +132,38 @@ class Daemon {
     // destroying the Daemon (whose destructor would wait for the close).
     [[nodiscard]] bool shutdownStuck() const { return shutdown_stuck_; }
 
-    // Commands, thread-safe. The answer is "" or why the action was refused; the future is
-    // fulfilled by the pipeline thread between frames (it is never waited on there).
-    std::future<std::string> calibrate(CalibrationAction action);
-    // Starts a take (the name may be empty), or stops the current one. Answered by the take
-    // thread once the files exist (or could not be made).
-    std::future<std::string> startTake(const std::string& name);
-    std::future<std::string> stopTake();
-    // Activates a saved profile by name; answered by the control thread.
-    std::future<std::string> activateProfile(const std::string& name);
+    // Commands, thread-safe. `done` is called once with the result, by the thread that owns
+    // the work: the pipeline thread between frames for calibration (it never waits on anyone),
+    // the take thread once a take's files exist (or could not be made), the control thread for
+    // profiles. The future forms are for tests and the command line.
+    void calibrate(CalibrationAction action, CommandDone done);
+    // Starts a take (the name may be empty), or stops the current one.
+    void startTake(const std::string& name, CommandDone done);
+    void stopTake(CommandDone done);
+    // Activates a saved profile by name.
+    void activateProfile(const std::string& name, CommandDone done);
+    std::future<CommandResult> calibrate(CalibrationAction action);
+    std::future<CommandResult> startTake(const std::string& name);
+    std::future<CommandResult> stopTake();
+    std::future<CommandResult> activateProfile(const std::string& name);
     [[nodiscard]] std::vector<ProfileEntry> profiles() const;
 
     [[nodiscard]] DaemonStatus status() const;
     [[nodiscard]] const Config& config() const { return options_.config; }
     [[nodiscard]] CameraManager& cameraManager() { return *camera_; }
+    // The frame rate the camera streams at (0 when it does not), cheap enough for every frame.
+    [[nodiscard]] double cameraFps() const { return camera_fps_.load(std::memory_order_relaxed); }
 
     // Preview tap for the status page: while wanted, the pipeline thread copies the frame it
     // has just processed, at most `max_fps` times a second, into a side buffer (its own copy
     // first, then an O(1) swap under the lock: the preview never holds a camera buffer).
     void setPreviewWanted(bool wanted, double max_fps);
     // Swaps the newest copied frame into `bytes` (`view` points into it) with its result;
-    // false if nothing new since the last call.
-    bool takePreview(std::vector<std::uint8_t>& bytes, FrameView& view, FrameResult& result);
+    // waits up to `timeout` for one; false if nothing new came.
+    bool takePreview(std::vector<std::uint8_t>& bytes, FrameView& view, FrameResult& result,
+                     std::chrono::milliseconds timeout = std::chrono::milliseconds(0));
+    // Ends a takePreview() that is waiting (false), so its thread can stop.
+    void wakePreview();
 
     // For consumers added by later issues (the network loop): a queue the pipeline thread
     // pushes every result into. Call before run().
@@ -165,12 +177,12 @@ class Daemon {
         std::shared_ptr<const Profile> profile;
         std::string profile_path;
         std::vector<std::string> warnings;
-        std::promise<std::string> answer;
+        CommandDone done;
     };
     struct TakeCommand {
         bool start = true;
         std::string name;
-        std::promise<std::string> answer;
+        CommandDone done;
     };
     struct Consumer {
         std::string name;
@@ -190,7 +202,7 @@ class Daemon {
                           std::vector<std::string> warnings);
     void wakeControl();
     std::int64_t now() const;
-    std::string stateName(const DaemonStatus& s) const;
+    BoxState boxState(const DaemonStatus& s) const;
 
     DaemonOptions options_;
     std::unique_ptr<CameraManager> camera_;
@@ -218,7 +230,7 @@ class Daemon {
     // control thread's inbox: finished calibrations to save, profile activations
     std::mutex job_mutex_;
     std::vector<std::shared_ptr<const Profile>> profiles_to_save_;
-    std::vector<std::pair<std::string, std::promise<std::string>>> activations_;
+    std::vector<std::pair<std::string, CommandDone>> activations_;
 
     // status, written by the owning threads under status_mutex_
     mutable std::mutex status_mutex_;
@@ -232,6 +244,9 @@ class Daemon {
     std::atomic<bool> preview_wanted_{false};
     std::atomic<std::int64_t> preview_interval_ns_{66'666'667};
     std::mutex preview_mutex_;
+    std::condition_variable preview_cv_;
+    bool preview_wake_ = false;
+    std::atomic<double> camera_fps_{0.0};
     std::vector<std::uint8_t> preview_bytes_;
     FrameView preview_view_;
     FrameResult preview_result_;

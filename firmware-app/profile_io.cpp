@@ -23,6 +23,7 @@
 #include <sstream>
 #include <utility>
 
+#include "firmware-app/io_error.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
 
@@ -140,7 +141,7 @@ template <typename Message>
 void check(bool ok, Message&& message) {
     if (ok) return;
     const int err = errno;
-    throw Error(message() + ": " + std::strerror(err));
+    throw IoError(message(), err);
 }
 
 void writeAll(const TempFile& file, const std::string& data, const std::string& path) {

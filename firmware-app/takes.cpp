@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "firmware-app/profile_io.hpp"
+#include "firmware-app/io_error.hpp"
 #include "pipeline/error.hpp"
 
 namespace facebox {
@@ -163,7 +164,7 @@ TakeWriter::TakeWriter(const std::string& root, const Layout& layout, const Take
     fs::path dir = fs::path(root) / id;
     for (int n = 2; fs::exists(dir); ++n) dir = fs::path(root) / (id + "-" + std::to_string(n));
     if (!fs::create_directory(dir, ec)) {
-        throw Error(root + ": cannot create a take directory: " + ec.message());
+        throw IoError(root + ": cannot create a take directory", ec.value());
     }
     info_.id = dir.filename().string();
     info_.path = dir.string();

@@ -28,14 +28,16 @@ Pipeline::Pipeline(const Layout& layout, const PipelineParams& params)
       smoother_(params.smoothing, layout.markers.size()),
       positions_(layout.markers.size()) {}
 
-FrameResult Pipeline::makeResult() const {
+FrameResult makeFrameResult(const Layout& layout) {
     FrameResult r;
-    r.markers.resize(layout_.markers.size());
-    r.smoothed.resize(layout_.markers.size());
-    r.weights.assign(layout_.blendshapes.size(), 0.0F);
-    r.residuals.assign(layout_.regions.size(), 0.0F);
+    r.markers.resize(layout.markers.size());
+    r.smoothed.resize(layout.markers.size());
+    r.weights.assign(layout.blendshapes.size(), 0.0F);
+    r.residuals.assign(layout.regions.size(), 0.0F);
     return r;
 }
+
+FrameResult Pipeline::makeResult() const { return makeFrameResult(layout_); }
 
 void Pipeline::setProfile(std::shared_ptr<const Profile> profile, bool reseed) {
     profile_ = std::move(profile);

@@ -37,6 +37,10 @@ struct FrameResult {
     std::int64_t track_ns = 0, smooth_ns = 0, solve_ns = 0;
 };
 
+// A result with every vector sized for `layout` (what a consumer's queue is filled with): the
+// layout alone decides the sizes, no Pipeline needed.
+FrameResult makeFrameResult(const Layout& layout);
+
 class Pipeline {
 public:
     Pipeline(const Layout& layout, const PipelineParams& params);

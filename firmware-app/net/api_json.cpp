@@ -43,15 +43,6 @@ std::array<std::uint64_t, LatencyStats::kBucketsMs.size() + 1> LatencyStats::cum
     return out;
 }
 
-const char* outputTypeName(OutputType type) {
-    switch (type) {
-        case OutputType::Vmc: return "vmc";
-        case OutputType::Osc: return "osc";
-        case OutputType::LiveLink: return "livelink";
-    }
-    return "?";
-}
-
 namespace {
 
 std::string hex4(std::uint16_t v) {
@@ -147,7 +138,7 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
     json recovered = json::array();
     for (const TakeInfo& t : s.take.recovered) recovered.push_back(takeJson(t));
     take["recovered"] = recovered;
-    return {{"state", s.state},
+    return {{"state", std::string(boxStateName(s.state))},
             {"led", std::string(ledStateName(s.led))},
             {"uptime_s", static_cast<double>(s.uptime_ns) * 1e-9},
             {"fps", s.fps},

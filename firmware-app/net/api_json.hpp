@@ -72,8 +72,6 @@ struct NetStats {
     bool auth_required = false;
 };
 
-const char* outputTypeName(OutputType type);
-
 nlohmann::json takeJson(const TakeInfo& take);
 nlohmann::json calibrationJson(const CalibrationStatus& c, int capture_frames);
 // GET /api/status

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include "firmware-app/default_config.hpp"
+#include "firmware-app/host_port.hpp"
 #include "firmware-app/net/network.hpp"
+#include "firmware-app/net/router.hpp"
 #include "pipeline/error.hpp"
 
 namespace facebox::net {
@@ -12,7 +14,7 @@ namespace {
 
 TEST(ApiJson, FrameMessageKeepsConfigOrderAndCarriesEverything) {
     const Config config = defaultConfig();
-    FrameResult r = Pipeline(config.layout, config.pipeline).makeResult();
+    FrameResult r = makeFrameResult(config.layout);
     r.frame = 42;
     r.timestamp_ns = 1'500'000'000;
     r.weights[0] = 0.25F;
@@ -50,7 +52,7 @@ TEST(ApiJson, LatencyPercentilesAndHistogram) {
 TEST(ApiJson, MetricsAreValidPrometheusText) {
     const Config config = defaultConfig();
     DaemonStatus s;
-    s.latest = Pipeline(config.layout, config.pipeline).makeResult();
+    s.latest = makeFrameResult(config.layout);
     s.frames = 7;
     NetStats net;
     LatencyStats latency;
@@ -72,13 +74,28 @@ TEST(ApiJson, MetricsAreValidPrometheusText) {
     }
 }
 
-TEST(Network, SplitHostPort) {
-    EXPECT_EQ(splitHostPort("0.0.0.0:8080", 1), std::make_pair(std::string("0.0.0.0"), std::uint16_t{8080}));
-    EXPECT_EQ(splitHostPort("[::1]:9000", 1), std::make_pair(std::string("::1"), std::uint16_t{9000}));
-    EXPECT_EQ(splitHostPort("studio-pc", 39539).second, 39539);
-    EXPECT_THROW(splitHostPort("host:99999", 1), Error);
-    EXPECT_THROW(splitHostPort(":80", 1), Error);
-    EXPECT_THROW(splitHostPort("::1:80", 1), Error);
+// One host:port parser for the config and the network (issue 11; was Network.SplitHostPort).
+TEST(HostPort, OneParserForConfigAndNetwork) {
+    std::string error;
+    const HostPortRules rules{1, false};
+    auto a = parseHostPort("0.0.0.0:8080", rules, error);
+    ASSERT_TRUE(a);
+    EXPECT_EQ(a->host, "0.0.0.0");
+    EXPECT_EQ(a->port, 8080);
+    auto b = parseHostPort("[::1]:9000", rules, error);
+    ASSERT_TRUE(b);
+    EXPECT_EQ(b->host, "::1");
+    EXPECT_EQ(b->port, 9000);
+    EXPECT_EQ(parseHostPort("studio-pc", HostPortRules{39539, false}, error)->port, 39539);
+    EXPECT_FALSE(parseHostPort("studio-pc", HostPortRules{std::nullopt, false}, error));
+    EXPECT_EQ(error, "no port (host:port)");
+    EXPECT_FALSE(parseHostPort("host:99999", rules, error));
+    EXPECT_EQ(error, "bad port '99999'");
+    EXPECT_FALSE(parseHostPort(":80", rules, error));
+    EXPECT_FALSE(parseHostPort("::1:80", rules, error));
+    EXPECT_NE(error.find("[addr]:port"), std::string::npos);
+    EXPECT_FALSE(parseHostPort("h:0", rules, error));
+    EXPECT_TRUE(parseHostPort("h:0", HostPortRules{std::nullopt, true}, error));
 }
 
 TEST(Network, TokenComparison) {

@@ -174,7 +174,7 @@ void calibrateByButtons(Rig& rig) {
         },
         2s))
         << d.status().calibration.last_error;
-    EXPECT_EQ(d.status().state, "calibrating");
+    EXPECT_EQ(d.status().state, BoxState::Calibrating);
     EXPECT_EQ(d.status().led, LedState::Calibrating);
     const int groups = static_cast<int>(rig.config().layout.groups.size());
     for (int g = 0; g < groups; ++g) {
@@ -259,18 +259,25 @@ TEST(Daemon, ButtonsHoldPoseToGoBackAndHoldRestToAbandon) {
 TEST(Daemon, CommandsAreAnsweredAndRefusalsExplained) {
     Rig rig("daemon_cmds", 0.0, false);
     rig.start();
+    // Each answer has a kind the caller acts on (HTTP maps it to a status), and a message.
     auto refused = rig.daemon().calibrate(CalibrationAction::Pose);
     ASSERT_EQ(refused.wait_for(2s), std::future_status::ready);
-    EXPECT_NE(refused.get().find("press REST first"), std::string::npos);
+    const CommandResult r1 = refused.get();
+    EXPECT_EQ(r1.error, CommandError::Refused);
+    EXPECT_NE(r1.message.find("press REST first"), std::string::npos);
     auto ok = rig.daemon().calibrate(CalibrationAction::Rest);
     ASSERT_EQ(ok.wait_for(2s), std::future_status::ready);
-    EXPECT_EQ(ok.get(), "");
+    EXPECT_TRUE(ok.get().ok());
     auto not_recording = rig.daemon().stopTake();
     ASSERT_EQ(not_recording.wait_for(2s), std::future_status::ready);
-    EXPECT_EQ(not_recording.get(), "not recording");
+    const CommandResult r2 = not_recording.get();
+    EXPECT_EQ(r2.error, CommandError::Refused);
+    EXPECT_EQ(r2.message, "not recording");
     auto no_profile = rig.daemon().activateProfile("nobody");
     ASSERT_EQ(no_profile.wait_for(2s), std::future_status::ready);
-    EXPECT_NE(no_profile.get().find("no profile"), std::string::npos);
+    const CommandResult r3 = no_profile.get();
+    EXPECT_EQ(r3.error, CommandError::NotFound);
+    EXPECT_NE(r3.message.find("no profile"), std::string::npos);
     EXPECT_NE(rig.daemon().status().buttons.find("test: no panel"), std::string::npos);
 }
 
@@ -343,7 +350,7 @@ TEST(Daemon, AFullDiskFailsTheTakeCleanlyAndTheWeightsKeepFlowing) {
     rig.start();
     rig.show(rig.session().schedule().performance_start);
     auto started = rig.daemon().startTake("full");
-    ASSERT_EQ(started.get(), "");
+    ASSERT_TRUE(started.get().ok());
     Daemon& d = rig.daemon();
     // About 1 kB a frame: 96 kB are full after some 90 frames.
     for (int i = 0; i < 400 && d.status().take.recording; ++i) {
@@ -368,8 +375,8 @@ TEST(Daemon, AFullDiskFailsTheTakeCleanlyAndTheWeightsKeepFlowing) {
     EXPECT_EQ(lineCount(s.take.current.path + "/weights.csv"),
               lineCount(s.take.current.path + "/markers.csv"));
     // A new take on the full disk is refused with the reason, not a crash.
-    const std::string again = d.startTake("again").get();
-    EXPECT_FALSE(again.empty());
+    const CommandResult again = d.startTake("again").get();
+    EXPECT_EQ(again.error, CommandError::NoSpace) << again.message;
     EXPECT_FALSE(d.status().take.recording);
     rig.stop();
     EXPECT_EQ(rig.exitCode(), 0);
@@ -394,7 +401,7 @@ TEST(Daemon, ATakeIsRefusedOnANearlyFullDiskAndStoppedBeforeItFills) {
     rig.start();
     Daemon& d = rig.daemon();
     rig.show(rig.session().schedule().performance_start);
-    ASSERT_EQ(d.startTake("low").get(), "");
+    ASSERT_TRUE(d.startTake("low").get().ok());
     rig.feed(10);
     testing::fillUntil(rig.config().recording.dir, 700);  // under 1 MB (half of 2) free
     const auto end = std::chrono::steady_clock::now() + 5s;
@@ -407,13 +414,14 @@ TEST(Daemon, ATakeIsRefusedOnANearlyFullDiskAndStoppedBeforeItFills) {
     expectWholeRows(s.take.current.path + "/weights.csv");
     EXPECT_EQ(d.status().led, LedState::TakeFailed);
 
-    const std::string refused = d.startTake("refused").get();
-    EXPECT_NE(refused.find("MB free"), std::string::npos) << refused;
-    EXPECT_NE(refused.find("recording.min_free_mb = 2"), std::string::npos) << refused;
-    EXPECT_EQ(d.status().take.last_error, refused);
+    const CommandResult refused = d.startTake("refused").get();
+    EXPECT_EQ(refused.error, CommandError::NoSpace);
+    EXPECT_NE(refused.message.find("MB free"), std::string::npos) << refused.message;
+    EXPECT_NE(refused.message.find("recording.min_free_mb = 2"), std::string::npos) << refused.message;
+    EXPECT_EQ(d.status().take.last_error, refused.message);
 
     std::filesystem::remove(rig.config().recording.dir + "/filler");
-    ASSERT_EQ(d.startTake("room again").get(), "");
+    ASSERT_TRUE(d.startTake("room again").get().ok());
     EXPECT_FALSE(d.status().take.failed);
     EXPECT_EQ(d.status().led, LedState::Recording);
     rig.stop();
@@ -425,9 +433,10 @@ TEST(Daemon, AReadOnlyRecordingDiskRefusesTheTakeWithTheReason) {
     testing::TinyTmpfs disk(rig.config().recording.dir, 1024, true);
     if (!disk.error().empty()) GTEST_SKIP() << disk.error();
     rig.start();
-    const std::string answer = rig.daemon().startTake("ro").get();
-    EXPECT_NE(answer.find("read-only"), std::string::npos) << answer;
-    EXPECT_EQ(rig.daemon().status().take.last_error, answer);
+    const CommandResult answer = rig.daemon().startTake("ro").get();
+    EXPECT_EQ(answer.error, CommandError::NoSpace);
+    EXPECT_NE(answer.message.find("read-only"), std::string::npos) << answer.message;
+    EXPECT_EQ(rig.daemon().status().take.last_error, answer.message);
     EXPECT_FALSE(rig.daemon().status().take.recording);
     rig.feed(3);  // and the box goes on
     rig.stop();
@@ -442,7 +451,7 @@ TEST(Daemon, KeepsRunningThroughAnUnplugAndStreamsAgainAfterReplug) {
         const std::uint64_t before = d.status().frames;
         ASSERT_TRUE(waitFor([&] { return d.status().frames > before + 5; }, 3s));
         rig.camera().unplug();
-        ASSERT_TRUE(waitFor([&] { return d.status().state == "no camera"; }, 3s));
+        ASSERT_TRUE(waitFor([&] { return d.status().state == BoxState::NoCamera; }, 3s));
         EXPECT_EQ(d.status().led, LedState::NoCamera);
         const std::uint64_t during = d.status().frames;
         std::this_thread::sleep_for(300ms);
@@ -470,7 +479,7 @@ TEST(Daemon, AStalledConsumerDropsItsOldestFramesAndNeverSlowsThePipeline) {
     EXPECT_EQ(stalled->pushed(), 20U);
     EXPECT_EQ(stalled->dropped(), 16U);
     EXPECT_EQ(reader->dropped(), 0U);
-    FrameResult r = Pipeline(rig.config().layout, rig.config().pipeline).makeResult();
+    FrameResult r = makeFrameResult(rig.config().layout);
     ASSERT_TRUE(stalled->pop(r, 0ms));
     EXPECT_EQ(r.frame, 16U) << "the oldest were dropped, the newest four kept";
     bool listed = false;

@@ -1,0 +1,92 @@
+// Takes, one job: record every published result of a take into its files (storage/takes:
+// CSV rows, fdatasync every 0.5 s, the sidecar) on a thread of its own ("fb-takes"), so a slow
+// SD card never stalls the pipeline: the pipeline pushes into a 120-result drop-oldest queue
+// (4 s at 30 fps) only while a take records. A write that fails (a full or read-only disk)
+// stops the take as "failed" with the reason, and the box goes on; recording.min_free_mb
+// refuses a take on a nearly full disk and stops one at half of it. Commands (start, stop)
+// are answered by this thread once the files exist (or could not be made).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "firmware-app/channels.hpp"
+#include "firmware-app/command_result.hpp"
+#include "firmware-app/config.hpp"
+#include "firmware-app/takes.hpp"
+#include "pipeline/pipeline.hpp"
+
+namespace facebox {
+
+// A take as status shows it.
+struct TakeStatus {
+    bool recording = false;
+    TakeInfo current;                 // the take recording, or the last one (state, error)
+    std::string last_error;           // why the last start failed, or why the last take failed
+    bool failed = false;              // the last take failed (LED) until the next one starts
+    std::vector<TakeInfo> recovered;  // closed at start after a crash
+    std::uint64_t dropped = 0;        // frames the take queue dropped (a disk too slow)
+};
+
+class TakeRecorder {
+  public:
+    struct Meta {
+        std::string camera;
+        double fps = 0.0;
+        std::string profile;
+    };
+    // `meta` tells, when a take starts, what the sidecar should name (camera, profile).
+    TakeRecorder(const Config& config, std::string config_hash, std::function<Meta()> meta);
+    ~TakeRecorder();
+    TakeRecorder(const TakeRecorder&) = delete;
+    TakeRecorder& operator=(const TakeRecorder&) = delete;
+
+    // Closes takes a crash or power cut left open (before anything records).
+    void recover();
+
+    void start();
+    // Thread-safe: results still queued are written, the take is closed, the thread ends.
+    void requestStop();
+    void join();
+
+    // Thread-safe commands; `done` is called by the take thread.
+    void startTake(const std::string& name, CommandDone done);
+    void stopTake(CommandDone done);
+
+    // Pipeline thread, per result: queued only while a take records.
+    void push(const FrameResult& result) {
+        if (recording_.load(std::memory_order_relaxed)) queue_->push(result);
+    }
+    [[nodiscard]] bool recording() const { return recording_.load(); }
+    [[nodiscard]] TakeStatus status() const;
+    [[nodiscard]] std::uint64_t pushed() const { return queue_->pushed(); }
+
+  private:
+    struct Command {
+        bool start = true;
+        std::string name;
+        CommandDone done;
+    };
+    void loop();
+
+    const Config& config_;
+    std::string config_hash_;
+    std::function<Meta()> meta_;
+    std::shared_ptr<DropOldestQueue<FrameResult>> queue_;
+    std::atomic<bool> recording_{false};
+    std::atomic<bool> stopping_{false};
+    std::mutex mutex_;  // commands_ and the wake-up
+    std::condition_variable wake_;
+    std::vector<Command> commands_;
+    mutable std::mutex status_mutex_;
+    TakeStatus status_;
+    std::thread thread_;
+};
+
+}  // namespace facebox
