@@ -20,6 +20,12 @@ add_library(facebox_app STATIC
   offline.cpp
   profile_store.cpp
   daemon.cpp
+  daemon/camera_service.cpp
+  daemon/control_loop.cpp
+  daemon/pipeline_loop.cpp
+  daemon/preview_tap.cpp
+  daemon/printer.cpp
+  daemon/take_recorder.cpp
   box_state.cpp
   host_port.cpp
   net/udp_encoders.cpp

@@ -1,35 +1,30 @@
-// The capture daemon behind `facebox run` (SPEC section 2, 4, 6; threading model in
-// docs/ARCHITECTURE.md). Threads and what each owns:
+// The capture daemon behind `facebox run` (SPEC section 2, 4, 6; docs/ARCHITECTURE.md): a few
+// services with one job each, wired and owned here.
 //
-//   control (the caller of run())  signalfd (SIGTERM, SIGINT), the button panel and its LED,
-//                                  sd_notify READY/STATUS/STOPPING, the profile directory
-//                                  (saving a finished calibration, activating one), logs
-//   camera                         the CameraManager: open, retry, read; puts each frame into
-//                                  a LatestMailbox (latest wins, replaced frames counted)
-//   pipeline                       Pipeline, CalibrationController, the active profile;
-//                                  applies commands between frames, sends WATCHDOG=1, publishes
-//                                  every result to the consumers' DropOldestQueues
-//   takes                          the TakeWriter: CSV rows, fdatasync every 0.5 s
-//   print (only with --print)      the weights on stdout, for a terminal
+//   CameraService  (daemon/camera_service)  camera manager, /dev watch, USB hotplug and reset;
+//                  thread "fb-camera" puts each frame into a LatestMailbox (latest wins)
+//   PipelineLoop   (daemon/pipeline_loop)   tracker, smoother, solver, live calibration; thread
+//                  "fb-pipeline" publishes every result to the consumers' DropOldestQueues
+//   TakeRecorder   (daemon/take_recorder)   the take being recorded; thread "fb-takes"
+//   ControlLoop    (daemon/control_loop)    signals, buttons + LED, sd_notify, profile saves;
+//                  runs on the thread that calls run()
+//   PreviewTap     (daemon/preview_tap)     frames copied for the status page's preview
+//   Printer        (daemon/printer)         the weights on a terminal; thread "fb-print"
 //
 // Nothing the pipeline thread does waits on a consumer: a stalled take disk or terminal fills
-// its own queue, which then drops its oldest frames and counts them.
-//
-// Commands (calibration actions, takes, profiles) come from the buttons and, with issue 4,
-// from HTTP; both call the same thread-safe methods below, so they never disagree.
+// its own queue, which then drops its oldest frames and counts them. Commands (calibration
+// steps, takes, profiles) come from the buttons and from HTTP through the same thread-safe
+// methods below, so they never disagree.
 #pragma once
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <future>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "firmware-app/box_state.hpp"
@@ -37,14 +32,22 @@
 #include "firmware-app/channels.hpp"
 #include "firmware-app/command_result.hpp"
 #include "firmware-app/config.hpp"
+#include "firmware-app/daemon/take_recorder.hpp"
 #include "firmware-app/profile_store.hpp"
 #include "firmware-app/takes.hpp"
+#include "hal/button_logic.hpp"
 #include "hal/buttons.hpp"
 #include "hal/camera_manager.hpp"
-#include "hal/usb_camera.hpp"
 #include "pipeline/pipeline.hpp"
 
 namespace facebox {
+
+class CameraService;
+class PipelineLoop;
+class ControlLoop;
+class PreviewTap;
+class Printer;
+class ProfileBoard;
 
 struct DaemonOptions {
     Config config;
@@ -74,23 +77,13 @@ struct DaemonOptions {
     std::function<std::int64_t()> clock;  // CLOCK_MONOTONIC ns for buttons and LED
 };
 
-// A take as status shows it.
-struct TakeStatus {
-    bool recording = false;
-    TakeInfo current;                 // the take recording, or the last one (state, error)
-    std::string last_error;           // why the last start failed, or why the last take failed
-    bool failed = false;              // the last take failed (LED) until the next one starts
-    std::vector<TakeInfo> recovered;  // closed at start after a crash
-    std::uint64_t dropped = 0;        // frames the take queue dropped (a disk too slow)
-};
-
 struct ConsumerStatus {
     std::string name;
     std::uint64_t pushed = 0;
     std::uint64_t dropped = 0;
 };
 
-// A consistent snapshot of the whole box for logs, the LED and the status page (issue 4).
+// A consistent snapshot of the whole box for logs, the LED and the status page.
 struct DaemonStatus {
     BoxState state = BoxState::NoCamera;
     LedState led = LedState::NoCamera;
@@ -150,13 +143,11 @@ class Daemon {
 
     [[nodiscard]] DaemonStatus status() const;
     [[nodiscard]] const Config& config() const { return options_.config; }
-    [[nodiscard]] CameraManager& cameraManager() { return *camera_; }
+    [[nodiscard]] CameraManager& cameraManager();
     // The frame rate the camera streams at (0 when it does not), cheap enough for every frame.
-    [[nodiscard]] double cameraFps() const { return camera_fps_.load(std::memory_order_relaxed); }
+    [[nodiscard]] double cameraFps() const;
 
-    // Preview tap for the status page: while wanted, the pipeline thread copies the frame it
-    // has just processed, at most `max_fps` times a second, into a side buffer (its own copy
-    // first, then an O(1) swap under the lock: the preview never holds a camera buffer).
+    // Preview tap for the status page (daemon/preview_tap.hpp).
     void setPreviewWanted(bool wanted, double max_fps);
     // Swaps the newest copied frame into `bytes` (`view` points into it) with its result;
     // waits up to `timeout` for one; false if nothing new came.
@@ -165,94 +156,28 @@ class Daemon {
     // Ends a takePreview() that is waiting (false), so its thread can stop.
     void wakePreview();
 
-    // For consumers added by later issues (the network loop): a queue the pipeline thread
-    // pushes every result into. Call before run().
+    // For consumers (the network loop): a queue the pipeline thread pushes every result into.
+    // Call before run().
     std::shared_ptr<DropOldestQueue<FrameResult>> addConsumer(const std::string& name,
                                                               std::size_t capacity);
 
   private:
-    struct Command {
-        enum class Kind { Calibrate, ActivateProfile } kind;
-        CalibrationAction action = CalibrationAction::Rest;
-        std::shared_ptr<const Profile> profile;
-        std::string profile_path;
-        std::vector<std::string> warnings;
-        CommandDone done;
-    };
-    struct TakeCommand {
-        bool start = true;
-        std::string name;
-        CommandDone done;
-    };
-    struct Consumer {
-        std::string name;
-        std::shared_ptr<DropOldestQueue<FrameResult>> queue;
-    };
-
-    void cameraLoop();
-    void pipelineLoop();
-    void takeLoop();
-    void printLoop();
-    void controlLoop(int signal_fd);
-
-    void applyCommand(Command& command, Pipeline& pipeline, CalibrationController& calibration);
-    void onButton(const ButtonEvent& event);
-    void saveFinishedProfile(std::shared_ptr<const Profile> profile);
-    void setActiveProfile(std::shared_ptr<const Profile> profile, const std::string& path,
-                          std::vector<std::string> warnings);
-    void wakeControl();
     std::int64_t now() const;
-    BoxState boxState(const DaemonStatus& s) const;
 
     DaemonOptions options_;
-    std::unique_ptr<CameraManager> camera_;
-    std::unique_ptr<ButtonPanel> panel_;
-    std::string panel_text_;
-    ProfileStore store_;
+    mutable ProfileStore store_;
     std::int64_t start_ns_ = 0;
-
-    LatestMailbox<FrameRef> frames_;
     std::atomic<bool> stopping_{false};
-    int control_wake_fd_ = -1;  // eventfd: stop(), jobs for the control thread
-    int camera_wake_fd_ = -1;   // eventfd: stop() for the camera thread
-
-    // pipeline thread's inbox
-    std::mutex command_mutex_;
-    std::vector<Command> commands_;
-    // take thread's inbox and queue
-    std::mutex take_mutex_;
-    std::condition_variable take_cv_;
-    std::vector<TakeCommand> take_commands_;
-    std::shared_ptr<DropOldestQueue<FrameResult>> take_queue_;
-    std::atomic<bool> recording_{false};
-    std::shared_ptr<DropOldestQueue<FrameResult>> print_queue_;
-    std::vector<Consumer> consumers_;
-    // control thread's inbox: finished calibrations to save, profile activations
-    std::mutex job_mutex_;
-    std::vector<std::shared_ptr<const Profile>> profiles_to_save_;
-    std::vector<std::pair<std::string, CommandDone>> activations_;
-
-    // status, written by the owning threads under status_mutex_
-    mutable std::mutex status_mutex_;
-    DaemonStatus status_;
-    std::shared_ptr<const Profile> active_profile_;  // guarded by status_mutex_
-
-    UsbResetPolicy reset_policy_;  // camera thread only
-    std::shared_future<void> camera_closed_;
     bool shutdown_stuck_ = false;
 
-    std::atomic<bool> preview_wanted_{false};
-    std::atomic<std::int64_t> preview_interval_ns_{66'666'667};
-    std::mutex preview_mutex_;
-    std::condition_variable preview_cv_;
-    bool preview_wake_ = false;
-    std::atomic<double> camera_fps_{0.0};
-    std::vector<std::uint8_t> preview_bytes_;
-    FrameView preview_view_;
-    FrameResult preview_result_;
-    bool preview_fresh_ = false;
-
-    std::vector<std::thread> threads_;
+    LatestMailbox<FrameRef> frames_;
+    std::unique_ptr<ProfileBoard> profiles_;
+    std::unique_ptr<PreviewTap> preview_;
+    std::unique_ptr<CameraService> camera_;
+    std::unique_ptr<TakeRecorder> takes_;
+    std::unique_ptr<PipelineLoop> pipeline_;
+    std::unique_ptr<ControlLoop> control_;
+    std::unique_ptr<Printer> printer_;
 };
 
 // FNV-1a 64 of a text, as 16 hex digits (the config hash in take sidecars).

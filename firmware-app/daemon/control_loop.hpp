@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "firmware-app/calibration_controller.hpp"
 #include "firmware-app/command_result.hpp"
 #include "firmware-app/config.hpp"
 #include "firmware-app/daemon/profile_board.hpp"
