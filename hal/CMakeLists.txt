@@ -21,7 +21,10 @@ add_library(facebox_hal STATIC
   v4l2_setup.cpp
   v4l2_controls.cpp
   v4l2_camera.cpp
+  libcamera_logic.cpp
+  libcamera_stream.cpp
   libcamera_camera.cpp
+  libcamera_devices.cpp
   usb_camera.cpp
   device_list.cpp
 )
@@ -37,6 +40,6 @@ target_link_libraries(facebox_hal PRIVATE PkgConfig::TURBOJPEG)
 # USB cameras: hotplug, reset and listing through libusb-1.0 (usb_camera.cpp only).
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::LIBUSB)
-# libcamera 0.0.x (Debian 12) for the libcamera: backend, used by libcamera_camera.cpp only.
+# libcamera 0.0.x (Debian 12) for the libcamera: backend, used by libcamera_*.cpp only.
 pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::LIBCAMERA)

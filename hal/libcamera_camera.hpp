@@ -35,6 +35,8 @@
 #include <vector>
 
 #include "hal/camera.hpp"
+#include "hal/fd.hpp"
+#include "hal/libcamera_logic.hpp"
 
 namespace libcamera {
 class Camera;
@@ -45,63 +47,6 @@ class FrameBufferAllocator;
 
 namespace facebox {
 
-namespace libcam {
-
-// camera.source "libcamera:0" (index) or "libcamera:/base/..." (camera id).
-struct LibcameraSource {
-    std::optional<std::size_t> index;  // set for an all-digits spec
-    std::string id;                    // set otherwise
-};
-// The parsed source, or nullopt with `error` set ("libcamera:" alone, stray spaces).
-std::optional<LibcameraSource> parseLibcameraSource(const std::string& spec, std::string& error);
-
-// The position of the wanted camera in `ids` (CameraManager order), or nullopt with a
-// NoDevice message naming the ids that exist ("libcamera sees no camera" when none).
-std::optional<std::size_t> findCamera(const LibcameraSource& source,
-                                      const std::vector<std::string>& ids, const std::string& spec,
-                                      std::string& error);
-
-// libcamera's format name (PixelFormat::toString) -> the pipeline's layout, if it reads it:
-// "YUYV" -> Yuyv, "NV12" -> Nv12, "YUV420" -> Yuv420p, "YUV422" -> Yuv422p.
-std::optional<PixelFormat> pixelFormatFromName(std::string_view name);
-// RGB888 / BGR888 (libcamera's names: bytes B,G,R / R,G,B in memory), read by conversion.
-bool isRgbFormat(std::string_view name);
-// The offered formats facebox reads, best first: YUYV, NV12, YUV420, YUV422, RGB888, BGR888.
-std::vector<std::string> preferredFormats(const std::vector<std::string>& offered);
-
-// Where the planes of one frame lie in a contiguous buffer whose first plane has `stride`
-// bytes per line (libcamera's StreamConfiguration::stride); chroma strides follow from it.
-// `format` is the buffer's layout: for RGB, pass Yuyv (one plane of `stride` x height).
-struct PlaneLayout {
-    int count = 1;
-    int stride[3] = {0, 0, 0};
-    std::size_t offset[3] = {0, 0, 0};  // from the start of plane 0
-    std::size_t bytes[3] = {0, 0, 0};   // stride * rows
-};
-PlaneLayout planeLayout(PixelFormat format, int width, int height, int stride);
-
-// One entry of camera->controls(), reduced to what a config value needs.
-struct ControlDesc {
-    std::string name;    // libcamera's: "ExposureTime", "AeEnable"
-    std::string type;    // "bool", "byte", "int32", "int64", "float"; others ("rectangle", ...)
-    bool array = false;  // ColourGains, FrameDurationLimits, ...: not settable from the config
-    std::optional<double> minimum;
-    std::optional<double> maximum;
-    std::optional<double> default_value;
-    std::vector<double> values;  // the only valid values, when the camera enumerates them
-};
-// A control by name, ASCII case-insensitively ("exposuretime" finds ExposureTime).
-const ControlDesc* findControl(const std::vector<ControlDesc>& controls, std::string_view name);
-// Can the integer config value be set on this control? nullopt if yes, else why not.
-std::optional<std::string> checkControlValue(const ControlDesc& control, std::int64_t value);
-// "[camera.controls] line 12: libcamera camera X has no control "foo"; its controls are: ..."
-std::string unknownControlMessage(std::string_view name, const std::vector<ControlDesc>& controls,
-                                  const std::string& device, int line);
-
-// camera.fps -> FrameDurationLimits microseconds, kept within the camera's limits (0 = none).
-std::int64_t frameDurationUs(double fps, std::int64_t min_us, std::int64_t max_us);
-
-}  // namespace libcam
 
 struct LibcameraSettings {
     std::string source = "libcamera:0";
@@ -152,7 +97,7 @@ class LibcameraCamera final : public Camera {
     std::unique_ptr<libcamera::ControlList> controls_;  // start() and the first requests
     std::shared_ptr<LibcameraStream> stream_;           // held by FrameRefs too
     std::vector<std::uint32_t> taken_;                  // read()'s scratch, no per-frame alloc
-    int event_fd_ = -1;
+    std::optional<EventFd> events_;  // completions and removal, bridged from libcamera's thread
     std::optional<std::uint32_t> last_sequence_;
     bool limits_rate_ = false;  // info_.fps is what FrameDurationLimits asked for
     std::optional<std::pair<std::int64_t, std::uint64_t>> rate_start_;  // first frame: ts, seq

@@ -63,7 +63,9 @@ if [ -f "$here/host/$scenario-prepare.sh" ]; then
         { echo "run.sh: FAIL $scenario: tests/vm/host/$scenario-prepare.sh failed"; exit 1; }
 fi
 
-append="console=ttyS0 rdinit=/init panic=-1 quiet loglevel=4 scenario=$scenario timeout=$timeout"
+# no_timer_check: under TCG on a loaded host the kernel's IO-APIC timer check can miss its
+# ticks and panic at boot ("IO-APIC + timer doesn't work!"); the timer itself works.
+append="console=ttyS0 rdinit=/init panic=-1 quiet loglevel=4 no_timer_check scenario=$scenario timeout=$timeout"
 [ -n "$shell" ] && append+=" shell=1"
 # As in shared/vm-notes.md: TCG (no KVM on these machines), q35, isa-debug-exit on 0xf4 for
 # the verdict, 9p for the results folder; plus usr.img as a read-only virtio disk (/usr).
