@@ -15,7 +15,7 @@ add_library(facebox_hal STATIC
   camera_factory.cpp
   camera_manager.cpp
   source_camera.cpp
-  test_camera.cpp
+
   mjpeg_decoder.cpp
   v4l2_logic.cpp
   v4l2_setup.cpp

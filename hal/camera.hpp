@@ -1,6 +1,6 @@
 // The one camera interface the daemon's poll loop drives, whatever is behind it: a V4L2 device
 // (hal/v4l2_camera), the demo or a replayed file made to look like a device
-// (hal/source_camera), or a scripted TestCamera (hal/test_camera). The shape follows
+// (hal/source_camera), or in tests a TestCamera (tests/support/test_camera). The shape follows
 // camera-streamer's narrow device interface and libcamera's explicit state machine:
 //
 //   Absent --open()--> Opening --start()--> Streaming --stop()--> Opening --close()--> Absent

@@ -16,6 +16,10 @@ facebox_test(pipeline_tests LABELS unit
   LIBS facebox_pipeline)
 
 if(NOT FACEBOX_PIPELINE_ONLY)
+  # Test doubles (a scripted camera, a button panel without hardware): for the tests only,
+  # never in the product.
+  add_library(facebox_testing STATIC support/test_camera.cpp support/fake_button_panel.cpp)
+  target_link_libraries(facebox_testing PUBLIC facebox_hal)
   facebox_test(app_tests LABELS unit
     SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
             unit/test_synth.cpp unit/test_layout.cpp unit/test_calibration_controller.cpp
@@ -23,7 +27,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
             unit/test_daemon.cpp unit/test_api_json.cpp
             unit/test_udp_encoders.cpp
             unit/test_preview.cpp
-    LIBS facebox_app facebox::opencv_core facebox::opencv_imgcodecs)
+    LIBS facebox_app facebox_testing facebox::opencv_core facebox::opencv_imgcodecs)
   # test_udp_encoders.cpp reads the OSC bundles back with liblo's own parser.
   target_link_libraries(app_tests PRIVATE PkgConfig::LIBLO)
   facebox_test(e2e_tests LABELS e2e
@@ -35,7 +39,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   # hal/: button debounce, press/hold, LED patterns, the fake panel; the libgpiod backend
   # only as far as a machine without GPIO allows (gpio-sim in the VM harness does the rest).
   facebox_test(hal_tests LABELS unit SOURCES unit/test_buttons.cpp unit/test_gpio_panel.cpp
-    LIBS facebox_hal)
+    LIBS facebox_hal facebox_testing)
   # hal/ cameras: V4L2 logic and the backend over a fake device, MJPEG decoding, the source
   # adapter's pacing, reconnects through the camera manager (real /dev/video*: the VM harness).
   facebox_test(camera_tests LABELS unit
@@ -44,7 +48,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
             unit/test_camera_libcamera.cpp
             unit/test_usb.cpp
             unit/test_device_list.cpp
-    LIBS facebox_hal PkgConfig::TURBOJPEG)
+    LIBS facebox_hal facebox_testing PkgConfig::TURBOJPEG)
 endif()
 
 # Own binary: it interposes the allocator to count allocations on the hot path.

@@ -11,6 +11,7 @@
 
 #include "hal/button_logic.hpp"
 #include "hal/buttons.hpp"
+#include "../support/fake_button_panel.hpp"
 
 namespace facebox {
 namespace {

@@ -14,7 +14,7 @@
 
 #include "hal/camera_manager.hpp"
 #include "hal/source_camera.hpp"
-#include "hal/test_camera.hpp"
+#include "../support/test_camera.hpp"
 
 namespace facebox {
 namespace {

@@ -3,6 +3,7 @@
 // buttons to a saved, active profile that is loaded again at the next start; takes by RECORD;
 // a camera unplugged and plugged back; a stalled consumer that never slows the pipeline.
 #include "firmware-app/daemon.hpp"
+#include "../support/fake_button_panel.hpp"
 
 #include <gtest/gtest.h>
 
@@ -19,7 +20,7 @@
 #include "firmware-app/default_config.hpp"
 #include "firmware-app/profile_io.hpp"
 #include "hal/synth/session.hpp"
-#include "hal/test_camera.hpp"
+#include "../support/test_camera.hpp"
 
 namespace facebox {
 namespace {

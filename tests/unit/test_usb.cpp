@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "hal/camera_manager.hpp"
-#include "hal/test_camera.hpp"
+#include "../support/test_camera.hpp"
 #include "hal/usb_camera.hpp"
 #include "hal/v4l2_camera.hpp"
 #include "tests/support/fake_v4l2.hpp"

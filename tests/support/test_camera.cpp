@@ -1,5 +1,5 @@
 // The scripted test camera (see test_camera.hpp).
-#include "hal/test_camera.hpp"
+#include "../support/test_camera.hpp"
 #include "hal/clock.hpp"
 
 #include <sys/eventfd.h>
