@@ -48,6 +48,13 @@ else()
 endif()
 enable_testing()
 
+# Layers one way (pipeline/ <- hal/ <- firmware-app/): checked at every build, so an include
+# that runs back up fails the build (cmake/check_layers.sh says where).
+add_custom_target(check_layers ALL
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_layers.sh ${CMAKE_CURRENT_SOURCE_DIR}
+  COMMENT "Checking that includes run one way: pipeline <- hal <- firmware-app"
+  VERBATIM)
+
 add_subdirectory(pipeline)
 if(NOT FACEBOX_PIPELINE_ONLY)
   find_package(PkgConfig REQUIRED)

@@ -8,16 +8,22 @@
 
 namespace facebox {
 
+namespace {
+
+CommandResult refused(const char* why) { return CommandResult::failed(CommandError::Refused, why); }
+
+}  // namespace
+
 CalibrationController::CalibrationController(const Layout& layout, int capture_frames)
     : layout_(layout),
       capture_frames_(std::max(1, capture_frames)),
       accumulator_(layout.markers.size()),
       poses_(layout.groups.size()) {}
 
-std::string CalibrationController::apply(CalibrationAction action) {
+CommandResult CalibrationController::apply(CalibrationAction action) {
     ++revision_;  // a refusal changes last_error in status() too
     if (capturing_ && action != CalibrationAction::Reset) {
-        return "a pose is being captured; wait for it to finish";
+        return refused("a pose is being captured; wait for it to finish");
     }
     const int groups = static_cast<int>(layout_.groups.size());
     switch (action) {
@@ -28,27 +34,27 @@ std::string CalibrationController::apply(CalibrationAction action) {
             break;
         case CalibrationAction::Pose:
             if (step_ < 1 || step_ > groups) {
-                return step_ < 0 ? "not calibrating: press REST first (relaxed face)"
-                                 : "the rest pose comes first: press REST";
+                return refused(step_ < 0 ? "not calibrating: press REST first (relaxed face)"
+                                         : "the rest pose comes first: press REST");
             }
             break;
         case CalibrationAction::Back:
-            if (step_ < 1) return "nothing to go back to";
+            if (step_ < 1) return refused("nothing to go back to");
             step_ = std::max(1, step_ - 1);  // redo the previous group (or the first)
             step_start_ns_ = -1;
             last_error_.clear();
-            return "";
+            return CommandResult::done();
         case CalibrationAction::Reset:
             step_ = -1;
             capturing_ = false;
             accumulator_.reset();
             last_error_.clear();
-            return "";
+            return CommandResult::done();
     }
     capturing_ = true;
     accumulator_.reset();
     last_error_.clear();
-    return "";
+    return CommandResult::done();
 }
 
 float CalibrationController::animationLevel(double t) {

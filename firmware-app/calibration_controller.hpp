@@ -16,6 +16,8 @@
 // reach it through the daemon's command queue and are applied between frames.
 #pragma once
 
+#include "firmware-app/command_result.hpp"
+
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -48,7 +50,7 @@ public:
     CalibrationController(const Layout& layout, int capture_frames);
 
     // Applies an action; returns "" or the reason it was refused.
-    std::string apply(CalibrationAction action);
+    CommandResult apply(CalibrationAction action);
 
     // Feeds one tracked frame. While calibrating, overwrites result.weights with the
     // animated pose (and marks result.solved false); returns true if it did.

@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include "hal/camera_config.hpp"
+#include "hal/gpio_config.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/pipeline.hpp"
@@ -21,16 +23,6 @@ public:
     using Error::Error;
 };
 
-struct CameraConfig {
-    std::string source = "demo:";
-    int width = 1280;
-    int height = 720;
-    double fps = 30.0;
-    std::string pixel_format = "YUYV";  // "YUYV" | "MJPG"
-    // [camera.controls], in file order: V4L2 control name -> value.
-    std::vector<std::pair<std::string, std::int64_t>> controls;
-    int controls_line = 0;  // line of [camera.controls], for errors raised when applying them
-};
 
 struct CalibrationConfig {
     int capture_frames = 15;
@@ -61,16 +53,6 @@ struct OutputConfig {
     std::string subject = "iPhoneXFaceAR"; // livelink
     bool mirror = false;         // livelink: swap Left/Right
     int line = 0;
-};
-
-struct GpioConfig {
-    std::string chip = "gpiochip0";
-    int rest_line = 17;
-    int pose_line = 27;
-    int record_line = 22;
-    int led_line = 23;
-    bool active_low = true;
-    int debounce_ms = 30;
 };
 
 struct RecordingConfig {

@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/config.hpp"
+#include "hal/gpio_config.hpp"
 #include "hal/button_logic.hpp"
 #include "hal/clock.hpp"  // monotonicNowNs: the clock of GPIO event timestamps
 

@@ -33,7 +33,7 @@
 #include <utility>
 #include <vector>
 
-#include "firmware-app/config.hpp"  // CameraConfig: a plain struct, header only
+#include "hal/camera_config.hpp"
 #include "hal/usb_camera.hpp"       // UsbDeviceInfo (no libusb types)
 #include "pipeline/layout.hpp"
 #include "pipeline/types.hpp"

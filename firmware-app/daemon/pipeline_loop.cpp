@@ -81,14 +81,13 @@ PipelineSnapshot PipelineLoop::snapshot() const {
 void PipelineLoop::apply(Command& command, Pipeline& pipeline, CalibrationController& calibration) {
     switch (command.kind) {
         case Command::Kind::Calibrate: {
-            std::string refusal = calibration.apply(command.action);
-            if (refusal.empty()) {
+            const CommandResult r = calibration.apply(command.action);
+            if (r.ok()) {
                 spdlog::info("calibration: {}", actionName(command.action));
-                command.done(CommandResult::done());
             } else {
-                spdlog::warn("calibration: {} refused: {}", actionName(command.action), refusal);
-                command.done(CommandResult::failed(CommandError::Refused, std::move(refusal)));
+                spdlog::warn("calibration: {} refused: {}", actionName(command.action), r.message);
             }
+            command.done(r);
             break;
         }
         case Command::Kind::ActivateProfile:

@@ -54,8 +54,8 @@ TEST(CalibrationController, FullSequenceBuildsAProfile) {
     CalibrationController c(l, 5);
     Feeder f(l);
     EXPECT_FALSE(c.active());
-    EXPECT_NE(c.apply(CalibrationAction::Pose), "");  // POSE before REST is refused
-    EXPECT_EQ(c.apply(CalibrationAction::Rest), "");
+    EXPECT_FALSE(c.apply(CalibrationAction::Pose).ok());  // POSE before REST is refused
+    EXPECT_TRUE(c.apply(CalibrationAction::Rest).ok());
     EXPECT_TRUE(c.status().capturing);
     for (int i = 0; i < 5; ++i) f.frame(c, {0, static_cast<float>(i % 2)});  // rest: mean y + 0.4
     CalibrationStatus s = c.status();
@@ -67,8 +67,8 @@ TEST(CalibrationController, FullSequenceBuildsAProfile) {
     EXPECT_NE(s.instruction.find("brows_up"), std::string::npos);
     const Vec2 offsets[] = {{0, -10}, {0, 20}, {8, 0}};
     for (const Vec2& o : offsets) {
-        ASSERT_EQ(c.apply(CalibrationAction::Pose), "");
-        EXPECT_NE(c.apply(CalibrationAction::Pose), "") << "refused while capturing";
+        ASSERT_TRUE(c.apply(CalibrationAction::Pose).ok());
+        EXPECT_FALSE(c.apply(CalibrationAction::Pose).ok()) << "refused while capturing";
         for (int i = 0; i < 5; ++i) f.frame(c, o);
     }
     EXPECT_FALSE(c.active());
@@ -92,14 +92,14 @@ TEST(CalibrationController, BackRedoesThePreviousGroupAndResetAbandons) {
     f.frame(c, {0, -5});
     f.frame(c, {0, -5});
     EXPECT_EQ(c.status().group, "jaw_open");
-    EXPECT_EQ(c.apply(CalibrationAction::Back), "");
+    EXPECT_TRUE(c.apply(CalibrationAction::Back).ok());
     EXPECT_EQ(c.status().group, "brows_up");
-    EXPECT_EQ(c.apply(CalibrationAction::Back), "");  // cannot go before the first group
+    EXPECT_TRUE(c.apply(CalibrationAction::Back).ok());  // cannot go before the first group
     EXPECT_EQ(c.status().group, "brows_up");
-    EXPECT_EQ(c.apply(CalibrationAction::Reset), "");
+    EXPECT_TRUE(c.apply(CalibrationAction::Reset).ok());
     EXPECT_FALSE(c.active());
     EXPECT_FALSE(c.takeProfile().has_value());
-    EXPECT_NE(c.apply(CalibrationAction::Back), "");
+    EXPECT_FALSE(c.apply(CalibrationAction::Back).ok());
 }
 
 TEST(CalibrationController, CaptureFailsWhenARegionMarkerIsNeverTracked) {

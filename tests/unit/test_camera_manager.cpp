@@ -47,14 +47,18 @@ TEST(SourceCamera, FilesArePacedThroughThePollableFd) {
     ASSERT_TRUE(cam->open()) << describe(*cam->lastError());
     EXPECT_EQ(cam->info().backend, "replay");
     EXPECT_EQ(cam->fd(), -1);
+    const auto started = Clock::now();
     ASSERT_TRUE(cam->start());
     ASSERT_GE(cam->fd(), 0);
     FrameRef ref;
-    EXPECT_EQ(cam->read(ref), ReadResult::WouldBlock);  // the timer has not fired yet
+    const ReadResult first = cam->read(ref);
+    // The timer has not fired yet, unless this machine was too busy to read within a period.
+    if (Clock::now() - started < milliseconds(15)) EXPECT_EQ(first, ReadResult::WouldBlock);
 
     const auto t0 = Clock::now();
     std::vector<std::int64_t> stamps;
-    std::uint64_t expect_seq = 0;
+    std::uint64_t expect_seq = first == ReadResult::Ok ? 1 : 0;
+    if (first == ReadResult::Ok) stamps.push_back(ref.view().timestamp_ns);
     while (Clock::now() - t0 < milliseconds(1000)) {
         if (!readable(cam->fd(), 100)) continue;
         const ReadResult r = cam->read(ref);
