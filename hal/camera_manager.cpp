@@ -82,8 +82,12 @@ void CameraManager::attempt(std::int64_t now) {
         setState(next, r.error, now);
         return;
     }
-    last_frame_ns_ = now;  // the frame timeout runs from the start of streaming
-    setState(CameraState::Streaming, std::nullopt, now);
+    // The frame timeout runs from the start of streaming: the clock is read again, since an
+    // open can take longer than the timeout itself (the demo camera builds its scene there,
+    // seconds under emulation) and would otherwise time out before its first frame was due.
+    const std::int64_t streaming_since = CameraManager::now();
+    last_frame_ns_ = streaming_since;
+    setState(CameraState::Streaming, std::nullopt, streaming_since);
 }
 
 void CameraManager::loseCamera(const CameraError& error, std::int64_t now) {

@@ -275,6 +275,32 @@ TEST(CameraManagerTest, NoFrameForTwoSecondsIsATimeout) {
     EXPECT_EQ(rig.cam->opens(), 2);
 }
 
+// An open slower than the frame timeout (the demo camera builds its scene in open(): seconds
+// under emulation) still streams: the timeout runs from the start of streaming, not from the
+// tick that began the open. Here every clock read after the open began is 5 s later.
+TEST(CameraManagerTest, AnOpenSlowerThanTheFrameTimeoutStillStreams) {
+    const std::int64_t start = 5'000'000'000;
+    TestCamera* cam = nullptr;
+    CameraManagerOptions mo;
+    mo.clock = [&] { return cam != nullptr && cam->opens() > 0 ? start + 5'000'000'000 : start; };
+    CameraManager mgr(
+        [&] {
+            auto c = std::make_unique<TestCamera>();
+            cam = c.get();
+            return c;
+        },
+        mo);
+    mgr.tick();
+    ASSERT_EQ(mgr.state(), CameraState::Streaming);
+    mgr.tick();
+    EXPECT_EQ(mgr.state(), CameraState::Streaming);
+    EXPECT_EQ(mgr.status().timeouts, 0U);
+    EXPECT_EQ(mgr.timeoutMs(), 2000);
+    cam->queueFrames(1);
+    FrameRef ref;
+    EXPECT_EQ(mgr.read(ref), ReadResult::Ok);
+}
+
 TEST(CameraManagerTest, OtherOpenErrorsKeepRetryingWithTheReason) {
     ManagerRig rig;
     rig.cam->failOpen(CameraError{CameraErrorKind::BadControl, "no control \"zoom\""});
