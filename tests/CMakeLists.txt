@@ -82,11 +82,11 @@ if(NOT FACEBOX_PIPELINE_ONLY)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)
-  # tests/vm/: the daemon against real kernel drivers (vivid, vimc, gpio-sim, v4l2loopback) in a
-  # qemu VM under software emulation (tests/vm/README.md). One test per scenario; skipped (77)
-  # only where qemu cannot run. Downloads and builds are cached in the build tree's vm-cache.
+  # tests/vm/: the daemon against real kernel drivers (vivid, vimc, gpio-sim, v4l2loopback) and
+  # real power cuts on a virtio disk, in a qemu VM under software emulation (tests/vm/README.md).
+  # One test per scenario; skipped (77) only where qemu cannot run. Downloads and builds are cached in the build tree's vm-cache.
   set(FACEBOX_VM_SCENARIOS vivid unplug)
-  foreach(scenario buttons libcamera loopback)
+  foreach(scenario buttons libcamera loopback powercut)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vm/scenarios/${scenario}.sh)
       list(APPEND FACEBOX_VM_SCENARIOS ${scenario})
     endif()
@@ -100,4 +100,8 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     set_tests_properties(vm_${scenario} PROPERTIES LABELS vm SKIP_RETURN_CODE 77 TIMEOUT 600
       RESOURCE_LOCK facebox_vm)
   endforeach()
+  # powercut boots the VM 11 times: ~10 min measured on a busy 2-core machine (load 5-7).
+  if(TEST vm_powercut)
+    set_tests_properties(vm_powercut PROPERTIES TIMEOUT 1500)
+  endif()
 endif()

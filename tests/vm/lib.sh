@@ -144,8 +144,11 @@ start_facebox() {
     log "facebox run --config $_cfg $*"
     facebox run --config "$_cfg" --quiet "$@" >>"$FACEBOX_LOG" 2>&1 &
     FACEBOX_PID=$!
-    wait_for 60 status || fail "facebox did not answer on $FACEBOX_URL within 60 s"
-    log "facebox up (pid $FACEBOX_PID)"
+    _t0=$(now_ms)
+    # (a daemon that exits, a bad config say, fails at once rather than after the 60 s)
+    wait_for 60 eval 'status || ! facebox_alive' || fail "facebox did not answer on $FACEBOX_URL within 60 s"
+    facebox_alive || { _p=$FACEBOX_PID; FACEBOX_PID=; wait $_p; fail "facebox exited (status $?): $(tail -n 3 "$FACEBOX_LOG")"; }
+    log "facebox up (pid $FACEBOX_PID) after $(( $(now_ms) - _t0 )) ms"
 }
 
 facebox_alive() { [ -n "$FACEBOX_PID" ] && kill -0 "$FACEBOX_PID" 2>/dev/null; }
