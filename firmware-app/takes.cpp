@@ -27,7 +27,12 @@ namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
-constexpr auto kSyncInterval = std::chrono::milliseconds(500);
+// Start to start. A power cut loses the rows since the last sync that *completed*: up to one
+// interval, plus the frame the take thread waits for before it checks, plus the time the next
+// sync takes. 0.25 s keeps that within the promised 0.5 s while a sync takes up to ~0.15 s
+// (tests/vm's powercut scenario, with 0.5 s end to start: a power cut lost frames up to
+// 0.6 s old that the daemon had processed, two syncs then taking some 100-170 ms together).
+constexpr auto kSyncInterval = std::chrono::milliseconds(250);
 
 std::string utcStamp(const char* format) {
     const std::time_t t = std::time(nullptr);
@@ -209,9 +214,10 @@ bool TakeWriter::syncDue() const {
 
 void TakeWriter::sync() {
     if (closed_) return;
+    const auto start = std::chrono::steady_clock::now();
     weights_->sync();
     markers_->sync();
-    last_sync_ = std::chrono::steady_clock::now();
+    last_sync_ = start;  // the interval runs from the start of a sync, not its end
 }
 
 void TakeWriter::close() {

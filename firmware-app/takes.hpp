@@ -5,10 +5,11 @@
 //                 camera, state ("recording" | "complete" | "recovered" | "failed"), frames,
 //                 duration, and for a failed take the error.
 // The header lines are written and synced when the take starts; rows are written as frames
-// arrive; sync() (fflush + fdatasync) is due every 0.5 s, so a crash or a power cut loses at
-// most the last half second. A take cut off by a crash still says "recording" in its sidecar:
-// recoverTakes() at the next start cuts each CSV back to its last complete line, counts the
-// frames, reads the duration from the last row and marks it "recovered" (valid up to there).
+// arrive; sync() (fflush + fdatasync) is due 0.25 s after the previous one began, so a crash or
+// a power cut loses at most the last half second (0.25 s + one frame + one sync's duration).
+// A take cut off by a crash still says "recording" in its sidecar: recoverTakes() at the next
+// start cuts each CSV back to its last complete line, counts the frames, reads the duration
+// from the last row and marks it "recovered" (valid up to there).
 // A write that fails (a full or read-only disk) never escapes as an exception from the take
 // thread: the daemon calls fail(), which keeps what is on the disk (cut to whole rows) and marks
 // the take "failed" with the reason. The sidecar is always rewritten atomically (temp file,
@@ -59,7 +60,7 @@ public:
     TakeWriter& operator=(const TakeWriter&) = delete;
 
     void add(const FrameResult& frame);
-    // True when the last sync is 0.5 s old or more.
+    // True when the last sync began 0.25 s ago or more.
     [[nodiscard]] bool syncDue() const;
     void sync();
     // Final sync, sidecar marked "complete". Idempotent.
