@@ -52,6 +52,11 @@ t_build=$((SECONDS - t0))
 
 cache=$(cd "$cache" && pwd)
 results=$cache/results/$scenario
+# Two runs of one scenario on one cache (ctest twice, or by hand) would share this folder, and
+# the 9p share and the data disk with it: the second waits for the first.
+mkdir -p "$cache/results"
+exec 8>"$cache/results/.$scenario.lock"
+flock 8
 [ -n "$keep" ] && results=$results-$(date +%Y%m%d-%H%M%S)
 rm -rf "$results"
 mkdir -p "$results"
