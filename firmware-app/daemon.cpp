@@ -18,6 +18,7 @@
 #include "firmware-app/daemon/preview_tap.hpp"
 #include "firmware-app/daemon/printer.hpp"
 #include "firmware-app/daemon/profile_board.hpp"
+#include "firmware-app/profile_io.hpp"
 #include "hal/clock.hpp"
 #include "hal/fd.hpp"
 #include "pipeline/error.hpp"
@@ -88,6 +89,11 @@ Daemon::Daemon(DaemonOptions options)
     });
     // Takes a crash or power cut left open are closed and listed before anything records.
     takes_->recover();
+    // A profile save cut off by a power cut leaves its temporary files (the profile itself is
+    // the old one or the new one, whole): cleared away at the next start.
+    if (const int n = removeStaleTempFiles(config.calibration.profile_dir); n > 0) {
+        spdlog::info("profiles: removed {} temporary file(s) of an interrupted save", n);
+    }
 
     // The profile: given, else the active one in profile_dir.
     std::shared_ptr<const Profile> profile = options_.initial_profile;

@@ -329,6 +329,22 @@ void writeFileAtomically(const std::string& path, const std::string& data) {
 }
 
 
+int removeStaleTempFiles(const std::string& dir) {
+    int removed = 0;
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+        const std::string name = entry.path().filename().string();
+        const auto tmp = name.rfind(".tmp-");
+        // ".NAME.tmp-XXXXXX": the six characters mkstemp fills in.
+        if (name.size() < 2 || name[0] != '.' || tmp == std::string::npos || tmp == 0 ||
+            name.size() - tmp != 11 || !entry.is_regular_file(ec)) {
+            continue;
+        }
+        if (std::filesystem::remove(entry.path(), ec)) ++removed;
+    }
+    return removed;
+}
+
 Profile profileFromJson(const std::string& text, const std::string& name) {
     const ProfileParser in(name);
     Json root;

@@ -32,6 +32,11 @@ Profile profileFromJson(const std::string& text, const std::string& name);
 // fsync of the directory (also used for take sidecars). Throws facebox::Error.
 void writeFileAtomically(const std::string& path, const std::string& data);
 
+// Removes the temporary files writeFileAtomically leaves when a power cut or a crash stops it
+// before its rename (".NAME.tmp-XXXXXX" in `dir`). They hold nothing the box still needs: the
+// file they were for is either the old one or the new one, whole. Returns how many went.
+int removeStaleTempFiles(const std::string& dir);
+
 // Test seam: called with the temp file's path after it is written and synced, just before
 // the rename. Throwing from it simulates a crash at the worst moment. Empty: no hook.
 void setProfileSaveHookForTest(std::function<void(const std::string& temp_path)> hook);

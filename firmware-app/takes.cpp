@@ -285,6 +285,7 @@ std::vector<TakeInfo> recoverTakes(const std::string& root, const Layout* layout
         if (!entry.is_directory()) continue;
         auto j = readSidecar(entry.path());
         if (!j || j->value("state", "") != "recording") continue;
+        removeStaleTempFiles(entry.path().string());  // a sidecar rewrite the cut interrupted
         if (layout != nullptr && !config_hash.empty() && j->value("config_hash", "") == config_hash) {
             const std::pair<const char*, std::vector<std::string>> files[] = {
                 {"weights.csv", weightColumns(*layout)}, {"markers.csv", markerColumns(*layout)}};

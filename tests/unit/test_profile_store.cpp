@@ -117,3 +117,27 @@ TEST(ProfileStore, AMismatchedOrBrokenActiveProfileIsAWarning) {
 
 }  // namespace
 }  // namespace facebox
+
+namespace facebox {
+namespace {
+
+// A save cut off before its rename leaves ".NAME.tmp-XXXXXX" behind; the next start clears
+// those, and only those.
+TEST(ProfileStore, StaleTempFilesOfAnInterruptedSaveAreRemoved) {
+    testing::TempDir dir("store_stale_tmp");
+    const std::string d = dir.path().string();
+    std::ofstream(d + "/.live-20261217-101010.json.tmp-a1B2c3") << "{";
+    std::ofstream(d + "/.active.tmp-XyZ123") << "live";
+    std::ofstream(d + "/live-20261217-101010.json") << "{}";
+    std::ofstream(d + "/.hidden") << "keep";
+    std::ofstream(d + "/notes.tmp-abcdef") << "keep";  // not one of ours: no leading dot
+    EXPECT_EQ(removeStaleTempFiles(d), 2);
+    EXPECT_FALSE(std::filesystem::exists(d + "/.active.tmp-XyZ123"));
+    EXPECT_TRUE(std::filesystem::exists(d + "/live-20261217-101010.json"));
+    EXPECT_TRUE(std::filesystem::exists(d + "/.hidden"));
+    EXPECT_TRUE(std::filesystem::exists(d + "/notes.tmp-abcdef"));
+    EXPECT_EQ(removeStaleTempFiles(d + "/missing"), 0);
+}
+
+}  // namespace
+}  // namespace facebox
