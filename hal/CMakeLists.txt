@@ -11,6 +11,9 @@ add_library(facebox_hal STATIC
   synth/session.cpp
   synth/face_model.cpp
   synth/render.cpp
+  synth/rig.cpp
+  synth/rig_render.cpp
+  synth/rig_session.cpp
   camera.cpp
   camera_factory.cpp
   camera_manager.cpp
@@ -29,7 +32,7 @@ add_library(facebox_hal STATIC
   device_list.cpp
 )
 target_include_directories(facebox_hal PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(facebox_hal PUBLIC facebox_pipeline PRIVATE facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
+target_link_libraries(facebox_hal PUBLIC facebox_pipeline PRIVATE nlohmann_json::nlohmann_json facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
 # Buttons and LED: libgpiod 1.6 (Debian 12), used by gpio_panel.cpp only.
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::GPIOD)

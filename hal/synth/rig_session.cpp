@@ -1,0 +1,379 @@
+// RigSession: the rig synth's timeline, layout, ground truth and frames (rig_session.hpp).
+// Face Cap by Bannaflak (https://www.bannaflak.com/face-cap).
+#include "hal/synth/rig_session.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "hal/synth/random.hpp"
+#include "hal/synth/rig.hpp"
+#include "hal/synth/rig_render.hpp"
+#include "pipeline/error.hpp"
+
+namespace facebox {
+namespace {
+
+using synth::Rig;
+using synth::RigCamera;
+
+constexpr double kTwoPi = 6.283185307179586;
+constexpr int kSettleFrames = 2;        // as the built-in synth: holds skip their first frames
+constexpr double kFadeInSeconds = 0.5;  // the recording starts from the rest pose
+constexpr double kGeneratedSeconds = 10.0;
+
+double smoothstep(double t) {
+    t = std::clamp(t, 0.0, 1.0);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+FrameRange holdRange(int first, int n) {
+    FrameRange r{first, first + n - 1};
+    if (n >= kSettleFrames + 3) {
+        r.first += kSettleFrames;
+        r.last -= 1;
+    }
+    return r;
+}
+
+void check(bool ok, const std::string& what) {
+    if (!ok) throw Error("rig synth: " + what);
+}
+
+void validate(const RigSynthOptions& o) {
+    check(o.width >= 2 && o.width % 2 == 0 && o.height >= 2, "frame size must be at least 2x2 with an even width");
+    check(o.fps > 0.0 && std::isfinite(o.fps), "fps must be > 0");
+    check(o.noise_sigma >= 0.0 && o.noise_sigma <= 64.0, "noise sigma must be from 0 to 64");
+    check(o.distance_m >= 0.05 && o.distance_m <= 5.0, "camera distance must be from 0.05 to 5 m");
+    check(std::abs(o.tilt_deg) <= 60.0, "camera tilt must be within +-60 degrees");
+    check(o.hfov_deg >= 10.0 && o.hfov_deg <= 150.0, "field of view must be from 10 to 150 degrees");
+    check(o.dot_diameter_mm >= 0.5 && o.dot_diameter_mm <= 20.0, "dot diameter must be from 0.5 to 20 mm");
+    check(o.speed >= 0.1 && o.speed <= 10.0, "speed must be from 0.1 to 10");
+    check(o.performance_seconds >= 0.0, "performance length must be >= 0");
+    check(o.rest_frames >= 1 && o.ramp_frames >= 0 && o.hold_frames >= 1, "bad calibration timing");
+    check(o.exposure >= 0.0 && o.exposure <= 1.0, "exposure must be from 0 to 1 frame period");
+    check(o.blur_samples >= 1 && o.blur_samples <= 64, "blur samples must be from 1 to 64");
+    check(o.drift >= 0.0 && o.drift <= 0.9, "brightness drift must be from 0 to 0.9");
+    check(o.white_balance >= 0.0 && o.white_balance <= 0.5, "white balance shift must be from 0 to 0.5");
+    check(o.slip_px >= 0.0 && o.slip_deg >= 0.0, "slip must be >= 0");
+    for (const double k : o.lens) check(std::isfinite(k) && std::abs(k) < 10.0, "lens coefficients must be finite, |k| < 10");
+}
+
+// A weight pulse: raised-cosine rise, hold, raised-cosine fall.
+struct Pulse {
+    int target;
+    double start, rise, hold, fall, amplitude;
+    [[nodiscard]] double at(double t) const {
+        const double u = t - start;
+        if (u <= 0.0 || u >= rise + hold + fall) return 0.0;
+        if (u < rise) return amplitude * 0.5 * (1.0 - std::cos(3.141592653589793 * u / rise));
+        if (u < rise + hold) return amplitude;
+        return amplitude * 0.5 * (1.0 + std::cos(3.141592653589793 * (u - rise - hold) / fall));
+    }
+};
+
+}  // namespace
+
+struct RigSession::Impl {
+    RigSynthOptions o;
+    Rig rig;
+    Layout layout;
+    std::vector<int> dots;       // rig vertex per marker
+    std::vector<int> targets;    // rig target per layout blendshape
+    RigCamera camera;            // at rest (no slip)
+    SynthSchedule schedule;
+    std::vector<float> rig_w;    // frame-major, rig targets per frame
+    double phases[6] = {};
+    std::unique_ptr<synth::RigRenderer> renderer;
+    std::vector<float> rgb;
+    std::vector<Eigen::Vector3f> verts;
+
+    Impl(const Layout& l, const RigSynthOptions& options);
+    void buildLayout(const Layout& l);
+    void buildCalibration();
+    void buildPerformance();
+    [[nodiscard]] int targetOf(const char* name) const;
+    [[nodiscard]] RigCamera cameraAt(double t) const;
+    void weightsAt(double frame_pos, std::span<float> out) const;
+    [[nodiscard]] Eigen::Vector3f dotAt(int marker, std::span<const float> w) const;
+};
+
+RigSession::Impl::Impl(const Layout& l, const RigSynthOptions& options)
+    : o(options), rig((validate(options), Rig::load(options.rig_dir))) {
+    camera.width = o.width;
+    camera.height = o.height;
+    camera.hfov_deg = o.hfov_deg;
+    camera.distance_m = o.distance_m;
+    camera.tilt_deg = o.tilt_deg;
+    camera.lens = o.lens;
+    synth::Rng rng(synth::mix64(o.seed ^ 0x51F7ULL));
+    for (double& p : phases) p = rng.uniform(0.0, kTwoPi);
+    buildLayout(l);
+    buildCalibration();
+    buildPerformance();
+    std::vector<MarkerColor> colors;
+    for (const MarkerDef& m : layout.markers) colors.push_back(m.color);
+    synth::RigRenderOptions ro;
+    ro.dot_diameter_m = o.dot_diameter_mm / 1000.0;
+    ro.noise_sigma = o.noise_sigma;
+    ro.seed = o.seed;
+    renderer = std::make_unique<synth::RigRenderer>(rig, dots, colors, ro, o.width, o.height);
+    rgb.resize(static_cast<std::size_t>(o.width) * o.height * 3);
+    verts.resize(static_cast<std::size_t>(rig.vertexCount()));
+}
+
+int RigSession::Impl::targetOf(const char* name) const {
+    const int k = rig.targetIndex(name);
+    if (k < 0) throw Error(std::string("rig synth: the rig has no morph target ") + name);
+    return k;
+}
+
+void RigSession::Impl::buildLayout(const Layout& l) {
+    check(!l.markers.empty(), "the layout has no markers");
+    layout = l;
+    for (MarkerDef& m : layout.markers) {
+        const auto all = synth::rigDots();
+        const auto it = std::find_if(all.begin(), all.end(), [&](const synth::RigDot& d) { return m.name == d.marker; });
+        if (it == all.end()) {
+            throw Error("rig synth: marker \"" + m.name + "\" has no dot on the rig (the rig's dots "
+                        "carry the default layout's marker names; docs/SYNTH.md lists them)");
+        }
+        dots.push_back(it->vertex);
+        const Vec2 p = camera.projectWorld(rig.neutral()[static_cast<std::size_t>(it->vertex)]);
+        m.at = {std::round(p.x * 10.0F) / 10.0F, std::round(p.y * 10.0F) / 10.0F};
+    }
+    for (const BlendshapeDef& b : layout.blendshapes) {
+        const int k = rig.targetIndex(b.name);
+        if (k < 0) throw Error("rig synth: blendshape \"" + b.name + "\" is not a morph target of the rig "
+                               "(use ARKit names)");
+        targets.push_back(k);
+    }
+    // Influences of groups with several blendshapes: each target's own image motion, shared.
+    for (std::size_t g = 0; g < layout.groups.size(); ++g) {
+        std::vector<int> members;
+        for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
+            if (layout.blendshapes[j].group == static_cast<int>(g)) members.push_back(static_cast<int>(j));
+        }
+        if (members.size() < 2) continue;
+        const std::vector<int> region = layout.regionMarkers(layout.groups[g].region);
+        for (const int j : members) {
+            std::fill(layout.blendshapes[j].influence.begin(), layout.blendshapes[j].influence.end(), 0.0F);
+        }
+        for (const int m : region) {
+            const auto v = static_cast<std::size_t>(dots[m]);
+            const Eigen::Vector3f& p0 = rig.neutral()[v];
+            const Vec2 r = camera.projectWorld(p0);
+            std::vector<float> mag;
+            float sum = 0.0F;
+            for (const int j : members) {
+                const Vec2 q = camera.projectWorld(p0 + rig.delta(targets[j])[v]);
+                mag.push_back(std::hypot(q.x - r.x, q.y - r.y));
+                sum += mag.back();
+            }
+            if (sum < 0.25F) continue;  // the pose does not move this dot
+            for (std::size_t i = 0; i < members.size(); ++i) {
+                layout.blendshapes[members[i]].influence[m] = std::round(100.0F * mag[i] / sum) / 100.0F;
+            }
+        }
+    }
+}
+
+void RigSession::Impl::buildCalibration() {
+    const int r = o.ramp_frames;
+    const int h = o.hold_frames;
+    const auto nt = static_cast<std::size_t>(rig.targetCount());
+    schedule.rest = holdRange(0, o.rest_frames);
+    int start = o.rest_frames;
+    rig_w.assign(static_cast<std::size_t>(o.rest_frames) * nt, 0.0F);
+    for (std::size_t g = 0; g < layout.groups.size(); ++g) {
+        schedule.groups.push_back(holdRange(start + r, h));
+        for (int k = 0; k < 2 * r + h; ++k) {
+            double w = 1.0;
+            if (k < r) w = smoothstep(static_cast<double>(k + 1) / (r + 1));
+            if (k >= r + h) w = smoothstep(1.0 - static_cast<double>(k - r - h + 1) / (r + 1));
+            std::vector<float> row(nt, 0.0F);
+            for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
+                if (layout.blendshapes[j].group == static_cast<int>(g)) row[targets[j]] = static_cast<float>(w);
+            }
+            rig_w.insert(rig_w.end(), row.begin(), row.end());
+        }
+        start += 2 * r + h;
+    }
+    schedule.performance_start = start;
+}
+
+void RigSession::Impl::buildPerformance() {
+    const auto nt = static_cast<std::size_t>(rig.targetCount());
+    std::vector<float> row(nt);
+    synth::Rng rng(synth::mix64(o.seed ^ 0xFA57ULL));
+    if (o.performance == RigPerformanceKind::Recorded) {
+        const auto perf = synth::RigPerformance::load(o.rig_dir + "/performance.csv", rig);
+        const double seconds = o.performance_seconds > 0.0 ? o.performance_seconds : perf.duration() / o.speed;
+        const int n = static_cast<int>(std::floor(seconds * o.fps)) + 1;
+        for (int f = 0; f < n; ++f) {
+            const double t = f / o.fps;
+            perf.sample(std::fmod(t * o.speed, perf.duration() + 1e-9), row);
+            const auto fade = static_cast<float>(smoothstep(t / kFadeInSeconds));
+            for (float& w : row) w *= fade;
+            rig_w.insert(rig_w.end(), row.begin(), row.end());
+        }
+    } else {
+        // Generated, in performance time (scaled by speed).
+        const double seconds = o.performance_seconds > 0.0 ? o.performance_seconds : kGeneratedSeconds / o.speed;
+        const double span = seconds * o.speed;
+        std::vector<Pulse> pulses;
+        const int jaw = targetOf("jawOpen");
+        if (o.performance == RigPerformanceKind::Fast) {
+            // Jaw drops in 4-6 frames at 60 fps (the lower lip moves 30-40 px a frame at the
+            // default framing), held briefly, closing a little slower; mouth shapes in between.
+            const int shapes[] = {targetOf("mouthFunnel"), targetOf("mouthPucker"), targetOf("mouthSmile_L"),
+                                  targetOf("mouthSmile_R"), targetOf("mouthRollLower"), targetOf("mouthLeft"),
+                                  targetOf("mouthRight"), targetOf("cheekPuff")};
+            double t = 0.4;
+            while (t < span - 0.5) {
+                const double rise = rng.uniform(0.065, 0.10);
+                pulses.push_back({jaw, t, rise, rng.uniform(0.05, 0.2), rng.uniform(0.09, 0.16), rng.uniform(0.6, 0.95)});
+                const double mid = t + rng.uniform(0.4, 0.6);
+                pulses.push_back({shapes[rng.next() % std::size(shapes)], mid, rng.uniform(0.08, 0.15),
+                                  rng.uniform(0.05, 0.2), rng.uniform(0.1, 0.2), rng.uniform(0.4, 0.9)});
+                t += rng.uniform(0.8, 1.3);
+            }
+        } else {
+            // Speech: syllables at ~4.5 Hz, each a viseme (open, oo, ee, m/b/p, f/v, oh), in
+            // utterances of 1.5-3.5 s with pauses.
+            struct Viseme {
+                const char* names[3];
+                double amount[3];
+            };
+            const Viseme visemes[] = {
+                {{"jawOpen", "mouthLowerDown_L", "mouthLowerDown_R"}, {0.42, 0.25, 0.25}},
+                {{"mouthFunnel", "mouthPucker", "jawOpen"}, {0.6, 0.35, 0.15}},
+                {{"mouthStretch_L", "mouthStretch_R", "jawOpen"}, {0.45, 0.45, 0.12}},
+                {{"mouthPress_L", "mouthPress_R", "mouthRollLower"}, {0.5, 0.5, 0.25}},
+                {{"mouthRollLower", "mouthUpperUp_L", "mouthUpperUp_R"}, {0.5, 0.3, 0.3}},
+                {{"jawOpen", "mouthFunnel", "mouthSmile_L"}, {0.3, 0.4, 0.1}},
+            };
+            double t = 0.3;
+            while (t < span - 0.5) {
+                const double end = std::min(span - 0.3, t + rng.uniform(1.5, 3.5));
+                while (t < end) {
+                    const double len = rng.uniform(0.17, 0.28);
+                    const Viseme& v = visemes[rng.next() % std::size(visemes)];
+                    const double gain = rng.uniform(0.7, 1.1);
+                    for (int k = 0; k < 3; ++k) {
+                        pulses.push_back({targetOf(v.names[k]), t, 0.45 * len, 0.1 * len, 0.45 * len, gain * v.amount[k]});
+                    }
+                    t += 0.8 * len;  // syllables overlap a little (coarticulation)
+                }
+                t += rng.uniform(0.3, 1.0);
+            }
+        }
+        const int n = static_cast<int>(std::floor(seconds * o.fps)) + 1;
+        for (int f = 0; f < n; ++f) {
+            const double t = f / o.fps * o.speed;
+            std::fill(row.begin(), row.end(), 0.0F);
+            for (const Pulse& p : pulses) {
+                auto& w = row[static_cast<std::size_t>(p.target)];
+                w = std::min(1.0F, w + static_cast<float>(p.at(t)));
+            }
+            rig_w.insert(rig_w.end(), row.begin(), row.end());
+        }
+    }
+    schedule.total_frames = static_cast<int>(rig_w.size() / nt);
+}
+
+RigCamera RigSession::Impl::cameraAt(double t) const {
+    RigCamera c = camera;
+    // Slow helmet slip: periods of 14-25 s.
+    c.slip_dx = o.slip_px * std::sin(kTwoPi * t / 17.0 + phases[0]);
+    c.slip_dy = o.slip_px * std::sin(kTwoPi * t / 23.0 + phases[1]);
+    c.slip_deg = o.slip_deg * std::sin(kTwoPi * t / 14.0 + phases[2]);
+    return c;
+}
+
+void RigSession::Impl::weightsAt(double pos, std::span<float> out) const {
+    const auto nt = static_cast<std::size_t>(rig.targetCount());
+    pos = std::clamp(pos, 0.0, static_cast<double>(schedule.total_frames - 1));
+    const auto lo = static_cast<std::size_t>(std::floor(pos));
+    const std::size_t hi = std::min(lo + 1, static_cast<std::size_t>(schedule.total_frames - 1));
+    const auto a = static_cast<float>(pos - static_cast<double>(lo));
+    for (std::size_t k = 0; k < nt; ++k) out[k] = (1.0F - a) * rig_w[lo * nt + k] + a * rig_w[hi * nt + k];
+}
+
+Eigen::Vector3f RigSession::Impl::dotAt(int marker, std::span<const float> w) const {
+    const auto v = static_cast<std::size_t>(dots[static_cast<std::size_t>(marker)]);
+    Eigen::Vector3f p = rig.neutral()[v];
+    for (int k = 0; k < rig.targetCount(); ++k) {
+        if (w[static_cast<std::size_t>(k)] != 0.0F) p += w[static_cast<std::size_t>(k)] * rig.delta(k)[v];
+    }
+    return p;
+}
+
+RigSession::RigSession(const Layout& layout, const RigSynthOptions& options)
+    : impl_(std::make_unique<Impl>(layout, options)) {}
+
+RigSession::~RigSession() = default;
+
+const RigSynthOptions& RigSession::options() const { return impl_->o; }
+const SynthSchedule& RigSession::schedule() const { return impl_->schedule; }
+int RigSession::frameCount() const { return impl_->schedule.total_frames; }
+const Layout& RigSession::layout() const { return impl_->layout; }
+std::span<const int> RigSession::dotVertices() const { return impl_->dots; }
+
+std::array<double, 3> RigSession::intrinsics() const {
+    return {impl_->camera.fx(), impl_->camera.cx(), impl_->camera.cy()};
+}
+
+void RigSession::truncate(int total) {
+    check(total >= impl_->schedule.performance_start && total <= frameCount(),
+          "truncate: " + std::to_string(total) + " frames is outside the session");
+    impl_->rig_w.resize(static_cast<std::size_t>(total) * static_cast<std::size_t>(impl_->rig.targetCount()));
+    impl_->schedule.total_frames = total;
+}
+
+std::span<const float> RigSession::rigWeights(int frame) const {
+    check(frame >= 0 && frame < frameCount(), "frame " + std::to_string(frame) + " out of range");
+    const auto nt = static_cast<std::size_t>(impl_->rig.targetCount());
+    return {&impl_->rig_w[static_cast<std::size_t>(frame) * nt], nt};
+}
+
+void RigSession::truth(int frame, std::span<float> weights, std::span<Vec2> markers) const {
+    const Impl& m = *impl_;
+    check(weights.size() >= m.layout.blendshapes.size() && markers.size() >= m.layout.markers.size(),
+          "truth: buffers too small");
+    const std::span<const float> w = rigWeights(frame);
+    for (std::size_t j = 0; j < m.targets.size(); ++j) weights[j] = w[static_cast<std::size_t>(m.targets[j])];
+    const RigCamera cam = m.cameraAt(frame / m.o.fps);
+    for (std::size_t i = 0; i < m.layout.markers.size(); ++i) {
+        markers[i] = cam.projectWorld(m.dotAt(static_cast<int>(i), w));
+    }
+}
+
+void RigSession::project(std::span<const float> rig_weights, std::span<Vec2> markers) const {
+    for (std::size_t i = 0; i < impl_->layout.markers.size(); ++i) {
+        markers[i] = impl_->camera.projectWorld(impl_->dotAt(static_cast<int>(i), rig_weights));
+    }
+}
+
+void RigSession::render(int frame, std::span<std::uint8_t> dst, std::span<std::uint8_t> visible) {
+    Impl& m = *impl_;
+    check(frame >= 0 && frame < frameCount(), "frame " + std::to_string(frame) + " out of range");
+    check(visible.empty() || visible.size() >= m.layout.markers.size(), "visibility buffer too small");
+    std::fill(m.rgb.begin(), m.rgb.end(), 0.0F);
+    const int samples = m.o.exposure > 0.0 ? m.o.blur_samples : 1;
+    std::vector<float> w(static_cast<std::size_t>(m.rig.targetCount()));
+    for (int s = 0; s < samples; ++s) {
+        const double pos = frame + m.o.exposure * ((s + 0.5) / samples - 0.5);
+        m.weightsAt(pos, w);
+        m.rig.deform(w, m.verts);
+        const bool middle = s == samples / 2;
+        m.renderer->accumulate(m.cameraAt(pos / m.o.fps), m.verts, 1.0F / static_cast<float>(samples), m.rgb,
+                               middle ? visible : std::span<std::uint8_t>());
+    }
+    const double t = frame / m.o.fps;
+    const auto gain = static_cast<float>(1.0 + m.o.drift * std::sin(kTwoPi * t / 9.0 + m.phases[3]));
+    const auto wb = static_cast<float>(m.o.white_balance * std::sin(kTwoPi * t / 13.0 + m.phases[4]));
+    m.renderer->toYuyv(m.rgb, gain, wb, static_cast<std::uint64_t>(frame), dst);
+}
+
+}  // namespace facebox

@@ -1,0 +1,105 @@
+// RigSession: a synthetic session rendered from a real face rig, the generator behind
+// `facebox synth --rig DIR`. Face Cap by Bannaflak (https://www.bannaflak.com/face-cap).
+//
+// Same shape as SynthSession (session.hpp), so `facebox synth` writes the same files: a
+// calibration segment (rest, then each group of the layout: ramp up, hold, ramp down, the
+// group's blendshapes at weight 1), then a performance, with ground truth per frame (weights,
+// marker centres) and the hold ranges.
+//
+// Weights: the layout's blendshapes are ARKit names, and each drives the rig's morph target of
+// that name (browDownLeft -> browDown_L); every layout blendshape must exist in the rig. The
+// performance drives all 52 targets (blinks, mouthClose, ... included: motion the layout has
+// no blendshape for, as on a real face), and the truth is the weight of each layout blendshape.
+//
+// Layout: the given layout's markers (names, colours, windows, regions) are painted on the
+// rig's dots of the same names (rigDots()); the returned layout has every marker's `at` at its
+// projected rest position and, for groups of several blendshapes, influences that split each
+// marker's calibrated motion between them in proportion to the image motion each target gives
+// it alone at weight 1 (the shipped layout's hand-written shares are for the built-in face).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "hal/synth/session.hpp"
+#include "pipeline/layout.hpp"
+#include "pipeline/types.hpp"
+
+namespace facebox {
+
+enum class RigPerformanceKind { Recorded, Fast, Speech };
+
+struct RigSynthOptions {
+    std::string rig_dir;
+    int width = 1280;
+    int height = 720;
+    double fps = 60.0;
+    std::uint64_t seed = 1;
+    double noise_sigma = 3.0;
+    // Camera: distance from the look-at point in front of the face (metres), pitch (degrees,
+    // positive = camera above looking down), horizontal field of view (degrees).
+    double distance_m = 0.27;
+    double tilt_deg = 0.0;
+    double hfov_deg = 70.0;
+    double dot_diameter_mm = 3.5;
+    RigPerformanceKind performance = RigPerformanceKind::Recorded;
+    double speed = 1.0;               // performance time runs this much faster
+    double performance_seconds = 0.0; // 0: the recording's length / speed (generated: 10 s / speed)
+    int rest_frames = 40;
+    int ramp_frames = 16;
+    int hold_frames = 24;
+    double exposure = 0.0;            // shutter open, in frame periods (0: no motion blur)
+    int blur_samples = 5;             // renders averaged over the exposure
+    double drift = 0.0;               // brightness drift amplitude (0.2 = +-20 %), slow
+    double white_balance = 0.0;       // R/B gain shift amplitude (0.1: R +-10 %, B -+10 %), slow
+    std::array<double, 5> lens{};     // k1, k2, p1, p2, k3 (OpenCV pinhole), applied to projections
+    double slip_px = 0.0;             // helmet slip amplitude: translation (px) ...
+    double slip_deg = 0.0;            // ... and rotation (degrees), slow
+};
+
+class RigSession {
+public:
+    // Loads the rig (and performance.csv for Recorded); layout gives the markers, groups and
+    // blendshapes. Throws facebox::Error on a bad rig, a marker without a dot, a blendshape the
+    // rig lacks, or bad options.
+    RigSession(const Layout& layout, const RigSynthOptions& options);
+    ~RigSession();
+    RigSession(const RigSession&) = delete;
+    RigSession& operator=(const RigSession&) = delete;
+
+    [[nodiscard]] const RigSynthOptions& options() const;
+    [[nodiscard]] const SynthSchedule& schedule() const;
+    [[nodiscard]] int frameCount() const;
+    // The layout for this rig and camera (see above): what the written config holds.
+    [[nodiscard]] const Layout& layout() const;
+    // Pinhole intrinsics of the camera: fx = fy, cx, cy (pixels).
+    [[nodiscard]] std::array<double, 3> intrinsics() const;
+    // Rig vertex of each marker (layout order).
+    [[nodiscard]] std::span<const int> dotVertices() const;
+
+    // Cuts the performance so that the session has `total` frames (>= the calibration length).
+    void truncate(int total);
+
+    // Ground truth of frame i: layout blendshape weights and marker centres (slip and lens
+    // included), at the middle of the exposure.
+    void truth(int frame, std::span<float> weights, std::span<Vec2> markers) const;
+    // The rig's 52 target weights of frame i (rig order).
+    [[nodiscard]] std::span<const float> rigWeights(int frame) const;
+    // Renders frame i as YUYV. visible (optional, one per marker): the dot is seen at the
+    // middle of the exposure (not hidden by the lips, not turned away, inside the frame).
+    void render(int frame, std::span<std::uint8_t> dst, std::span<std::uint8_t> visible = {});
+
+    // Projects the rig deformed by rig-order weights through the camera at rest (no slip) —
+    // for tests.
+    void project(std::span<const float> rig_weights, std::span<Vec2> markers) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace facebox
