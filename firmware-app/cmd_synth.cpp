@@ -70,6 +70,9 @@ struct SynthArgs {
     std::string slip_px = "0";
     std::string slip_deg = "0";
     std::string seconds = "0";
+    std::string rest_frames = "40";
+    std::string ramp_frames = "16";
+    std::string hold_frames = "24";
 };
 
 double parseNumber(const std::string& text, const char* option, double min, double max) {
@@ -427,6 +430,9 @@ RigSynthOptions rigOptions(const SynthArgs& a) {
     o.slip_px = parseNumber(a.slip_px, "--slip-px", 0.0, 200.0);
     o.slip_deg = parseNumber(a.slip_deg, "--slip-deg", 0.0, 45.0);
     o.performance_seconds = parseNumber(a.seconds, "--seconds", 0.0, 3600.0);
+    o.rest_frames = static_cast<int>(parseWhole(a.rest_frames, "--rest-frames", 1, 100000));
+    o.ramp_frames = static_cast<int>(parseWhole(a.ramp_frames, "--ramp-frames", 0, 100000));
+    o.hold_frames = static_cast<int>(parseWhole(a.hold_frames, "--hold-frames", 1, 100000));
     return o;
 }
 
@@ -446,6 +452,10 @@ nlohmann::json rigSessionJson(const RigSession& s) {
     nlohmann::json groups = nlohmann::json::object();
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         groups[layout.groups[g].name] = {sc.groups[g].first, sc.groups[g].last};
+    }
+    nlohmann::json amplitudes = nlohmann::json::object();
+    for (std::size_t g = 0; g < layout.groups.size(); ++g) {
+        amplitudes[layout.groups[g].name] = s.calibrationAmplitudes()[g];
     }
     nlohmann::json blendshapes = nlohmann::json::array();
     for (const BlendshapeDef& b : layout.blendshapes) blendshapes.push_back(b.name);
@@ -473,6 +483,7 @@ nlohmann::json rigSessionJson(const RigSession& s) {
         {"schedule",
          {{"rest", {sc.rest.first, sc.rest.last}}, {"groups", groups},
           {"performance_start", sc.performance_start}, {"total_frames", sc.total_frames}}},
+        {"calibration_amplitude", amplitudes},
         {"frames_file", "frames.yuyv"},
         {"pixel_format", "YUYV"},
         {"blendshapes", blendshapes},
@@ -635,6 +646,9 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
     cmd->add_option("--lens", args->lens, "lens distortion k1,k2,p1,p2,k3 (OpenCV pinhole; default none)");
     cmd->add_option("--slip-px", args->slip_px, "slow helmet slip, translation amplitude in px (default 0)");
     cmd->add_option("--slip-deg", args->slip_deg, "slow helmet slip, rotation amplitude in degrees (default 0)");
+    cmd->add_option("--rest-frames", args->rest_frames, "calibration segment: rest frames (default 40)");
+    cmd->add_option("--ramp-frames", args->ramp_frames, "calibration segment: frames of each ramp (default 16)");
+    cmd->add_option("--hold-frames", args->hold_frames, "calibration segment: frames of each hold (default 24)");
     cmd->callback([args, &exit_code] { exit_code = runSynth(*args); });
 }
 

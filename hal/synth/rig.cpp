@@ -38,7 +38,10 @@ int positiveCount(const nlohmann::json& j, const char* key, const std::string& p
 // The dots, chosen on the neutral mesh as the front-most vertex nearest each default-layout
 // position (scripted once, then fixed here so that the set never shifts): brows, forehead and
 // nose bridge (rigid), cheeks, nasolabial folds, mouth corners, lips, chin and jaw line. No dot
-// on the eyelids (they blink) or inside the lips' red where they roll in.
+// on the eyelids (they blink). The lip dots sit near the vermilion border of the upper lip and
+// on the middle of the lower lip's red, and chin_top in the mentolabial crease: lower on the
+// lip, a dot turns under the lip curl when the jaw opens with the lips funnelled (the recorded
+// performance does this), higher inside it, rolled lips hide it.
 constexpr RigDot kDots[] = {
     {"forehead_r", 813, false},  {"forehead_c", 769, true},     {"forehead_l", 818, false},
     {"brow_r_3", 1037, false},   {"brow_r_2", 1035, false},     {"brow_r_1", 1033, false},
@@ -48,9 +51,9 @@ constexpr RigDot kDots[] = {
     {"cheek_l_2", 1650, false},  {"cheek_r_3", 1509, false},    {"cheek_l_3", 1114, false},
     {"nlf_r_1", 1585, false},    {"nlf_l_1", 1635, false},      {"nlf_r_2", 1524, false},
     {"nlf_l_2", 1556, false},    {"mouth_corner_r", 1444, false}, {"mouth_corner_l", 1553, false},
-    {"lip_u_r", 1454, false},    {"lip_u_c", 1480, false},      {"lip_u_l", 1533, false},
-    {"lip_d_r", 956, false},     {"lip_d_c", 954, false},       {"lip_d_l", 965, false},
-    {"chin_top", 681, false},    {"chin_r", 581, false},        {"chin_c", 601, false},
+    {"lip_u_r", 1458, false},    {"lip_u_c", 1530, false},      {"lip_u_l", 1532, false},
+    {"lip_d_r", 958, false},     {"lip_d_c", 960, false},       {"lip_d_l", 1101, false},
+    {"chin_top", 589, false},    {"chin_r", 581, false},        {"chin_c", 601, false},
     {"chin_l", 578, false},      {"jaw_r_1", 1079, false},      {"jaw_r_2", 924, false},
     {"jaw_r_3", 598, false},     {"jaw_l_1", 1645, false},      {"jaw_l_2", 729, false},
     {"jaw_l_3", 611, false},

@@ -109,6 +109,10 @@ void RigRenderer::rasterise(const RigCamera& camera, std::span<const Eigen::Vect
         const Eigen::Vector3f& b = screen_[t[1]];
         const Eigen::Vector3f& c = screen_[t[2]];
         if (!std::isfinite(a.x()) || !std::isfinite(b.x()) || !std::isfinite(c.x())) continue;
+        // Back faces (the rig's triangles wind counter-clockwise seen from outside) are hidden
+        // behind front ones anyway: skipping them halves the work.
+        const Eigen::Vector3f& pa = verts[t[0]];
+        if ((verts[t[1]] - pa).cross(verts[t[2]] - pa).dot(eye - pa) <= 0.0F) continue;
         const float area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
         if (std::abs(area) < 1e-9F) continue;
         const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
@@ -198,8 +202,13 @@ void RigRenderer::paintDot(const RigCamera& camera, std::size_t dot, const Eigen
         for (int x = x0; x <= x1; ++x) {
             const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
             if (depth_[i] == kInf) continue;
-            int inside = 0;
-            for (int sy = 0; sy < kSub; ++sy) {
+            // Pixels well inside or well outside the disc need no sub-samples.
+            const float d = (surface_[i] - p).norm();
+            const float margin = 1.5F * depth_[i] / static_cast<float>(camera.fx());  // 1.5 px in metres
+            if (d > radius + margin) continue;
+            int inside = d < radius - margin ? kSub * kSub : 0;
+            const bool edge = inside == 0;
+            for (int sy = 0; edge && sy < kSub; ++sy) {
                 for (int sx = 0; sx < kSub; ++sx) {
                     Eigen::Vector3f s;
                     const float ox = (static_cast<float>(sx) + 0.5F) / kSub - 0.5F;
@@ -218,13 +227,26 @@ void RigRenderer::paintDot(const RigCamera& camera, std::size_t dot, const Eigen
             for (int k = 0; k < 3; ++k) o[k] += cover * (pc[k] - kSkin[k]) * shade_[i];
         }
     }
-    if (!visible.empty() && seen) {
-        const int ix = static_cast<int>(std::lround(c.x));
-        const int iy = static_cast<int>(std::lround(c.y));
-        if (ix >= 0 && iy >= 0 && ix < width_ && iy < height_ &&
-            (surface_[static_cast<std::size_t>(iy) * width_ + ix] - p).norm() < radius) {
-            visible[dot] = 1;
-        }
+    if (!visible.empty() && seen) visible[dot] = centreSeen(camera, p) ? 1 : 0;
+}
+
+// The surface seen at the dot's centre pixel is the dot's own (not a lip in front of it).
+bool RigRenderer::centreSeen(const RigCamera& camera, const Eigen::Vector3f& p) const {
+    const Vec2 c = camera.projectWorld(p);
+    const int ix = static_cast<int>(std::lround(c.x));
+    const int iy = static_cast<int>(std::lround(c.y));
+    if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) return false;
+    const std::size_t i = static_cast<std::size_t>(iy) * width_ + ix;
+    return depth_[i] != kInf && (surface_[i] - p).norm() < static_cast<float>(options_.dot_diameter_m / 2.0);
+}
+
+void RigRenderer::visibility(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices,
+                             std::span<std::uint8_t> visible) {
+    rasterise(camera, vertices);
+    for (std::size_t d = 0; d < dots_.size(); ++d) {
+        const auto v = static_cast<std::size_t>(dots_[d]);
+        const bool facing = normals_[v].dot(camera.position() - vertices[v]) > 0.0F;
+        visible[d] = facing && centreSeen(camera, vertices[v]) ? 1 : 0;
     }
 }
 
@@ -258,7 +280,7 @@ void RigRenderer::toYuyv(std::span<const float> rgb, float gain, float wb, std::
     };
     auto put = [&](std::size_t at, float v) {
         const int n = noise_[(noise + at) & (kNoiseSize - 1)];
-        dst[at] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(std::lround(v)) + n, 0, 255));
+        dst[at] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(v + 0.5F) + n, 0, 255));  // v > 0
     };
     for (int y = 0; y < height_; ++y) {
         for (int x = 0; x < width_; x += 2) {

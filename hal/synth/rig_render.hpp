@@ -72,6 +72,9 @@ public:
     // pixel, 0..255). visible (optional, one per dot): the dot's centre is seen by the camera.
     void accumulate(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices, float share,
                     std::span<float> rgb, std::span<std::uint8_t> visible = {});
+    // Only which dots the camera sees (their centre pixel shows the dot's own surface).
+    void visibility(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices,
+                    std::span<std::uint8_t> visible);
     // RGB -> YUYV, R and B multiplied by gain * (1 +- wb), G by gain, noise keyed by noise_key.
     void toYuyv(std::span<const float> rgb, float gain, float wb, std::uint64_t noise_key,
                 std::span<std::uint8_t> dst) const;
@@ -85,6 +88,7 @@ private:
     void paintDot(const RigCamera& camera, std::size_t dot, const Eigen::Vector3f& p,
                   const Eigen::Vector3f& n, float share, std::span<float> rgb,
                   std::span<std::uint8_t> visible) const;
+    [[nodiscard]] bool centreSeen(const RigCamera& camera, const Eigen::Vector3f& p) const;
     [[nodiscard]] bool surfaceAt(float x, float y, Eigen::Vector3f& out) const;
 
     const Rig& rig_;

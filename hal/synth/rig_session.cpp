@@ -87,9 +87,11 @@ struct RigSession::Impl {
     std::unique_ptr<synth::RigRenderer> renderer;
     std::vector<float> rgb;
     std::vector<Eigen::Vector3f> verts;
+    std::vector<float> amplitude;  // per layout group: the weight its calibration pose holds
 
     Impl(const Layout& l, const RigSynthOptions& options);
     void buildLayout(const Layout& l);
+    void chooseAmplitudes();
     void buildCalibration();
     void buildPerformance();
     [[nodiscard]] int targetOf(const char* name) const;
@@ -109,8 +111,6 @@ RigSession::Impl::Impl(const Layout& l, const RigSynthOptions& options)
     synth::Rng rng(synth::mix64(o.seed ^ 0x51F7ULL));
     for (double& p : phases) p = rng.uniform(0.0, kTwoPi);
     buildLayout(l);
-    buildCalibration();
-    buildPerformance();
     std::vector<MarkerColor> colors;
     for (const MarkerDef& m : layout.markers) colors.push_back(m.color);
     synth::RigRenderOptions ro;
@@ -120,6 +120,37 @@ RigSession::Impl::Impl(const Layout& l, const RigSynthOptions& options)
     renderer = std::make_unique<synth::RigRenderer>(rig, dots, colors, ro, o.width, o.height);
     rgb.resize(static_cast<std::size_t>(o.width) * o.height * 3);
     verts.resize(static_cast<std::size_t>(rig.vertexCount()));
+    chooseAmplitudes();
+    buildCalibration();
+    buildPerformance();
+}
+
+// A pose that hides a dot cannot be calibrated (calibrate averages every marker over the
+// hold): fully rolled lips hide the lip dots. Such a group is held at the largest weight, in
+// steps of 0.1, at which every dot seen at rest is still seen; its blendshapes' truth is then
+// the rig weight / that amplitude (capped at 1), the unit the calibrated basis has.
+void RigSession::Impl::chooseAmplitudes() {
+    const auto nt = static_cast<std::size_t>(rig.targetCount());
+    std::vector<float> w(nt, 0.0F);
+    std::vector<std::uint8_t> rest(layout.markers.size());
+    std::vector<std::uint8_t> seen(layout.markers.size());
+    rig.deform(w, verts);
+    renderer->visibility(camera, verts, rest);
+    for (std::size_t g = 0; g < layout.groups.size(); ++g) {
+        float a = 1.0F;
+        for (; a > 0.25F; a -= 0.1F) {
+            std::fill(w.begin(), w.end(), 0.0F);
+            for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
+                if (layout.blendshapes[j].group == static_cast<int>(g)) w[static_cast<std::size_t>(targets[j])] = a;
+            }
+            rig.deform(w, verts);
+            renderer->visibility(camera, verts, seen);
+            bool all = true;
+            for (std::size_t m = 0; m < seen.size(); ++m) all = all && (seen[m] != 0 || rest[m] == 0);
+            if (all) break;
+        }
+        amplitude.push_back(std::round(std::max(a, 0.3F) * 10.0F) / 10.0F);
+    }
 }
 
 int RigSession::Impl::targetOf(const char* name) const {
@@ -193,7 +224,9 @@ void RigSession::Impl::buildCalibration() {
             if (k >= r + h) w = smoothstep(1.0 - static_cast<double>(k - r - h + 1) / (r + 1));
             std::vector<float> row(nt, 0.0F);
             for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
-                if (layout.blendshapes[j].group == static_cast<int>(g)) row[targets[j]] = static_cast<float>(w);
+                if (layout.blendshapes[j].group == static_cast<int>(g)) {
+                    row[static_cast<std::size_t>(targets[j])] = static_cast<float>(w) * amplitude[g];
+                }
             }
             rig_w.insert(rig_w.end(), row.begin(), row.end());
         }
@@ -319,6 +352,7 @@ const SynthSchedule& RigSession::schedule() const { return impl_->schedule; }
 int RigSession::frameCount() const { return impl_->schedule.total_frames; }
 const Layout& RigSession::layout() const { return impl_->layout; }
 std::span<const int> RigSession::dotVertices() const { return impl_->dots; }
+std::span<const float> RigSession::calibrationAmplitudes() const { return impl_->amplitude; }
 
 std::array<double, 3> RigSession::intrinsics() const {
     return {impl_->camera.fx(), impl_->camera.cx(), impl_->camera.cy()};
@@ -342,7 +376,10 @@ void RigSession::truth(int frame, std::span<float> weights, std::span<Vec2> mark
     check(weights.size() >= m.layout.blendshapes.size() && markers.size() >= m.layout.markers.size(),
           "truth: buffers too small");
     const std::span<const float> w = rigWeights(frame);
-    for (std::size_t j = 0; j < m.targets.size(); ++j) weights[j] = w[static_cast<std::size_t>(m.targets[j])];
+    for (std::size_t j = 0; j < m.targets.size(); ++j) {
+        const float a = m.amplitude[static_cast<std::size_t>(m.layout.blendshapes[j].group)];
+        weights[j] = std::min(1.0F, w[static_cast<std::size_t>(m.targets[j])] / a);
+    }
     const RigCamera cam = m.cameraAt(frame / m.o.fps);
     for (std::size_t i = 0; i < m.layout.markers.size(); ++i) {
         markers[i] = cam.projectWorld(m.dotAt(static_cast<int>(i), w));

@@ -7,7 +7,9 @@
 // marker centres) and the hold ranges.
 //
 // Weights: the layout's blendshapes are ARKit names, and each drives the rig's morph target of
-// that name (browDownLeft -> browDown_L); every layout blendshape must exist in the rig. The
+// that name (browDownLeft -> browDown_L); every layout blendshape must exist in the rig. A
+// calibration pose that would hide dots seen at rest is held at less than 1 (see
+// calibrationAmplitudes()). The
 // performance drives all 52 targets (blinks, mouthClose, ... included: motion the layout has
 // no blendshape for, as on a real face), and the truth is the weight of each layout blendshape.
 //
@@ -80,6 +82,9 @@ public:
     [[nodiscard]] std::array<double, 3> intrinsics() const;
     // Rig vertex of each marker (layout order).
     [[nodiscard]] std::span<const int> dotVertices() const;
+    // Per layout group, the weight its calibration pose holds: 1, or less for a pose that at 1
+    // hides dots seen at rest (rolled lips); its blendshapes' truth is rig weight / amplitude.
+    [[nodiscard]] std::span<const float> calibrationAmplitudes() const;
 
     // Cuts the performance so that the session has `total` frames (>= the calibration length).
     void truncate(int total);

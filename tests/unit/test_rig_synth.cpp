@@ -1,0 +1,432 @@
+// Tests of the rig synth (hal/synth/rig*.{hpp,cpp}, `facebox synth --rig`), on the Face Cap
+// head (Face Cap by Bannaflak, https://www.bannaflak.com/face-cap): the rig loads and rejects a
+// damaged copy; a dot lands where the camera model's formula puts it; the rendered dot's
+// centroid sits on its truth; the written files agree with the timeline; a short clip goes
+// through `facebox calibrate` and `facebox replay` and the figures the issue measures are
+// printed. The rig folder is FACEBOX_RIG_DIR, else ../shared/data/facecap beside the source
+// tree; tests skip when it is missing. FACEBOX_RIG_FULL=1 runs the clip at full length (the
+// whole recorded performance: minutes, for the baseline in docs/SYNTH.md).
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "firmware-app/commands.hpp"
+#include "firmware-app/config.hpp"
+#include "firmware-app/default_config.hpp"
+#include "firmware-app/offline.hpp"
+#include "firmware-app/profile_io.hpp"
+#include "hal/synth/rig.hpp"
+#include "hal/synth/rig_session.hpp"
+#include "pipeline/error.hpp"
+#include "pipeline/pipeline.hpp"
+#include "pipeline/profile.hpp"
+
+namespace facebox {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string rigDir() {
+    if (const char* d = std::getenv("FACEBOX_RIG_DIR")) return d;
+    return FACEBOX_SOURCE_DIR "/../shared/data/facecap";
+}
+
+#define REQUIRE_RIG()                                                                  \
+    do {                                                                               \
+        if (!fs::exists(rigDir() + "/rig.bin")) GTEST_SKIP() << "no rig at " << rigDir(); \
+    } while (0)
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+int runCli(const std::vector<std::string>& args) {
+    CLI::App app;
+    int code = -1;
+    addSynthCommand(app, code);
+    addCalibrateCommand(app, code);
+    addReplayCommand(app, code);
+    std::vector<const char*> argv = {"facebox"};
+    for (const std::string& a : args) argv.push_back(a.c_str());
+    app.parse(static_cast<int>(argv.size()), argv.data());
+    return code;
+}
+
+struct Csv {
+    std::vector<std::string> header;
+    std::vector<std::vector<double>> rows;
+};
+
+Csv readCsv(const fs::path& path) {
+    Csv csv;
+    std::ifstream in(path);
+    std::string line;
+    std::string cell;
+    std::getline(in, line);
+    std::stringstream h(line);
+    while (std::getline(h, cell, ',')) csv.header.push_back(cell);
+    while (std::getline(in, line)) {
+        std::vector<double> row;
+        std::stringstream s(line);
+        while (std::getline(s, cell, ',')) row.push_back(std::stod(cell));
+        csv.rows.push_back(std::move(row));
+    }
+    return csv;
+}
+
+fs::path freshDir(const std::string& name) {
+    const fs::path dir = fs::path(FACEBOX_BINARY_DIR) / name;
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir;
+}
+
+// A short session: quick calibration timing, `seconds` of performance.
+RigSynthOptions shortOptions(double seconds) {
+    RigSynthOptions o;
+    o.rig_dir = rigDir();
+    o.rest_frames = 8;
+    o.ramp_frames = 6;
+    o.hold_frames = 6;
+    o.performance_seconds = seconds;
+    return o;
+}
+
+TEST(Rig, LoadsTheFaceCapHead) {
+    REQUIRE_RIG();
+    const synth::Rig rig = synth::Rig::load(rigDir());
+    EXPECT_EQ(rig.vertexCount(), 2694);
+    EXPECT_EQ(rig.targetCount(), 52);
+    EXPECT_EQ(rig.triangleCount(), 5032);
+    EXPECT_EQ(rig.targetIndex("browDownLeft"), rig.targetIndex("browDown_L"));
+    EXPECT_EQ(rig.targetNames()[static_cast<std::size_t>(rig.targetIndex("jawOpen"))], "jawOpen");
+    EXPECT_EQ(rig.targetIndex("noSuchShape"), -1);
+    EXPECT_EQ(synth::arkitName("mouthSmile_R"), "mouthSmileRight");
+    // jawOpen moves the chin by the README's 46.5 mm at most.
+    float largest = 0.0F;
+    for (const Eigen::Vector3f& d : rig.delta(rig.targetIndex("jawOpen"))) largest = std::max(largest, d.norm());
+    EXPECT_NEAR(largest, 0.0465F, 0.001F);
+    // Deforming is neutral + w * delta.
+    std::vector<float> w(52, 0.0F);
+    w[static_cast<std::size_t>(rig.targetIndex("jawOpen"))] = 0.5F;
+    std::vector<Eigen::Vector3f> v(2694);
+    rig.deform(w, v);
+    const Eigen::Vector3f expect = rig.neutral()[954] + 0.5F * rig.delta(rig.targetIndex("jawOpen"))[954];
+    EXPECT_LT((v[954] - expect).norm(), 1e-7F);
+    // Every dot is on a vertex of the rig; names are unique.
+    for (const synth::RigDot& d : synth::rigDots()) EXPECT_LT(d.vertex, rig.vertexCount()) << d.marker;
+}
+
+TEST(Rig, DamagedFilesAreClearErrors) {
+    REQUIRE_RIG();
+    const fs::path dir = freshDir("test_rig_damaged");
+    fs::copy_file(rigDir() + "/rig.json", dir / "rig.json");
+    const std::string bin = slurp(rigDir() + "/rig.bin");
+    std::ofstream(dir / "rig.bin", std::ios::binary) << bin.substr(0, bin.size() - 12);
+    try {
+        (void)synth::Rig::load(dir.string());
+        ADD_FAILURE() << "a truncated rig.bin loaded";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("1773756 bytes, but rig.json"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW((void)synth::Rig::load((dir / "missing").string()), Error);
+    std::ofstream(dir / "perf.csv") << "time_s,jawOpen,notATarget\n0,0,0\n";
+    const synth::Rig rig = synth::Rig::load(rigDir());
+    EXPECT_THROW((void)synth::RigPerformance::load((dir / "perf.csv").string(), rig), Error);
+}
+
+TEST(Rig, PerformanceIsResampledLinearly) {
+    REQUIRE_RIG();
+    const synth::Rig rig = synth::Rig::load(rigDir());
+    const auto perf = synth::RigPerformance::load(rigDir() + "/performance.csv", rig);
+    EXPECT_EQ(perf.rows(), 335);
+    EXPECT_NEAR(perf.duration(), 334.0 / 30.0, 0.05);
+    std::vector<float> a(52), b(52), mid(52);
+    perf.sample(1.0, a);
+    perf.sample(1.0 + 1.0 / 30.0, b);
+    perf.sample(1.0 + 0.5 / 30.0, mid);
+    const auto jaw = static_cast<std::size_t>(rig.targetIndex("jawOpen"));
+    EXPECT_NEAR(mid[jaw], 0.5F * (a[jaw] + b[jaw]), 2e-3F);
+}
+
+// The pinhole model written out independently: camera at target + d * (0, sin t, cos t),
+// looking at the target, x = the rig's x; then OpenCV's distortion.
+Vec2 expectedPixel(const Eigen::Vector3f& p, double fx, double k1, double p1) {
+    const Eigen::Vector3d target(0.0, -0.005, 0.055);
+    const Eigen::Vector3d cam = target + 0.27 * Eigen::Vector3d(0.0, 0.0, 1.0);
+    const Eigen::Vector3d d = p.cast<double>() - cam;
+    const double x = d.x() / -d.z();
+    const double y = -d.y() / -d.z();
+    const double r2 = x * x + y * y;
+    const double xd = x * (1.0 + k1 * r2) + p1 * 2.0 * x * y;
+    const double yd = y * (1.0 + k1 * r2) + p1 * (r2 + 2.0 * y * y);
+    return {static_cast<float>(fx * xd + 639.5), static_cast<float>(fx * yd + 359.5)};
+}
+
+TEST(RigSession, MarkerLandsWhereTheGeometrySays) {
+    REQUIRE_RIG();
+    RigSynthOptions o = shortOptions(0.2);
+    o.lens = {-0.12, 0.0, 0.002, 0.0, 0.0};
+    const RigSession session(defaultConfig().layout, o);
+    const synth::Rig rig = synth::Rig::load(rigDir());
+    const double fx = 640.0 / std::tan(35.0 * 3.141592653589793 / 180.0);
+    EXPECT_NEAR(session.intrinsics()[0], fx, 1e-6);
+    std::vector<float> w(52, 0.0F);
+    w[static_cast<std::size_t>(rig.targetIndex("jawOpen"))] = 0.6F;
+    w[static_cast<std::size_t>(rig.targetIndex("mouthSmile_L"))] = 0.4F;
+    std::vector<Vec2> got(session.layout().markers.size());
+    session.project(w, got);
+    const int lip = session.layout().markerIndex("lip_d_c");
+    const int v = session.dotVertices()[static_cast<std::size_t>(lip)];
+    Eigen::Vector3f p = rig.neutral()[static_cast<std::size_t>(v)];
+    p += 0.6F * rig.delta(rig.targetIndex("jawOpen"))[static_cast<std::size_t>(v)];
+    p += 0.4F * rig.delta(rig.targetIndex("mouthSmile_L"))[static_cast<std::size_t>(v)];
+    const Vec2 e = expectedPixel(p, fx, -0.12, 0.002);
+    EXPECT_NEAR(got[static_cast<std::size_t>(lip)].x, e.x, 0.01F);
+    EXPECT_NEAR(got[static_cast<std::size_t>(lip)].y, e.y, 0.01F);
+    // The actor's left is the picture's right; the jaw drop moves the lower lip down ~90 px.
+    const int l = session.layout().markerIndex("mouth_corner_l");
+    const int r = session.layout().markerIndex("mouth_corner_r");
+    EXPECT_GT(session.layout().markers[static_cast<std::size_t>(l)].at.x,
+              session.layout().markers[static_cast<std::size_t>(r)].at.x);
+    EXPECT_GT(got[static_cast<std::size_t>(lip)].y - session.layout().markers[static_cast<std::size_t>(lip)].at.y, 60.0F);
+}
+
+// Centroid of a colour's chroma distance (2B - R - G or 2G - R - B from U, V) around c.
+Vec2 chromaCentroid(const std::vector<std::uint8_t>& f, int width, Vec2 c, bool blue) {
+    double sx = 0, sy = 0, sm = 0;
+    for (int y = static_cast<int>(c.y) - 12; y <= static_cast<int>(c.y) + 12; ++y) {
+        for (int x = static_cast<int>(c.x) - 12; x <= static_cast<int>(c.x) + 12; ++x) {
+            const std::size_t pair = (static_cast<std::size_t>(y) * width + (x & ~1)) * 2;
+            const double u = (f[pair + 1] - 128) / 224.0;
+            const double v = (f[pair + 3] - 128) / 224.0;
+            // BT.601: 2B - R - G = 3.544 U - 0.571 V ... up to scale; weigh by a threshold.
+            const double d = blue ? 3.544 * u - 0.571 * v : -1.54 * u - 1.86 * v;
+            const double m = std::clamp((d - 0.25) / 0.4, 0.0, 1.0);
+            sx += m * x;
+            sy += m * y;
+            sm += m;
+        }
+    }
+    return {static_cast<float>(sx / sm), static_cast<float>(sy / sm)};
+}
+
+TEST(RigSession, RenderedDotsSitOnTheirTruth) {
+    REQUIRE_RIG();
+    RigSynthOptions o = shortOptions(0.2);
+    o.noise_sigma = 0.0;
+    RigSession session(defaultConfig().layout, o);
+    std::vector<std::uint8_t> frame(1280U * 720U * 2U);
+    std::vector<std::uint8_t> visible(session.layout().markers.size());
+    const int f = session.schedule().groups[static_cast<std::size_t>(session.layout().groupIndex("smile"))].first;
+    session.render(f, frame, visible);
+    std::vector<float> w(session.layout().blendshapes.size());
+    std::vector<Vec2> truth(session.layout().markers.size());
+    session.truth(f, w, truth);
+    EXPECT_EQ(w[static_cast<std::size_t>(session.layout().blendshapeIndex("mouthSmileLeft"))], 1.0F);
+    for (const char* name : {"nose_bridge", "cheek_l_3", "lip_u_l", "chin_c", "brow_r_2"}) {
+        const auto m = static_cast<std::size_t>(session.layout().markerIndex(name));
+        EXPECT_EQ(visible[m], 1) << name;
+        const Vec2 c = chromaCentroid(frame, 1280, truth[m], session.layout().markers[m].color == MarkerColor::Blue);
+        // A disc on a curved, slanted surface: its centroid is within a fraction of a pixel.
+        EXPECT_NEAR(c.x, truth[m].x, 0.35F) << name;
+        EXPECT_NEAR(c.y, truth[m].y, 0.35F) << name;
+    }
+}
+
+TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
+    REQUIRE_RIG();
+    const fs::path dir = freshDir("test_rig_synth_cmd");
+    const std::string out = (dir / "s").string();
+    ASSERT_EQ(runCli({"synth", "--rig", rigDir(), "--out", out, "--rest-frames", "6", "--ramp-frames", "2",
+                      "--hold-frames", "5", "--seconds", "0.05", "--performance", "fast", "-q"}),
+              0);
+    // 6 rest + 14 groups x 9 = 132 calibration frames, then 0.05 s at 60 fps (4 frames).
+    const auto session = nlohmann::json::parse(slurp(dir / "s" / "session.json"));
+    EXPECT_EQ(session.at("schedule").at("performance_start"), 132);
+    const int frames = session.at("schedule").at("total_frames").get<int>();
+    EXPECT_EQ(frames, 136);
+    EXPECT_EQ(fs::file_size(dir / "s" / "frames.yuyv"), static_cast<std::uintmax_t>(frames) * 1280 * 720 * 2);
+    EXPECT_NE(slurp(dir / "s" / "README.md").find("Face Cap by Bannaflak (https://www.bannaflak.com/face-cap)"),
+              std::string::npos);
+    const Config config = loadConfig((dir / "s" / "facebox.toml").string());
+    EXPECT_EQ(config.camera.fps, 60);
+    EXPECT_EQ(config.camera.source, "yuyv:frames.yuyv@1280x720");
+    ASSERT_EQ(config.layout.markers.size(), defaultConfig().layout.markers.size());
+    const std::string cal = slurp(dir / "s" / "calibration.txt");
+    EXPECT_EQ(cal.rfind("--rest 2-4\n--pose brows_up=10-11\n", 0), 0U) << cal;
+    const Csv w = readCsv(dir / "s" / "truth_weights.csv");
+    const Csv m = readCsv(dir / "s" / "truth_markers.csv");
+    const Csv v = readCsv(dir / "s" / "truth_visible.csv");
+    ASSERT_EQ(w.rows.size(), static_cast<std::size_t>(frames));
+    ASSERT_EQ(m.rows.size(), static_cast<std::size_t>(frames));
+    ASSERT_EQ(v.rows.size(), static_cast<std::size_t>(frames));
+    EXPECT_EQ(w.header.size(), 2 + config.layout.blendshapes.size());
+    EXPECT_EQ(m.header[2], config.layout.markers[0].name + "_x");
+    // Rest frames: zero weights, every marker at the config's `at` (rounded to 0.1 px), seen.
+    for (std::size_t c = 2; c < w.header.size(); ++c) EXPECT_EQ(w.rows[3][c], 0.0);
+    for (std::size_t i = 0; i < config.layout.markers.size(); ++i) {
+        EXPECT_NEAR(m.rows[3][2 + 2 * i], config.layout.markers[i].at.x, 0.051) << config.layout.markers[i].name;
+        EXPECT_NEAR(m.rows[3][3 + 2 * i], config.layout.markers[i].at.y, 0.051) << config.layout.markers[i].name;
+        EXPECT_EQ(v.rows[3][2 + i], 1.0) << config.layout.markers[i].name;
+    }
+    // jaw_open's hold: jawOpen at 1, the other blendshapes 0, the lower lip ~140 px down.
+    const int g = config.layout.groupIndex("jaw_open");
+    const int hold = 6 + g * 9 + 2 + 2;
+    const int jaw = config.layout.blendshapeIndex("jawOpen");
+    for (std::size_t c = 2; c < w.header.size(); ++c) {
+        EXPECT_EQ(w.rows[static_cast<std::size_t>(hold)][c], static_cast<int>(c) - 2 == jaw ? 1.0 : 0.0) << w.header[c];
+    }
+    const auto lip = static_cast<std::size_t>(config.layout.markerIndex("lip_d_c"));
+    EXPECT_GT(m.rows[static_cast<std::size_t>(hold)][3 + 2 * lip] - m.rows[3][3 + 2 * lip], 100.0);
+    // Smile is shared between mouthSmileLeft and mouthSmileRight by the rig's own motion:
+    // the picture's right (actor's left) mouth corner goes mostly to mouthSmileLeft.
+    const BlendshapeDef& left = config.layout.blendshapes[static_cast<std::size_t>(config.layout.blendshapeIndex("mouthSmileLeft"))];
+    EXPECT_GT(left.influence[static_cast<std::size_t>(config.layout.markerIndex("mouth_corner_l"))], 0.8F);
+    EXPECT_LT(left.influence[static_cast<std::size_t>(config.layout.markerIndex("mouth_corner_r"))], 0.2F);
+    EXPECT_THROW(runCli({"synth", "--rig", rigDir(), "--out", out, "--performance", "slow"}), Error);
+    EXPECT_THROW(runCli({"synth", "--rig", rigDir(), "--out", out, "--lens", "0.1,0.2"}), Error);
+    EXPECT_THROW(runCli({"synth", "--rig", (dir / "nothing").string(), "--out", out}), Error);
+    fs::remove_all(dir);
+}
+
+struct Figures {
+    int frames = 0;
+    int lost_frames = 0;       // performance frames with any marker lost
+    int lost_visible = 0;      // ... with a marker lost while its dot is visible
+    double marker_rmse = 0.0;  // tracked markers (not lost), px
+    double weight_rmse = 0.0;
+    double weight_rmse_lost = 0.0;   // on frames with a lost marker
+    double weight_rmse_other = 0.0;  // on the others
+    double worst = 0.0;
+    std::vector<int> lost_per_marker;
+    std::vector<int> longest_run;
+};
+
+// Calibrates with the real command and replays with the daemon's pipeline (the same code as
+// `facebox replay`, here in-process to see each marker's lost flag).
+Figures calibrateAndReplay(const fs::path& dir) {
+    const fs::path s = dir / "s";
+    const std::string input = "yuyv:" + (s / "frames.yuyv").string() + "@1280x720";
+    std::vector<std::string> args = {"calibrate", "-q", "--config", (s / "facebox.toml").string(),
+                                     "--input", input, "--out", (s / "profile.json").string()};
+    std::istringstream cal(slurp(s / "calibration.txt"));
+    std::string word;
+    while (cal >> word) args.push_back(word);
+    EXPECT_EQ(runCli(args), 0);
+    EXPECT_EQ(runCli({"replay", "-q", "--config", (s / "facebox.toml").string(), "--profile",
+                      (s / "profile.json").string(), "--input", input, "--out", (s / "w.csv").string()}),
+              0);
+    const Config config = loadConfig((s / "facebox.toml").string());
+    const Csv replayed = readCsv(s / "w.csv");
+    const Csv truth_w = readCsv(s / "truth_weights.csv");
+    const Csv truth_m = readCsv(s / "truth_markers.csv");
+    const Csv visible = readCsv(s / "truth_visible.csv");
+    const auto session = nlohmann::json::parse(slurp(s / "session.json"));
+    const int start = session.at("schedule").at("performance_start").get<int>();
+
+    Figures fig;
+    const std::size_t nm = config.layout.markers.size();
+    fig.lost_per_marker.assign(nm, 0);
+    fig.longest_run.assign(nm, 0);
+    std::vector<int> run(nm, 0);
+    Pipeline pipeline(config.layout, config.pipeline);
+    pipeline.setProfile(std::make_shared<const Profile>(loadProfile((s / "profile.json").string())), true);
+    FrameResult result = pipeline.makeResult();
+    auto source = openOfflineInput(config, input);
+    FrameView frame;
+    double se_m = 0, se_l = 0, se_o = 0;
+    std::size_t n_m = 0, n_l = 0, n_o = 0;
+    for (int f = 0; source->read(frame) == ReadStatus::Ok; ++f) {
+        pipeline.process(frame, result);
+        const auto row = static_cast<std::size_t>(f);
+        for (std::size_t c = 2; c < replayed.header.size(); ++c) {
+            EXPECT_TRUE(std::isfinite(replayed.rows[row][c]));
+            EXPECT_NEAR(replayed.rows[row][c], result.weights[c - 2], 1e-4) << "replay = the pipeline";
+        }
+        if (f < start) continue;
+        ++fig.frames;
+        bool any = false;
+        bool any_visible = false;
+        for (std::size_t i = 0; i < nm; ++i) {
+            if (result.markers[i].lost) {
+                any = true;
+                any_visible = any_visible || visible.rows[row][2 + i] == 1.0;
+                ++fig.lost_per_marker[i];
+                fig.longest_run[i] = std::max(fig.longest_run[i], ++run[i]);
+                continue;
+            }
+            run[i] = 0;
+            const double dx = result.markers[i].pos.x - truth_m.rows[row][2 + 2 * i];
+            const double dy = result.markers[i].pos.y - truth_m.rows[row][3 + 2 * i];
+            se_m += dx * dx + dy * dy;
+            ++n_m;
+        }
+        fig.lost_frames += any ? 1 : 0;
+        fig.lost_visible += any_visible ? 1 : 0;
+        for (std::size_t j = 0; j < result.weights.size(); ++j) {
+            const double e = result.weights[j] - truth_w.rows[row][2 + j];
+            fig.worst = std::max(fig.worst, std::abs(e));
+            (any ? se_l : se_o) += e * e;
+            (any ? n_l : n_o) += 1;
+        }
+    }
+    auto rms = [](double se, std::size_t n) { return n == 0 ? 0.0 : std::sqrt(se / static_cast<double>(n)); };
+    fig.marker_rmse = rms(se_m, n_m);
+    fig.weight_rmse = rms(se_l + se_o, n_l + n_o);
+    fig.weight_rmse_lost = rms(se_l, n_l);
+    fig.weight_rmse_other = rms(se_o, n_o);
+    std::cout << "rig clip: " << fig.frames << " performance frames, " << fig.lost_frames
+              << " with a lost marker (" << fig.lost_visible << " with a visible dot lost); marker RMSE "
+              << fig.marker_rmse << " px; weight RMSE " << fig.weight_rmse << " (frames with a lost marker "
+              << fig.weight_rmse_lost << ", others " << fig.weight_rmse_other << "); worst error " << fig.worst
+              << "\n";
+    for (std::size_t i = 0; i < nm; ++i) {
+        if (fig.lost_per_marker[i] > 0) {
+            std::cout << "  " << config.layout.markers[i].name << ": lost " << fig.lost_per_marker[i]
+                      << " frames, longest run " << fig.longest_run[i] << "\n";
+        }
+    }
+    return fig;
+}
+
+TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
+    REQUIRE_RIG();
+    const bool full = std::getenv("FACEBOX_RIG_FULL") != nullptr;
+    const fs::path dir = freshDir("test_rig_clip");
+    std::vector<std::string> args = {"synth", "--rig", rigDir(), "--out", (dir / "s").string(), "-q"};
+    if (!full) {
+        // Short: quick calibration, the first 1.5 s of the recorded performance.
+        for (const char* a : {"--rest-frames", "8", "--ramp-frames", "6", "--hold-frames", "6", "--seconds", "1.5"}) {
+            args.emplace_back(a);
+        }
+    }
+    if (const char* extra = std::getenv("FACEBOX_RIG_ARGS")) {  // e.g. "--performance fast"
+        std::istringstream in(extra);
+        std::string a;
+        while (in >> a) args.push_back(a);
+    }
+    ASSERT_EQ(runCli(args), 0);
+    const Figures fig = calibrateAndReplay(dir);
+    EXPECT_GT(fig.frames, 0);
+    EXPECT_TRUE(std::isfinite(fig.weight_rmse));
+    EXPECT_LT(fig.weight_rmse, 0.5);  // a working calibration, not a target: see docs/SYNTH.md
+    fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace facebox
