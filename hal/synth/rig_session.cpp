@@ -88,6 +88,7 @@ struct RigSession::Impl {
     std::vector<float> rgb;
     std::vector<Eigen::Vector3f> verts;
     std::vector<float> amplitude;  // per layout group: the weight its calibration pose holds
+    std::vector<std::vector<Eigen::Vector2i>> fans;  // per marker: the other two vertices of each triangle at its dot
 
     Impl(const Layout& l, const RigSynthOptions& options);
     void buildLayout(const Layout& l);
@@ -97,6 +98,7 @@ struct RigSession::Impl {
     [[nodiscard]] int targetOf(const char* name) const;
     [[nodiscard]] RigCamera cameraAt(double t) const;
     void weightsAt(double frame_pos, std::span<float> out) const;
+    [[nodiscard]] Eigen::Vector3f vertexAt(int v, std::span<const float> w) const;
     [[nodiscard]] Eigen::Vector3f dotAt(int marker, std::span<const float> w) const;
 };
 
@@ -170,8 +172,18 @@ void RigSession::Impl::buildLayout(const Layout& l) {
                         "carry the default layout's marker names; docs/SYNTH.md lists them)");
         }
         dots.push_back(it->vertex);
-        const Vec2 p = camera.projectWorld(rig.neutral()[static_cast<std::size_t>(it->vertex)]);
-        m.at = {std::round(p.x * 10.0F) / 10.0F, std::round(p.y * 10.0F) / 10.0F};
+        std::vector<Eigen::Vector2i> fan;
+        for (const Eigen::Vector3i& t : rig.triangles()) {
+            for (int k = 0; k < 3; ++k) {
+                if (t[k] == it->vertex) fan.emplace_back(t[(k + 1) % 3], t[(k + 2) % 3]);
+            }
+        }
+        fans.push_back(std::move(fan));
+    }
+    const std::vector<float> neutral(static_cast<std::size_t>(rig.targetCount()), 0.0F);
+    for (std::size_t i = 0; i < layout.markers.size(); ++i) {
+        const Vec2 p = camera.projectWorld(dotAt(static_cast<int>(i), neutral));
+        layout.markers[i].at = {std::round(p.x * 10.0F) / 10.0F, std::round(p.y * 10.0F) / 10.0F};
     }
     for (const BlendshapeDef& b : layout.blendshapes) {
         const int k = rig.targetIndex(b.name);
@@ -333,13 +345,37 @@ void RigSession::Impl::weightsAt(double pos, std::span<float> out) const {
     for (std::size_t k = 0; k < nt; ++k) out[k] = (1.0F - a) * rig_w[lo * nt + k] + a * rig_w[hi * nt + k];
 }
 
-Eigen::Vector3f RigSession::Impl::dotAt(int marker, std::span<const float> w) const {
-    const auto v = static_cast<std::size_t>(dots[static_cast<std::size_t>(marker)]);
+Eigen::Vector3f RigSession::Impl::vertexAt(int vertex, std::span<const float> w) const {
+    const auto v = static_cast<std::size_t>(vertex);
     Eigen::Vector3f p = rig.neutral()[v];
     for (int k = 0; k < rig.targetCount(); ++k) {
         if (w[static_cast<std::size_t>(k)] != 0.0F) p += w[static_cast<std::size_t>(k)] * rig.delta(k)[v];
     }
     return p;
+}
+
+// The centre of the paint, in 3-D: the dot is the mesh surface within its radius of the dot's
+// vertex, i.e. a circular sector on each triangle around the vertex. On a faceted mesh those
+// sectors bend away from the vertex like a shallow cone, so their centroid sits a little
+// behind it, and its projection is where the painted ellipse's centroid is (up to 1 px from
+// the vertex's projection on the sides of the nose). That is the truth a tracker is held to.
+Eigen::Vector3f RigSession::Impl::dotAt(int marker, std::span<const float> w) const {
+    const auto m = static_cast<std::size_t>(marker);
+    const Eigen::Vector3f p = vertexAt(dots[m], w);
+    const auto r = static_cast<float>(o.dot_diameter_mm / 2000.0);
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    float area = 0.0F;
+    for (const Eigen::Vector2i& f : fans[m]) {
+        const Eigen::Vector3f e1 = (vertexAt(f[0], w) - p).normalized();
+        const Eigen::Vector3f e2 = (vertexAt(f[1], w) - p).normalized();
+        const float angle = std::acos(std::clamp(e1.dot(e2), -1.0F, 1.0F));
+        if (!(angle > 1e-4F)) continue;
+        const float a = 0.5F * angle * r * r;
+        const float from_apex = 4.0F * r * std::sin(angle / 2.0F) / (3.0F * angle);
+        sum += a * from_apex * (e1 + e2).normalized();
+        area += a;
+    }
+    return area > 0.0F ? Eigen::Vector3f(p + sum / area) : p;
 }
 
 RigSession::RigSession(const Layout& layout, const RigSynthOptions& options)

@@ -90,7 +90,9 @@ public:
     void truncate(int total);
 
     // Ground truth of frame i: layout blendshape weights and marker centres (slip and lens
-    // included), at the middle of the exposure.
+    // included), at the middle of the exposure. A marker's centre is the projection of its
+    // paint's 3-D centroid (the disc on the faceted mesh around the dot's vertex), within
+    // ~1 px of the vertex's projection.
     void truth(int frame, std::span<float> weights, std::span<Vec2> markers) const;
     // The rig's 52 target weights of frame i (rig order).
     [[nodiscard]] std::span<const float> rigWeights(int frame) const;
@@ -98,7 +100,7 @@ public:
     // middle of the exposure (not hidden by the lips, not turned away, inside the frame).
     void render(int frame, std::span<std::uint8_t> dst, std::span<std::uint8_t> visible = {});
 
-    // Projects the rig deformed by rig-order weights through the camera at rest (no slip) —
+    // Marker centres (as truth()) for rig-order weights through the camera at rest (no slip),
     // for tests.
     void project(std::span<const float> rig_weights, std::span<Vec2> markers) const;
 

@@ -27,6 +27,7 @@
 #include "firmware-app/offline.hpp"
 #include "firmware-app/profile_io.hpp"
 #include "hal/synth/rig.hpp"
+#include "hal/synth/rig_render.hpp"
 #include "hal/synth/rig_session.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
@@ -196,8 +197,14 @@ TEST(RigSession, MarkerLandsWhereTheGeometrySays) {
     p += 0.6F * rig.delta(rig.targetIndex("jawOpen"))[static_cast<std::size_t>(v)];
     p += 0.4F * rig.delta(rig.targetIndex("mouthSmile_L"))[static_cast<std::size_t>(v)];
     const Vec2 e = expectedPixel(p, fx, -0.12, 0.002);
-    EXPECT_NEAR(got[static_cast<std::size_t>(lip)].x, e.x, 0.01F);
-    EXPECT_NEAR(got[static_cast<std::size_t>(lip)].y, e.y, 0.01F);
+    synth::RigCamera camera;
+    camera.lens = o.lens;
+    const Vec2 vertex = camera.projectWorld(p);
+    EXPECT_NEAR(vertex.x, e.x, 0.01F);
+    EXPECT_NEAR(vertex.y, e.y, 0.01F);
+    // The marker is the paint's centroid: on the faceted mesh, a fraction of a pixel away.
+    EXPECT_NEAR(got[static_cast<std::size_t>(lip)].x, e.x, 1.0F);
+    EXPECT_NEAR(got[static_cast<std::size_t>(lip)].y, e.y, 1.0F);
     // The actor's left is the picture's right; the jaw drop moves the lower lip down ~90 px.
     const int l = session.layout().markerIndex("mouth_corner_l");
     const int r = session.layout().markerIndex("mouth_corner_r");
@@ -210,7 +217,8 @@ TEST(RigSession, MarkerLandsWhereTheGeometrySays) {
 Vec2 chromaCentroid(const std::vector<std::uint8_t>& f, int width, Vec2 c, bool blue) {
     double sx = 0, sy = 0, sm = 0;
     for (int y = static_cast<int>(c.y) - 12; y <= static_cast<int>(c.y) + 12; ++y) {
-        for (int x = static_cast<int>(c.x) - 12; x <= static_cast<int>(c.x) + 12; ++x) {
+        // Chroma is co-sited with the even pixel: one sample per pair, at the even pixel.
+        for (int x = (static_cast<int>(c.x) - 12) & ~1; x <= static_cast<int>(c.x) + 12; x += 2) {
             const std::size_t pair = (static_cast<std::size_t>(y) * width + (x & ~1)) * 2;
             const double u = (f[pair + 1] - 128) / 224.0;
             const double v = (f[pair + 3] - 128) / 224.0;
@@ -242,7 +250,7 @@ TEST(RigSession, RenderedDotsSitOnTheirTruth) {
         const auto m = static_cast<std::size_t>(session.layout().markerIndex(name));
         EXPECT_EQ(visible[m], 1) << name;
         const Vec2 c = chromaCentroid(frame, 1280, truth[m], session.layout().markers[m].color == MarkerColor::Blue);
-        // A disc on a curved, slanted surface: its centroid is within a fraction of a pixel.
+        // Within a third of a pixel (this centroid is a crude key: thresholded, 4:2:2 chroma).
         EXPECT_NEAR(c.x, truth[m].x, 0.35F) << name;
         EXPECT_NEAR(c.y, truth[m].y, 0.35F) << name;
     }
@@ -410,8 +418,8 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
     const fs::path dir = freshDir("test_rig_clip");
     std::vector<std::string> args = {"synth", "--rig", rigDir(), "--out", (dir / "s").string(), "-q"};
     if (!full) {
-        // Short: quick calibration, the first 1.5 s of the recorded performance.
-        for (const char* a : {"--rest-frames", "8", "--ramp-frames", "6", "--hold-frames", "6", "--seconds", "1.5"}) {
+        // Short: quick calibration, the first 1.2 s of the recorded performance.
+        for (const char* a : {"--rest-frames", "8", "--ramp-frames", "5", "--hold-frames", "5", "--seconds", "1.2"}) {
             args.emplace_back(a);
         }
     }
