@@ -38,6 +38,7 @@
 #include "firmware-app/config.hpp"
 #include "firmware-app/default_config.hpp"
 #include "firmware-app/progress.hpp"
+#include "hal/synth/checkerboard.hpp"
 #include "hal/synth/rig_session.hpp"
 #include "hal/synth/session.hpp"
 #include "pipeline/error.hpp"
@@ -73,6 +74,7 @@ struct SynthArgs {
     std::string rest_frames = "40";
     std::string ramp_frames = "16";
     std::string hold_frames = "24";
+    std::string checkerboard;  // "9x6": a checkerboard session instead of a face
 };
 
 double parseNumber(const std::string& text, const char* option, double min, double max) {
@@ -551,7 +553,84 @@ int runRigSynth(const SynthArgs& a) {
     return kExitOk;
 }
 
+
+// ---- --checkerboard: footage for a lens calibration ------------------------------------------
+
+synth::Checkerboard parseBoard(const std::string& text) {
+    const auto x = text.find('x');
+    if (x == std::string::npos) throw Error("--checkerboard: expected COLSxROWS inner corners, e.g. 9x6, got '" + text + "'");
+    synth::Checkerboard b;
+    b.cols = static_cast<int>(parseWhole(text.substr(0, x), "--checkerboard", 2, 100));
+    b.rows = static_cast<int>(parseWhole(text.substr(x + 1), "--checkerboard", 2, 100));
+    return b;
+}
+
+int runCheckerboard(const SynthArgs& a) {
+    const Config config = a.config.empty() ? defaultConfig() : loadConfig(a.config);
+    const RigSynthOptions o = rigOptions(a);
+    synth::RigCamera camera;
+    camera.width = config.camera.width;
+    camera.height = config.camera.height;
+    camera.hfov_deg = o.hfov_deg;
+    camera.lens = o.lens;
+    const synth::Checkerboard board = parseBoard(a.checkerboard);
+    const synth::CheckerboardRenderer renderer(camera, board, o.noise_sigma, o.seed);
+    const int frames = a.frames.empty() ? 120 : static_cast<int>(parseWhole(a.frames, "--frames", 1, 100000));
+    const double fps = 60.0;
+    const fs::path dir(a.out);
+    prepareDir(dir);
+    const nlohmann::json cam = {{"model", "pinhole, OpenCV distortion on normalised coordinates"},
+                                {"width", camera.width}, {"height", camera.height},
+                                {"fx", camera.fx()}, {"fy", camera.fx()}, {"cx", camera.cx()}, {"cy", camera.cy()},
+                                {"k1", o.lens[0]}, {"k2", o.lens[1]}, {"p1", o.lens[2]}, {"p2", o.lens[3]},
+                                {"k3", o.lens[4]}, {"hfov_deg", o.hfov_deg}};
+    const nlohmann::json session = {
+        {"generator", "facebox synth --checkerboard"},
+        {"board", {{"inner_corners", {board.cols, board.rows}}, {"square_mm", board.square_m * 1000.0},
+                   {"corner_order", "row by row from the inner corner at the black top-left square"}}},
+        {"camera", cam}, {"fps", fps}, {"frames", frames}, {"frames_file", "frames.yuyv"},
+        {"pixel_format", "YUYV"}, {"noise_sigma", o.noise_sigma}, {"seed", o.seed}};
+    writeFile(dir / "session.json", session.dump(2) + "\n");
+    writeFile(dir / "README.md",
+              "# A checkerboard session (`facebox synth --checkerboard`)\n\n"
+              "A " + std::to_string(board.cols) + "x" + std::to_string(board.rows) + " inner-corner board of " +
+                  fmt(board.square_m * 1000.0) + " mm squares moving in front of the camera, for lens calibration.\n"
+              "frames.yuyv (YUYV " + std::to_string(camera.width) + "x" + std::to_string(camera.height) + " at 60 fps), "
+              "truth_corners.csv (the inner corners' true pixel positions, row by row; pixel centres at integer "
+              "coordinates), session.json.\n\n"
+              "Camera (OpenCV pinhole): fx = fy = " + fmt(camera.fx()) + ", cx = " + fmt(camera.cx()) + ", cy = " +
+                  fmt(camera.cy()) + "; k1 = " + fmt(o.lens[0]) + ", k2 = " + fmt(o.lens[1]) + ", p1 = " +
+                  fmt(o.lens[2]) + ", p2 = " + fmt(o.lens[3]) + ", k3 = " + fmt(o.lens[4]) + ".\n");
+    Outputs out{dir};
+    out.frames = openOut(dir / "frames.yuyv");
+    out.markers = openOut(dir / "truth_corners.csv");
+    std::fputs("frame,time_s", out.markers);
+    for (int j = 0; j < board.rows; ++j) {
+        for (int i = 0; i < board.cols; ++i) std::fprintf(out.markers, ",c%d_%d_x,c%d_%d_y", i, j, i, j);
+    }
+    std::fputs("\n", out.markers);
+    std::vector<std::uint8_t> frame(static_cast<std::size_t>(camera.width) * camera.height * 2);
+    std::vector<Vec2> corners(static_cast<std::size_t>(board.cols) * board.rows);
+    Progress progress("synth", frames, !a.quiet);
+    for (int f = 0; f < frames; ++f) {
+        renderer.render(f, fps, frame, corners);
+        if (std::fwrite(frame.data(), 1, frame.size(), out.frames) != frame.size()) {
+            throw Error((dir / "frames.yuyv").string() + ": write failed: " + std::strerror(errno));
+        }
+        std::fprintf(out.markers, "%d,%.6f", f, f / fps);
+        for (const Vec2& c : corners) std::fprintf(out.markers, ",%.4f,%.4f", static_cast<double>(c.x), static_cast<double>(c.y));
+        std::fputs("\n", out.markers);
+        progress.update(f + 1);
+    }
+    progress.finish(frames);
+    out.close(out.frames, "frames.yuyv");
+    out.close(out.markers, "truth_corners.csv");
+    std::printf("wrote %d checkerboard frames to %s\n", frames, dir.c_str());
+    return kExitOk;
+}
+
 int runSynth(const SynthArgs& a) {
+    if (!a.checkerboard.empty()) return runCheckerboard(a);
     if (!a.rig.empty()) return runRigSynth(a);
     const std::string text = a.config.empty() ? std::string(defaultConfigText()) : readText(a.config);
     const Config config = a.config.empty() ? defaultConfig() : loadConfig(a.config);
@@ -646,6 +725,10 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
     cmd->add_option("--lens", args->lens, "lens distortion k1,k2,p1,p2,k3 (OpenCV pinhole; default none)");
     cmd->add_option("--slip-px", args->slip_px, "slow helmet slip, translation amplitude in px (default 0)");
     cmd->add_option("--slip-deg", args->slip_deg, "slow helmet slip, rotation amplitude in degrees (default 0)");
+    cmd->add_option("--checkerboard", args->checkerboard,
+                    "render a moving checkerboard of COLSxROWS inner corners (e.g. 9x6, 20 mm squares) "
+                    "through the rig synth's camera (--fov, --lens, --noise, --frames, default 120) "
+                    "instead of a face: footage for lens calibration, with truth_corners.csv");
     cmd->add_option("--rest-frames", args->rest_frames, "calibration segment: rest frames (default 40)");
     cmd->add_option("--ramp-frames", args->ramp_frames, "calibration segment: frames of each ramp (default 16)");
     cmd->add_option("--hold-frames", args->hold_frames, "calibration segment: frames of each hold (default 24)");

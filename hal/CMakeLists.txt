@@ -14,6 +14,7 @@ add_library(facebox_hal STATIC
   synth/rig.cpp
   synth/rig_render.cpp
   synth/rig_session.cpp
+  synth/checkerboard.cpp
   camera.cpp
   camera_factory.cpp
   camera_manager.cpp

@@ -32,6 +32,7 @@
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/profile.hpp"
+#include "pipeline/solver.hpp"
 
 namespace facebox {
 namespace {
@@ -321,6 +322,7 @@ struct Figures {
     double weight_rmse_lost = 0.0;   // on frames with a lost marker
     double weight_rmse_other = 0.0;  // on the others
     double worst = 0.0;
+    double weight_rmse_perfect = 0.0;  // the same profile solved from the true marker centres
     std::vector<int> lost_per_marker;
     std::vector<int> longest_run;
 };
@@ -352,8 +354,16 @@ Figures calibrateAndReplay(const fs::path& dir) {
     fig.lost_per_marker.assign(nm, 0);
     fig.longest_run.assign(nm, 0);
     std::vector<int> run(nm, 0);
+    const auto profile = std::make_shared<const Profile>(loadProfile((s / "profile.json").string()));
     Pipeline pipeline(config.layout, config.pipeline);
-    pipeline.setProfile(std::make_shared<const Profile>(loadProfile((s / "profile.json").string())), true);
+    pipeline.setProfile(profile, true);
+    BlendshapeSolver perfect(config.layout, config.pipeline.solver, *profile);
+    std::vector<MarkerObservation> all_tracked(nm);
+    for (MarkerObservation& o : all_tracked) o.lost = false;
+    std::vector<Vec2> true_pos(nm);
+    std::vector<float> perfect_w(config.layout.blendshapes.size());
+    std::vector<float> residuals(perfect.regionCount());
+    double se_p = 0;
     FrameResult result = pipeline.makeResult();
     auto source = openOfflineInput(config, input);
     FrameView frame;
@@ -384,6 +394,15 @@ Figures calibrateAndReplay(const fs::path& dir) {
             se_m += dx * dx + dy * dy;
             ++n_m;
         }
+        for (std::size_t i = 0; i < nm; ++i) {
+            true_pos[i] = {static_cast<float>(truth_m.rows[row][2 + 2 * i]),
+                           static_cast<float>(truth_m.rows[row][3 + 2 * i])};
+        }
+        perfect.solve(true_pos, all_tracked, perfect_w, residuals);
+        for (std::size_t j = 0; j < perfect_w.size(); ++j) {
+            const double e = perfect_w[j] - truth_w.rows[row][2 + j];
+            se_p += e * e;
+        }
         fig.lost_frames += any ? 1 : 0;
         fig.lost_visible += any_visible ? 1 : 0;
         for (std::size_t j = 0; j < result.weights.size(); ++j) {
@@ -398,11 +417,12 @@ Figures calibrateAndReplay(const fs::path& dir) {
     fig.weight_rmse = rms(se_l + se_o, n_l + n_o);
     fig.weight_rmse_lost = rms(se_l, n_l);
     fig.weight_rmse_other = rms(se_o, n_o);
+    fig.weight_rmse_perfect = rms(se_p, n_l + n_o);
     std::cout << "rig clip: " << fig.frames << " performance frames, " << fig.lost_frames
               << " with a lost marker (" << fig.lost_visible << " with a visible dot lost); marker RMSE "
               << fig.marker_rmse << " px; weight RMSE " << fig.weight_rmse << " (frames with a lost marker "
               << fig.weight_rmse_lost << ", others " << fig.weight_rmse_other << "); worst error " << fig.worst
-              << "\n";
+              << "; with perfect tracking (true centres, same profile) weight RMSE " << fig.weight_rmse_perfect << "\n";
     for (std::size_t i = 0; i < nm; ++i) {
         if (fig.lost_per_marker[i] > 0) {
             std::cout << "  " << config.layout.markers[i].name << ": lost " << fig.lost_per_marker[i]
@@ -433,6 +453,41 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
     EXPECT_GT(fig.frames, 0);
     EXPECT_TRUE(std::isfinite(fig.weight_rmse));
     EXPECT_LT(fig.weight_rmse, 0.5);  // a working calibration, not a target: see docs/SYNTH.md
+    fs::remove_all(dir);
+}
+
+TEST(RigSynthCommand, CheckerboardCornersAreWhereTheTruthSays) {
+    const fs::path dir = freshDir("test_rig_checkerboard");
+    ASSERT_EQ(runCli({"synth", "--checkerboard", "9x6", "--out", (dir / "b").string(), "--frames", "2",
+                      "--noise", "0", "--lens", "-0.2,0.05,0.001,0,0", "-q"}),
+              0);
+    const std::string frames = slurp(dir / "b" / "frames.yuyv");
+    ASSERT_EQ(frames.size(), 2U * 1280 * 720 * 2);
+    const Csv corners = readCsv(dir / "b" / "truth_corners.csv");
+    ASSERT_EQ(corners.rows.size(), 2U);
+    ASSERT_EQ(corners.header.size(), 2U + 2 * 54);
+    const auto session = nlohmann::json::parse(slurp(dir / "b" / "session.json"));
+    EXPECT_EQ(session.at("camera").at("k1").get<double>(), -0.2);
+    auto luma = [&](int f, double x, double y) {
+        const auto xi = static_cast<std::size_t>(std::lround(x));
+        const auto yi = static_cast<std::size_t>(std::lround(y));
+        return static_cast<unsigned char>(frames[static_cast<std::size_t>(f) * 1280 * 720 * 2 + (yi * 1280 + xi) * 2]);
+    };
+    // Around every true corner, the four quadrants alternate: diagonals alike, neighbours not.
+    for (int f = 0; f < 2; ++f) {
+        for (std::size_t k = 0; k < 54; ++k) {
+            const double x = corners.rows[static_cast<std::size_t>(f)][2 + 2 * k];
+            const double y = corners.rows[static_cast<std::size_t>(f)][3 + 2 * k];
+            ASSERT_TRUE(x > 4 && y > 4 && x < 1275 && y < 715) << "corner " << k << " off the frame";
+            const int a = luma(f, x - 3, y - 3);
+            const int b = luma(f, x + 3, y - 3);
+            const int c = luma(f, x - 3, y + 3);
+            const int d = luma(f, x + 3, y + 3);
+            EXPECT_LT(std::abs(a - d), 20) << "frame " << f << " corner " << k;
+            EXPECT_LT(std::abs(b - c), 20) << "frame " << f << " corner " << k;
+            EXPECT_GT(std::abs(a - b), 120) << "frame " << f << " corner " << k;
+        }
+    }
     fs::remove_all(dir);
 }
 
