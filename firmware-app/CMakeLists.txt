@@ -12,6 +12,8 @@ add_library(facebox_app STATIC
   cmd_calibrate.cpp
   cmd_replay.cpp
   cmd_synth.cpp
+  cmd_synth_rig.cpp
+  synth_cli.cpp
   cmd_run.cpp
   cmd_bench.cpp
   cmd_devices.cpp
