@@ -162,6 +162,9 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
     cmd->add_option("--lens", args->lens, "lens distortion k1,k2,p1,p2,k3 (OpenCV pinhole; default none)");
     cmd->add_option("--slip-px", args->slip_px, "slow helmet slip, translation amplitude in px (default 0)");
     cmd->add_option("--slip-deg", args->slip_deg, "slow helmet slip, rotation amplitude in degrees (default 0)");
+    cmd->add_flag("--all-targets", args->all_targets,
+                  "drive all 52 morph targets from the performance, not only the layout's "
+                  "blendshapes' (blinks, mouthClose, ...: motion the layout cannot explain)");
     cmd->add_option("--checkerboard", args->checkerboard,
                     "render a moving checkerboard of COLSxROWS inner corners (e.g. 9x6, 20 mm squares) "
                     "through the rig synth's camera (--fov, --lens, --noise, --frames, default 120) "

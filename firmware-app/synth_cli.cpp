@@ -16,8 +16,8 @@ double parseNumber(const std::string& text, const char* option, double min, doub
     const double v = std::strtod(text.c_str(), &end);
     if (text.empty() || end != text.c_str() + text.size() || errno != 0 || !std::isfinite(v) ||
         v < min || v > max) {
-        throw Error(std::string(option) + ": expected a number from " + std::to_string(min) + " to " +
-                    std::to_string(max) + ", got '" + text + "'");
+        throw Error(std::string(option) + ": expected a number from " + std::to_string(min) +
+                    " to " + std::to_string(max) + ", got '" + text + "'");
     }
     return v;
 }
@@ -51,7 +51,8 @@ double parseSigma(const std::string& text) {
     const double v = std::strtod(text.c_str(), &end);
     if (text.empty() || end != text.c_str() + text.size() || errno != 0 || !std::isfinite(v) ||
         v < 0.0 || v > 64.0) {
-        throw Error("--noise: expected a noise sigma from 0 to 64 (8-bit levels), got '" + text + "'");
+        throw Error("--noise: expected a noise sigma from 0 to 64 (8-bit levels), got '" + text +
+                    "'");
     }
     return v;
 }
@@ -73,7 +74,8 @@ bool assigns(std::string_view line, std::string_view key) {
 
 // The config text with [camera] source replaced (or added), other lines untouched.
 std::string withCameraSource(const std::string& text, const std::string& source) {
-    const std::string line = "source = \"" + source + "\"  # written by facebox synth; relative "
+    const std::string line = "source = \"" + source +
+                             "\"  # written by facebox synth; relative "
                              "paths are relative to the directory facebox runs in";
     std::istringstream in(text);
     std::string out;
@@ -116,7 +118,8 @@ std::FILE* openOut(const fs::path& path) {
 
 void writeHeaders(const Layout& layout, Outputs& o) {
     std::fputs("frame,time_s", o.weights);
-    for (const BlendshapeDef& b : layout.blendshapes) std::fprintf(o.weights, ",%s", b.name.c_str());
+    for (const BlendshapeDef& b : layout.blendshapes)
+        std::fprintf(o.weights, ",%s", b.name.c_str());
     std::fputs("\n", o.weights);
     std::fputs("frame,time_s", o.markers);
     for (const MarkerDef& m : layout.markers) {

@@ -3,8 +3,8 @@
 // one-line facebox::Error naming the option), and the writers of the session files.
 #pragma once
 
-#include <cstdint>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -51,6 +51,7 @@ struct SynthArgs {
     std::string ramp_frames = "16";
     std::string hold_frames = "24";
     std::string checkerboard;  // "9x6": a checkerboard session instead of a face
+    bool all_targets = false;
 };
 
 double parseNumber(const std::string& text, const char* option, double min, double max);
@@ -81,7 +82,8 @@ struct Outputs {
         const bool bad = std::ferror(f) != 0;
         const bool failed = std::fclose(f) != 0;
         f = nullptr;
-        if (bad || failed) throw Error((dir / name).string() + ": write failed: " + std::strerror(errno));
+        if (bad || failed)
+            throw Error((dir / name).string() + ": write failed: " + std::strerror(errno));
     }
 };
 
@@ -110,7 +112,8 @@ void writeFrames(Session& session, const Layout& layout, Outputs& o, bool quiet)
             session.render(f, frame);
         }
         if (std::fwrite(frame.data(), 1, frame.size(), o.frames) != frame.size()) {
-            throw Error((o.dir / "frames.yuyv").string() + ": write failed: " + std::strerror(errno));
+            throw Error((o.dir / "frames.yuyv").string() +
+                        ": write failed: " + std::strerror(errno));
         }
         session.truth(f, weights, markers);
         const double t = f / opt.fps;
@@ -119,7 +122,8 @@ void writeFrames(Session& session, const Layout& layout, Outputs& o, bool quiet)
         std::fputs("\n", o.weights);
         std::fprintf(o.markers, "%d,%.6f", f, t);
         for (const Vec2& p : markers) {
-            std::fprintf(o.markers, ",%.4f,%.4f", static_cast<double>(p.x), static_cast<double>(p.y));
+            std::fprintf(o.markers, ",%.4f,%.4f", static_cast<double>(p.x),
+                         static_cast<double>(p.y));
         }
         std::fputs("\n", o.markers);
         if (o.visible != nullptr) {
@@ -135,7 +139,8 @@ void writeFrames(Session& session, const Layout& layout, Outputs& o, bool quiet)
 template <class Session>
 std::string calibrationArgs(const Session& session, const Layout& layout) {
     const SynthSchedule& s = session.schedule();
-    std::string text = "--rest " + std::to_string(s.rest.first) + "-" + std::to_string(s.rest.last) + "\n";
+    std::string text =
+        "--rest " + std::to_string(s.rest.first) + "-" + std::to_string(s.rest.last) + "\n";
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         text += "--pose " + layout.groups[g].name + "=" + std::to_string(s.groups[g].first) + "-" +
                 std::to_string(s.groups[g].last) + "\n";

@@ -23,7 +23,8 @@ constexpr float kBlack = 25.0F;
 CheckerboardRenderer::CheckerboardRenderer(const RigCamera& camera, const Checkerboard& board,
                                            double noise_sigma, std::uint64_t seed)
     : camera_(camera), board_(board), noise_sigma_(noise_sigma), seed_(seed) {
-    if (board.cols < 2 || board.rows < 2 || board.cols > 100 || board.rows > 100 || !(board.square_m > 0.0)) {
+    if (board.cols < 2 || board.rows < 2 || board.cols > 100 || board.rows > 100 ||
+        !(board.square_m > 0.0)) {
         throw Error("checkerboard: needs 2 to 100 inner corners each way and a square > 0");
     }
     camera_.slip_dx = camera_.slip_dy = camera_.slip_deg = 0.0;
@@ -33,7 +34,8 @@ void CheckerboardRenderer::pose(double t, Eigen::Matrix3d& r, Eigen::Vector3d& c
     const double yaw = 0.5 * std::sin(kTwoPi * t / 4.0);
     const double pitch = 0.45 * std::sin(kTwoPi * t / 3.1 + 1.0);
     const double roll = 0.2 * std::sin(kTwoPi * t / 5.3);
-    r = (Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()) *
+    r = (Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()) *
          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()))
             .toRotationMatrix();
     centre = {0.09 * std::sin(kTwoPi * t / 2.3), 0.05 * std::sin(kTwoPi * t / 2.9 + 0.5),
@@ -77,7 +79,8 @@ void CheckerboardRenderer::render(int frame, double fps, std::span<std::uint8_t>
     const double half_h = (board_.rows + 1) * s / 2.0;
     for (int j = 0; j < board_.rows; ++j) {
         for (int i = 0; i < board_.cols; ++i) {
-            const Eigen::Vector3d p = c + r * Eigen::Vector3d(-half_w + (i + 1) * s, -half_h + (j + 1) * s, 0.0);
+            const Eigen::Vector3d p =
+                c + r * Eigen::Vector3d(-half_w + (i + 1) * s, -half_h + (j + 1) * s, 0.0);
             const Vec2 q = camera_.project(p.cast<float>());
             corners[static_cast<std::size_t>(j) * board_.cols + i] = q;
         }
@@ -102,9 +105,12 @@ void CheckerboardRenderer::render(int frame, double fps, std::span<std::uint8_t>
         }
     }
     auto grey = [&](const Eigen::Vector2d& b) {
-        if (b.x() < -1.0 || b.y() < -1.0 || b.x() > board_.cols + 2.0 || b.y() > board_.rows + 2.0) return 60.0F;
-        if (b.x() < 0.0 || b.y() < 0.0 || b.x() > board_.cols + 1.0 || b.y() > board_.rows + 1.0) return kWhite;
-        const bool black = ((static_cast<int>(std::floor(b.x())) + static_cast<int>(std::floor(b.y()))) % 2) == 0;
+        if (b.x() < -1.0 || b.y() < -1.0 || b.x() > board_.cols + 2.0 || b.y() > board_.rows + 2.0)
+            return 60.0F;
+        if (b.x() < 0.0 || b.y() < 0.0 || b.x() > board_.cols + 1.0 || b.y() > board_.rows + 1.0)
+            return kWhite;
+        const bool black =
+            ((static_cast<int>(std::floor(b.x())) + static_cast<int>(std::floor(b.y()))) % 2) == 0;
         return black ? kBlack : kWhite;
     };
     Rng rng(mix64(seed_ ^ mix64(static_cast<std::uint64_t>(frame) + 0xC4E55ULL)));
@@ -117,14 +123,16 @@ void CheckerboardRenderer::render(int frame, double fps, std::span<std::uint8_t>
             float g = 0.0F;
             for (const double fy : {0.25, 0.75}) {
                 for (const double fx : {0.25, 0.75}) {
-                    g += grey((1 - fy) * ((1 - fx) * a00 + fx * a10) + fy * ((1 - fx) * a01 + fx * a11));
+                    g += grey((1 - fy) * ((1 - fx) * a00 + fx * a10) +
+                              fy * ((1 - fx) * a01 + fx * a11));
                 }
             }
             g /= 4.0F;
             const std::size_t at = (static_cast<std::size_t>(y) * w + x) * 2;
             const double luma = 16.0 + 219.0 * g / 255.0 + noise_sigma_ * rng.gaussian();
             dst[at] = static_cast<std::uint8_t>(std::clamp(std::lround(luma), 0L, 255L));
-            dst[at + 1] = static_cast<std::uint8_t>(std::clamp(std::lround(128.0 + noise_sigma_ * rng.gaussian()), 0L, 255L));
+            dst[at + 1] = static_cast<std::uint8_t>(
+                std::clamp(std::lround(128.0 + noise_sigma_ * rng.gaussian()), 0L, 255L));
         }
     }
 }

@@ -28,7 +28,7 @@ struct Checkerboard {
 };
 
 class CheckerboardRenderer {
-public:
+  public:
     CheckerboardRenderer(const RigCamera& camera, const Checkerboard& board, double noise_sigma,
                          std::uint64_t seed);
 
@@ -36,7 +36,7 @@ public:
     // the board's black top-left square): their true pixel positions.
     void render(int frame, double fps, std::span<std::uint8_t> dst, std::span<Vec2> corners) const;
 
-private:
+  private:
     // Board pose at time t: rotation (board to camera) and the board centre in camera space.
     void pose(double t, Eigen::Matrix3d& r, Eigen::Vector3d& centre) const;
     [[nodiscard]] Eigen::Vector2d undistort(double u, double v) const;

@@ -42,6 +42,7 @@ int positiveCount(const nlohmann::json& j, const char* key, const std::string& p
 // on the middle of the lower lip's red, and chin_top in the mentolabial crease: lower on the
 // lip, a dot turns under the lip curl when the jaw opens with the lips funnelled (the recorded
 // performance does this), higher inside it, rolled lips hide it.
+// clang-format off
 constexpr RigDot kDots[] = {
     {"forehead_r", 813, false},  {"forehead_c", 769, true},     {"forehead_l", 818, false},
     {"brow_r_3", 1037, false},   {"brow_r_2", 1035, false},     {"brow_r_1", 1033, false},
@@ -58,15 +59,20 @@ constexpr RigDot kDots[] = {
     {"jaw_r_3", 598, false},     {"jaw_l_1", 1645, false},      {"jaw_l_2", 729, false},
     {"jaw_l_3", 611, false},
 };
+// clang-format on
 
 }  // namespace
 
-std::span<const RigDot> rigDots() { return kDots; }
+std::span<const RigDot> rigDots() {
+    return kDots;
+}
 
 std::string arkitName(std::string_view n) {
     std::string s(n);
-    if (s.size() > 2 && s.compare(s.size() - 2, 2, "_L") == 0) return s.substr(0, s.size() - 2) + "Left";
-    if (s.size() > 2 && s.compare(s.size() - 2, 2, "_R") == 0) return s.substr(0, s.size() - 2) + "Right";
+    if (s.size() > 2 && s.compare(s.size() - 2, 2, "_L") == 0)
+        return s.substr(0, s.size() - 2) + "Left";
+    if (s.size() > 2 && s.compare(s.size() - 2, 2, "_R") == 0)
+        return s.substr(0, s.size() - 2) + "Right";
     return s;
 }
 
@@ -92,8 +98,9 @@ Rig Rig::load(const std::string& dir) {
         rig.names_.push_back(n.get<std::string>());
     }
     const std::string bin = readAll(bin_path);
-    const std::size_t expected = static_cast<std::size_t>(nv) * 12 * (1 + static_cast<std::size_t>(nt)) +
-                                 static_cast<std::size_t>(nf) * 12;
+    const std::size_t expected =
+        static_cast<std::size_t>(nv) * 12 * (1 + static_cast<std::size_t>(nt)) +
+        static_cast<std::size_t>(nf) * 12;
     if (bin.size() != expected) {
         throw Error(bin_path + ": " + std::to_string(bin.size()) + " bytes, but rig.json (" +
                     std::to_string(nv) + " vertices, " + std::to_string(nt) + " targets, " +
@@ -128,7 +135,8 @@ Rig Rig::load(const std::string& dir) {
         if (!v.allFinite()) throw Error(bin_path + ": a neutral vertex is not finite");
     }
     for (const RigDot& d : kDots) {
-        if (d.vertex >= nv) throw Error(bin_path + ": too few vertices for the dot set (not the Face Cap rig?)");
+        if (d.vertex >= nv)
+            throw Error(bin_path + ": too few vertices for the dot set (not the Face Cap rig?)");
     }
     return rig;
 }
@@ -159,7 +167,8 @@ void Rig::deform(std::span<const float> weights, std::span<Eigen::Vector3f> out)
 void Rig::normals(std::span<const Eigen::Vector3f> vertices, std::span<Eigen::Vector3f> out) const {
     std::fill(out.begin(), out.end(), Eigen::Vector3f::Zero());
     for (const Eigen::Vector3i& t : triangles_) {
-        const Eigen::Vector3f n = (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]);
+        const Eigen::Vector3f n =
+            (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]);
         for (int k = 0; k < 3; ++k) out[t[k]] += n;
     }
     for (Eigen::Vector3f& n : out) {
@@ -197,19 +206,23 @@ RigPerformance RigPerformance::load(const std::string& path, const Rig& rig) {
         std::getline(s, cell, ',');
         char* end = nullptr;
         const double t = std::strtod(cell.c_str(), &end);
-        if (end == cell.c_str() || !std::isfinite(t) || (!perf.times_.empty() && t <= perf.times_.back())) {
+        if (end == cell.c_str() || !std::isfinite(t) ||
+            (!perf.times_.empty() && t <= perf.times_.back())) {
             throw Error(path + ":" + std::to_string(row) + ": time_s must be a number, increasing");
         }
         std::size_t c = 0;
         while (std::getline(s, cell, ',')) {
-            if (c >= columns.size()) throw Error(path + ":" + std::to_string(row) + ": too many columns");
+            if (c >= columns.size())
+                throw Error(path + ":" + std::to_string(row) + ": too many columns");
             const double v = std::strtod(cell.c_str(), &end);
             if (end == cell.c_str() || !std::isfinite(v)) {
-                throw Error(path + ":" + std::to_string(row) + ": column " + std::to_string(c + 2) + " is not a number");
+                throw Error(path + ":" + std::to_string(row) + ": column " + std::to_string(c + 2) +
+                            " is not a number");
             }
             w[static_cast<std::size_t>(columns[c++])] = static_cast<float>(std::clamp(v, 0.0, 1.0));
         }
-        if (c != columns.size()) throw Error(path + ":" + std::to_string(row) + ": too few columns");
+        if (c != columns.size())
+            throw Error(path + ":" + std::to_string(row) + ": too few columns");
         perf.times_.push_back(t);
         perf.weights_.insert(perf.weights_.end(), w.begin(), w.end());
     }
@@ -221,7 +234,8 @@ void RigPerformance::sample(double t, std::span<float> out) const {
     const auto n = static_cast<std::size_t>(targets_);
     t = std::clamp(t, times_.front(), times_.back());
     const auto it = std::upper_bound(times_.begin(), times_.end(), t);
-    const std::size_t hi = std::min(static_cast<std::size_t>(it - times_.begin()), times_.size() - 1);
+    const std::size_t hi =
+        std::min(static_cast<std::size_t>(it - times_.begin()), times_.size() - 1);
     const std::size_t lo = hi == 0 ? 0 : hi - 1;
     const double span = times_[hi] - times_[lo];
     const float a = span > 0.0 ? static_cast<float>((t - times_[lo]) / span) : 0.0F;

@@ -25,7 +25,7 @@
 namespace facebox::synth {
 
 class Rig {
-public:
+  public:
     // Loads DIR/rig.json and DIR/rig.bin; checks the binary's size against the counts in the
     // JSON and every triangle index against the vertex count. Throws facebox::Error naming
     // the file and what is wrong.
@@ -48,7 +48,7 @@ public:
     // Area-weighted vertex normals of a deformed mesh (unit length).
     void normals(std::span<const Eigen::Vector3f> vertices, std::span<Eigen::Vector3f> out) const;
 
-private:
+  private:
     std::vector<std::string> names_;
     std::vector<Eigen::Vector3f> neutral_;
     std::vector<Eigen::Vector3f> deltas_;  // target-major
@@ -60,7 +60,7 @@ std::string arkitName(std::string_view rig_name);
 
 // A recorded performance: rows of weights in the rig's target order, at the file's times.
 class RigPerformance {
-public:
+  public:
     // Reads a CSV with a header "time_s,<target>,..." (names as the rig's, any order, every
     // column must name a rig target); missing targets are 0. Throws facebox::Error.
     static RigPerformance load(const std::string& path, const Rig& rig);
@@ -70,7 +70,7 @@ public:
     // Weights at time t (seconds, clamped to the recording), linearly interpolated.
     void sample(double t, std::span<float> out) const;
 
-private:
+  private:
     int targets_ = 0;
     std::vector<double> times_;
     std::vector<float> weights_;  // row-major

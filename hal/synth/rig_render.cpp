@@ -25,16 +25,21 @@ constexpr float kAmbient = 0.30F;
 // (a lip over the other): the dot's surface point is then not interpolated across them.
 constexpr float kDepthStep = 0.004F;
 
-float toByte01(float v) { return std::clamp(v, 0.0F, 255.0F); }
+float toByte01(float v) {
+    return std::clamp(v, 0.0F, 255.0F);
+}
 
 }  // namespace
 
-double RigCamera::fx() const { return (width / 2.0) / std::tan(hfov_deg * kDegToRad / 2.0); }
+double RigCamera::fx() const {
+    return (width / 2.0) / std::tan(hfov_deg * kDegToRad / 2.0);
+}
 
 Eigen::Vector3f RigCamera::position() const {
     const double a = tilt_deg * kDegToRad;
-    return target + static_cast<float>(distance_m) *
-                        Eigen::Vector3f(0.0F, static_cast<float>(std::sin(a)), static_cast<float>(std::cos(a)));
+    return target +
+           static_cast<float>(distance_m) * Eigen::Vector3f(0.0F, static_cast<float>(std::sin(a)),
+                                                            static_cast<float>(std::cos(a)));
 }
 
 Eigen::Vector3f RigCamera::toCamera(const Eigen::Vector3f& p) const {
@@ -67,8 +72,9 @@ Vec2 RigCamera::project(const Eigen::Vector3f& cam) const {
     return {static_cast<float>(u), static_cast<float>(v)};
 }
 
-RigRenderer::RigRenderer(const Rig& rig, std::vector<int> dot_vertices, std::vector<MarkerColor> colors,
-                         const RigRenderOptions& options, int width, int height)
+RigRenderer::RigRenderer(const Rig& rig, std::vector<int> dot_vertices,
+                         std::vector<MarkerColor> colors, const RigRenderOptions& options,
+                         int width, int height)
     : rig_(rig),
       dots_(std::move(dot_vertices)),
       colors_(std::move(colors)),
@@ -81,7 +87,8 @@ RigRenderer::RigRenderer(const Rig& rig, std::vector<int> dot_vertices, std::vec
     Rng rng(mix64(options.seed ^ 0x0157EULL));
     noise_.resize(kNoiseSize);
     for (std::int8_t& n : noise_) {
-        n = static_cast<std::int8_t>(std::clamp(std::lround(rng.gaussian() * options.noise_sigma), -127L, 127L));
+        n = static_cast<std::int8_t>(
+            std::clamp(std::lround(rng.gaussian() * options.noise_sigma), -127L, 127L));
     }
     const auto pixels = static_cast<std::size_t>(width) * height;
     normals_.resize(static_cast<std::size_t>(rig.vertexCount()));
@@ -116,17 +123,21 @@ void RigRenderer::rasterise(const RigCamera& camera, std::span<const Eigen::Vect
         const float area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
         if (std::abs(area) < 1e-9F) continue;
         const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
-        const int x1 = std::min(width_ - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
+        const int x1 =
+            std::min(width_ - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
         const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
-        const int y1 = std::min(height_ - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+        const int y1 =
+            std::min(height_ - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
         const float inv = 1.0F / area;
         for (int y = y0; y <= y1; ++y) {
             for (int x = x0; x <= x1; ++x) {
                 const auto px = static_cast<float>(x);
                 const auto py = static_cast<float>(y);
                 // Barycentric weights of b and c; a's is the rest. Inside: all >= 0.
-                const float wb = ((px - a.x()) * (c.y() - a.y()) - (py - a.y()) * (c.x() - a.x())) * inv;
-                const float wc = ((b.x() - a.x()) * (py - a.y()) - (b.y() - a.y()) * (px - a.x())) * inv;
+                const float wb =
+                    ((px - a.x()) * (c.y() - a.y()) - (py - a.y()) * (c.x() - a.x())) * inv;
+                const float wc =
+                    ((b.x() - a.x()) * (py - a.y()) - (b.y() - a.y()) * (px - a.x())) * inv;
                 const float wa = 1.0F - wb - wc;
                 if (wa < 0.0F || wb < 0.0F || wc < 0.0F) continue;
                 const float z = wa * a.z() + wb * b.z() + wc * c.z();
@@ -146,7 +157,8 @@ void RigRenderer::compose(float share, std::span<float> rgb) const {
             const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
             float* o = &rgb[3 * i];
             if (depth_[i] == kInf) {
-                const float fall = 1.0F - 0.3F * static_cast<float>(y) / static_cast<float>(height_);
+                const float fall =
+                    1.0F - 0.3F * static_cast<float>(y) / static_cast<float>(height_);
                 for (int k = 0; k < 3; ++k) o[k] += share * kBackground[k] * fall;
             } else {
                 for (int k = 0; k < 3; ++k) o[k] += share * kSkin[k] * shade_[i];
@@ -204,7 +216,8 @@ void RigRenderer::paintDot(const RigCamera& camera, std::size_t dot, const Eigen
             if (depth_[i] == kInf) continue;
             // Pixels well inside or well outside the disc need no sub-samples.
             const float d = (surface_[i] - p).norm();
-            const float margin = 1.5F * depth_[i] / static_cast<float>(camera.fx());  // 1.5 px in metres
+            const float margin =
+                1.5F * depth_[i] / static_cast<float>(camera.fx());  // 1.5 px in metres
             if (d > radius + margin) continue;
             int inside = d < radius - margin ? kSub * kSub : 0;
             const bool edge = inside == 0;
@@ -237,7 +250,8 @@ bool RigRenderer::centreSeen(const RigCamera& camera, const Eigen::Vector3f& p) 
     const int iy = static_cast<int>(std::lround(c.y));
     if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) return false;
     const std::size_t i = static_cast<std::size_t>(iy) * width_ + ix;
-    return depth_[i] != kInf && (surface_[i] - p).norm() < static_cast<float>(options_.dot_diameter_m / 2.0);
+    return depth_[i] != kInf &&
+           (surface_[i] - p).norm() < static_cast<float>(options_.dot_diameter_m / 2.0);
 }
 
 void RigRenderer::visibility(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices,
@@ -280,7 +294,8 @@ void RigRenderer::toYuyv(std::span<const float> rgb, float gain, float wb, std::
     };
     auto put = [&](std::size_t at, float v) {
         const int n = noise_[(noise + at) & (kNoiseSize - 1)];
-        dst[at] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(v + 0.5F) + n, 0, 255));  // v > 0
+        dst[at] =
+            static_cast<std::uint8_t>(std::clamp(static_cast<int>(v + 0.5F) + n, 0, 255));  // v > 0
     };
     for (int y = 0; y < height_; ++y) {
         for (int x = 0; x < width_; x += 2) {
@@ -290,7 +305,8 @@ void RigRenderer::toYuyv(std::span<const float> rgb, float gain, float wb, std::
             px(x + 1, y, r);
             const Rgb a{c[0], c[1], c[2]};
             const Rgb b{r[0], r[1], r[2]};
-            const Rgb f{(l[0] + 2 * c[0] + r[0]) / 4, (l[1] + 2 * c[1] + r[1]) / 4, (l[2] + 2 * c[2] + r[2]) / 4};
+            const Rgb f{(l[0] + 2 * c[0] + r[0]) / 4, (l[1] + 2 * c[1] + r[1]) / 4,
+                        (l[2] + 2 * c[2] + r[2]) / 4};
             const std::size_t at = (static_cast<std::size_t>(y) * width_ + x) * 2;
             put(at + 0, 16.0F + (65.481F * a.r + 128.553F * a.g + 24.966F * a.b) / 255.0F);
             put(at + 1, 128.0F + (-37.797F * f.r - 74.203F * f.g + 112.0F * f.b) / 255.0F);

@@ -41,8 +41,8 @@ struct RigCamera {
     double distance_m = 0.27;
     double tilt_deg = 0.0;
     Eigen::Vector3f target{0.0F, -0.005F, 0.055F};  // the point the camera looks at, rig space
-    std::array<double, 5> lens{};                  // k1, k2, p1, p2, k3 (OpenCV order)
-    double slip_dx = 0.0;                          // helmet slip in pixels and degrees
+    std::array<double, 5> lens{};                   // k1, k2, p1, p2, k3 (OpenCV order)
+    double slip_dx = 0.0;                           // helmet slip in pixels and degrees
     double slip_dy = 0.0;
     double slip_deg = 0.0;
 
@@ -64,7 +64,7 @@ struct RigRenderOptions {
 };
 
 class RigRenderer {
-public:
+  public:
     RigRenderer(const Rig& rig, std::vector<int> dot_vertices, std::vector<MarkerColor> colors,
                 const RigRenderOptions& options, int width, int height);
 
@@ -82,7 +82,7 @@ public:
     [[nodiscard]] int width() const { return width_; }
     [[nodiscard]] int height() const { return height_; }
 
-private:
+  private:
     void rasterise(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices);
     void compose(float share, std::span<float> rgb) const;
     void paintDot(const RigCamera& camera, std::size_t dot, const Eigen::Vector3f& p,

@@ -41,22 +41,27 @@ void check(bool ok, const std::string& what) {
 }
 
 void validate(const RigSynthOptions& o) {
-    check(o.width >= 2 && o.width % 2 == 0 && o.height >= 2, "frame size must be at least 2x2 with an even width");
+    check(o.width >= 2 && o.width % 2 == 0 && o.height >= 2,
+          "frame size must be at least 2x2 with an even width");
     check(o.fps > 0.0 && std::isfinite(o.fps), "fps must be > 0");
     check(o.noise_sigma >= 0.0 && o.noise_sigma <= 64.0, "noise sigma must be from 0 to 64");
     check(o.distance_m >= 0.05 && o.distance_m <= 5.0, "camera distance must be from 0.05 to 5 m");
     check(std::abs(o.tilt_deg) <= 60.0, "camera tilt must be within +-60 degrees");
-    check(o.hfov_deg >= 10.0 && o.hfov_deg <= 150.0, "field of view must be from 10 to 150 degrees");
-    check(o.dot_diameter_mm >= 0.5 && o.dot_diameter_mm <= 20.0, "dot diameter must be from 0.5 to 20 mm");
+    check(o.hfov_deg >= 10.0 && o.hfov_deg <= 150.0,
+          "field of view must be from 10 to 150 degrees");
+    check(o.dot_diameter_mm >= 0.5 && o.dot_diameter_mm <= 20.0,
+          "dot diameter must be from 0.5 to 20 mm");
     check(o.speed >= 0.1 && o.speed <= 10.0, "speed must be from 0.1 to 10");
     check(o.performance_seconds >= 0.0, "performance length must be >= 0");
     check(o.rest_frames >= 1 && o.ramp_frames >= 0 && o.hold_frames >= 1, "bad calibration timing");
     check(o.exposure >= 0.0 && o.exposure <= 1.0, "exposure must be from 0 to 1 frame period");
     check(o.blur_samples >= 1 && o.blur_samples <= 64, "blur samples must be from 1 to 64");
     check(o.drift >= 0.0 && o.drift <= 0.9, "brightness drift must be from 0 to 0.9");
-    check(o.white_balance >= 0.0 && o.white_balance <= 0.5, "white balance shift must be from 0 to 0.5");
+    check(o.white_balance >= 0.0 && o.white_balance <= 0.5,
+          "white balance shift must be from 0 to 0.5");
     check(o.slip_px >= 0.0 && o.slip_deg >= 0.0, "slip must be >= 0");
-    for (const double k : o.lens) check(std::isfinite(k) && std::abs(k) < 10.0, "lens coefficients must be finite, |k| < 10");
+    for (const double k : o.lens)
+        check(std::isfinite(k) && std::abs(k) < 10.0, "lens coefficients must be finite, |k| < 10");
 }
 
 // A weight pulse: raised-cosine rise, hold, raised-cosine fall.
@@ -78,17 +83,18 @@ struct RigSession::Impl {
     RigSynthOptions o;
     Rig rig;
     Layout layout;
-    std::vector<int> dots;       // rig vertex per marker
-    std::vector<int> targets;    // rig target per layout blendshape
-    RigCamera camera;            // at rest (no slip)
+    std::vector<int> dots;     // rig vertex per marker
+    std::vector<int> targets;  // rig target per layout blendshape
+    RigCamera camera;          // at rest (no slip)
     SynthSchedule schedule;
-    std::vector<float> rig_w;    // frame-major, rig targets per frame
+    std::vector<float> rig_w;  // frame-major, rig targets per frame
     double phases[6] = {};
     std::unique_ptr<synth::RigRenderer> renderer;
     std::vector<float> rgb;
     std::vector<Eigen::Vector3f> verts;
     std::vector<float> amplitude;  // per layout group: the weight its calibration pose holds
-    std::vector<std::vector<Eigen::Vector2i>> fans;  // per marker: the other two vertices of each triangle at its dot
+    std::vector<std::vector<Eigen::Vector2i>>
+        fans;  // per marker: the other two vertices of each triangle at its dot
 
     Impl(const Layout& l, const RigSynthOptions& options);
     void buildLayout(const Layout& l);
@@ -143,12 +149,14 @@ void RigSession::Impl::chooseAmplitudes() {
         for (; a > 0.25F; a -= 0.1F) {
             std::fill(w.begin(), w.end(), 0.0F);
             for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
-                if (layout.blendshapes[j].group == static_cast<int>(g)) w[static_cast<std::size_t>(targets[j])] = a;
+                if (layout.blendshapes[j].group == static_cast<int>(g))
+                    w[static_cast<std::size_t>(targets[j])] = a;
             }
             rig.deform(w, verts);
             renderer->visibility(camera, verts, seen);
             bool all = true;
-            for (std::size_t m = 0; m < seen.size(); ++m) all = all && (seen[m] != 0 || rest[m] == 0);
+            for (std::size_t m = 0; m < seen.size(); ++m)
+                all = all && (seen[m] != 0 || rest[m] == 0);
             if (all) break;
         }
         amplitude.push_back(std::round(std::max(a, 0.3F) * 10.0F) / 10.0F);
@@ -166,9 +174,11 @@ void RigSession::Impl::buildLayout(const Layout& l) {
     layout = l;
     for (MarkerDef& m : layout.markers) {
         const auto all = synth::rigDots();
-        const auto it = std::find_if(all.begin(), all.end(), [&](const synth::RigDot& d) { return m.name == d.marker; });
+        const auto it = std::find_if(all.begin(), all.end(),
+                                     [&](const synth::RigDot& d) { return m.name == d.marker; });
         if (it == all.end()) {
-            throw Error("rig synth: marker \"" + m.name + "\" has no dot on the rig (the rig's dots "
+            throw Error("rig synth: marker \"" + m.name +
+                        "\" has no dot on the rig (the rig's dots "
                         "carry the default layout's marker names; docs/SYNTH.md lists them)");
         }
         dots.push_back(it->vertex);
@@ -187,20 +197,24 @@ void RigSession::Impl::buildLayout(const Layout& l) {
     }
     for (const BlendshapeDef& b : layout.blendshapes) {
         const int k = rig.targetIndex(b.name);
-        if (k < 0) throw Error("rig synth: blendshape \"" + b.name + "\" is not a morph target of the rig "
-                               "(use ARKit names)");
+        if (k < 0)
+            throw Error("rig synth: blendshape \"" + b.name +
+                        "\" is not a morph target of the rig "
+                        "(use ARKit names)");
         targets.push_back(k);
     }
     // Influences of groups with several blendshapes: each target's own image motion, shared.
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         std::vector<int> members;
         for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
-            if (layout.blendshapes[j].group == static_cast<int>(g)) members.push_back(static_cast<int>(j));
+            if (layout.blendshapes[j].group == static_cast<int>(g))
+                members.push_back(static_cast<int>(j));
         }
         if (members.size() < 2) continue;
         const std::vector<int> region = layout.regionMarkers(layout.groups[g].region);
         for (const int j : members) {
-            std::fill(layout.blendshapes[j].influence.begin(), layout.blendshapes[j].influence.end(), 0.0F);
+            std::fill(layout.blendshapes[j].influence.begin(),
+                      layout.blendshapes[j].influence.end(), 0.0F);
         }
         for (const int m : region) {
             const auto v = static_cast<std::size_t>(dots[m]);
@@ -215,7 +229,8 @@ void RigSession::Impl::buildLayout(const Layout& l) {
             }
             if (sum < 0.25F) continue;  // the pose does not move this dot
             for (std::size_t i = 0; i < members.size(); ++i) {
-                layout.blendshapes[members[i]].influence[m] = std::round(100.0F * mag[i] / sum) / 100.0F;
+                layout.blendshapes[members[i]].influence[m] =
+                    std::round(100.0F * mag[i] / sum) / 100.0F;
             }
         }
     }
@@ -237,7 +252,8 @@ void RigSession::Impl::buildCalibration() {
             std::vector<float> row(nt, 0.0F);
             for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
                 if (layout.blendshapes[j].group == static_cast<int>(g)) {
-                    row[static_cast<std::size_t>(targets[j])] = static_cast<float>(w) * amplitude[g];
+                    row[static_cast<std::size_t>(targets[j])] =
+                        static_cast<float>(w) * amplitude[g];
                 }
             }
             rig_w.insert(rig_w.end(), row.begin(), row.end());
@@ -253,7 +269,8 @@ void RigSession::Impl::buildPerformance() {
     synth::Rng rng(synth::mix64(o.seed ^ 0xFA57ULL));
     if (o.performance == RigPerformanceKind::Recorded) {
         const auto perf = synth::RigPerformance::load(o.rig_dir + "/performance.csv", rig);
-        const double seconds = o.performance_seconds > 0.0 ? o.performance_seconds : perf.duration() / o.speed;
+        const double seconds =
+            o.performance_seconds > 0.0 ? o.performance_seconds : perf.duration() / o.speed;
         const int n = static_cast<int>(std::floor(seconds * o.fps)) + 1;
         for (int f = 0; f < n; ++f) {
             const double t = f / o.fps;
@@ -264,23 +281,27 @@ void RigSession::Impl::buildPerformance() {
         }
     } else {
         // Generated, in performance time (scaled by speed).
-        const double seconds = o.performance_seconds > 0.0 ? o.performance_seconds : kGeneratedSeconds / o.speed;
+        const double seconds =
+            o.performance_seconds > 0.0 ? o.performance_seconds : kGeneratedSeconds / o.speed;
         const double span = seconds * o.speed;
         std::vector<Pulse> pulses;
         const int jaw = targetOf("jawOpen");
         if (o.performance == RigPerformanceKind::Fast) {
             // Jaw drops in 4-6 frames at 60 fps (the lower lip moves 30-40 px a frame at the
             // default framing), held briefly, closing a little slower; mouth shapes in between.
-            const int shapes[] = {targetOf("mouthFunnel"), targetOf("mouthPucker"), targetOf("mouthSmile_L"),
-                                  targetOf("mouthSmile_R"), targetOf("mouthRollLower"), targetOf("mouthLeft"),
-                                  targetOf("mouthRight"), targetOf("cheekPuff")};
+            const int shapes[] = {targetOf("mouthFunnel"),    targetOf("mouthPucker"),
+                                  targetOf("mouthSmile_L"),   targetOf("mouthSmile_R"),
+                                  targetOf("mouthRollLower"), targetOf("mouthLeft"),
+                                  targetOf("mouthRight"),     targetOf("cheekPuff")};
             double t = 0.4;
             while (t < span - 0.5) {
                 const double rise = rng.uniform(0.065, 0.10);
-                pulses.push_back({jaw, t, rise, rng.uniform(0.05, 0.2), rng.uniform(0.09, 0.16), rng.uniform(0.6, 0.95)});
+                pulses.push_back({jaw, t, rise, rng.uniform(0.05, 0.2), rng.uniform(0.09, 0.16),
+                                  rng.uniform(0.6, 0.95)});
                 const double mid = t + rng.uniform(0.4, 0.6);
-                pulses.push_back({shapes[rng.next() % std::size(shapes)], mid, rng.uniform(0.08, 0.15),
-                                  rng.uniform(0.05, 0.2), rng.uniform(0.1, 0.2), rng.uniform(0.4, 0.9)});
+                pulses.push_back({shapes[rng.next() % std::size(shapes)], mid,
+                                  rng.uniform(0.08, 0.15), rng.uniform(0.05, 0.2),
+                                  rng.uniform(0.1, 0.2), rng.uniform(0.4, 0.9)});
                 t += rng.uniform(0.8, 1.3);
             }
         } else {
@@ -306,7 +327,8 @@ void RigSession::Impl::buildPerformance() {
                     const Viseme& v = visemes[rng.next() % std::size(visemes)];
                     const double gain = rng.uniform(0.7, 1.1);
                     for (int k = 0; k < 3; ++k) {
-                        pulses.push_back({targetOf(v.names[k]), t, 0.45 * len, 0.1 * len, 0.45 * len, gain * v.amount[k]});
+                        pulses.push_back({targetOf(v.names[k]), t, 0.45 * len, 0.1 * len,
+                                          0.45 * len, gain * v.amount[k]});
                     }
                     t += 0.8 * len;  // syllables overlap a little (coarticulation)
                 }
@@ -322,6 +344,14 @@ void RigSession::Impl::buildPerformance() {
                 w = std::min(1.0F, w + static_cast<float>(p.at(t)));
             }
             rig_w.insert(rig_w.end(), row.begin(), row.end());
+        }
+    }
+    if (!o.all_targets) {
+        std::vector<char> used(nt, 0);
+        for (const int k : targets) used[static_cast<std::size_t>(k)] = 1;
+        for (std::size_t i = static_cast<std::size_t>(schedule.performance_start) * nt;
+             i < rig_w.size(); ++i) {
+            if (used[i % nt] == 0) rig_w[i] = 0.0F;
         }
     }
     schedule.total_frames = static_cast<int>(rig_w.size() / nt);
@@ -342,14 +372,16 @@ void RigSession::Impl::weightsAt(double pos, std::span<float> out) const {
     const auto lo = static_cast<std::size_t>(std::floor(pos));
     const std::size_t hi = std::min(lo + 1, static_cast<std::size_t>(schedule.total_frames - 1));
     const auto a = static_cast<float>(pos - static_cast<double>(lo));
-    for (std::size_t k = 0; k < nt; ++k) out[k] = (1.0F - a) * rig_w[lo * nt + k] + a * rig_w[hi * nt + k];
+    for (std::size_t k = 0; k < nt; ++k)
+        out[k] = (1.0F - a) * rig_w[lo * nt + k] + a * rig_w[hi * nt + k];
 }
 
 Eigen::Vector3f RigSession::Impl::vertexAt(int vertex, std::span<const float> w) const {
     const auto v = static_cast<std::size_t>(vertex);
     Eigen::Vector3f p = rig.neutral()[v];
     for (int k = 0; k < rig.targetCount(); ++k) {
-        if (w[static_cast<std::size_t>(k)] != 0.0F) p += w[static_cast<std::size_t>(k)] * rig.delta(k)[v];
+        if (w[static_cast<std::size_t>(k)] != 0.0F)
+            p += w[static_cast<std::size_t>(k)] * rig.delta(k)[v];
     }
     return p;
 }
@@ -383,12 +415,24 @@ RigSession::RigSession(const Layout& layout, const RigSynthOptions& options)
 
 RigSession::~RigSession() = default;
 
-const RigSynthOptions& RigSession::options() const { return impl_->o; }
-const SynthSchedule& RigSession::schedule() const { return impl_->schedule; }
-int RigSession::frameCount() const { return impl_->schedule.total_frames; }
-const Layout& RigSession::layout() const { return impl_->layout; }
-std::span<const int> RigSession::dotVertices() const { return impl_->dots; }
-std::span<const float> RigSession::calibrationAmplitudes() const { return impl_->amplitude; }
+const RigSynthOptions& RigSession::options() const {
+    return impl_->o;
+}
+const SynthSchedule& RigSession::schedule() const {
+    return impl_->schedule;
+}
+int RigSession::frameCount() const {
+    return impl_->schedule.total_frames;
+}
+const Layout& RigSession::layout() const {
+    return impl_->layout;
+}
+std::span<const int> RigSession::dotVertices() const {
+    return impl_->dots;
+}
+std::span<const float> RigSession::calibrationAmplitudes() const {
+    return impl_->amplitude;
+}
 
 std::array<double, 3> RigSession::intrinsics() const {
     return {impl_->camera.fx(), impl_->camera.cx(), impl_->camera.cy()};
@@ -397,7 +441,8 @@ std::array<double, 3> RigSession::intrinsics() const {
 void RigSession::truncate(int total) {
     check(total >= impl_->schedule.performance_start && total <= frameCount(),
           "truncate: " + std::to_string(total) + " frames is outside the session");
-    impl_->rig_w.resize(static_cast<std::size_t>(total) * static_cast<std::size_t>(impl_->rig.targetCount()));
+    impl_->rig_w.resize(static_cast<std::size_t>(total) *
+                        static_cast<std::size_t>(impl_->rig.targetCount()));
     impl_->schedule.total_frames = total;
 }
 
@@ -409,8 +454,9 @@ std::span<const float> RigSession::rigWeights(int frame) const {
 
 void RigSession::truth(int frame, std::span<float> weights, std::span<Vec2> markers) const {
     const Impl& m = *impl_;
-    check(weights.size() >= m.layout.blendshapes.size() && markers.size() >= m.layout.markers.size(),
-          "truth: buffers too small");
+    check(
+        weights.size() >= m.layout.blendshapes.size() && markers.size() >= m.layout.markers.size(),
+        "truth: buffers too small");
     const std::span<const float> w = rigWeights(frame);
     for (std::size_t j = 0; j < m.targets.size(); ++j) {
         const float a = m.amplitude[static_cast<std::size_t>(m.layout.blendshapes[j].group)];
@@ -431,7 +477,8 @@ void RigSession::project(std::span<const float> rig_weights, std::span<Vec2> mar
 void RigSession::render(int frame, std::span<std::uint8_t> dst, std::span<std::uint8_t> visible) {
     Impl& m = *impl_;
     check(frame >= 0 && frame < frameCount(), "frame " + std::to_string(frame) + " out of range");
-    check(visible.empty() || visible.size() >= m.layout.markers.size(), "visibility buffer too small");
+    check(visible.empty() || visible.size() >= m.layout.markers.size(),
+          "visibility buffer too small");
     std::fill(m.rgb.begin(), m.rgb.end(), 0.0F);
     const int samples = m.o.exposure > 0.0 ? m.o.blur_samples : 1;
     std::vector<float> w(static_cast<std::size_t>(m.rig.targetCount()));
@@ -440,12 +487,15 @@ void RigSession::render(int frame, std::span<std::uint8_t> dst, std::span<std::u
         m.weightsAt(pos, w);
         m.rig.deform(w, m.verts);
         const bool middle = s == samples / 2;
-        m.renderer->accumulate(m.cameraAt(pos / m.o.fps), m.verts, 1.0F / static_cast<float>(samples), m.rgb,
+        m.renderer->accumulate(m.cameraAt(pos / m.o.fps), m.verts,
+                               1.0F / static_cast<float>(samples), m.rgb,
                                middle ? visible : std::span<std::uint8_t>());
     }
     const double t = frame / m.o.fps;
-    const auto gain = static_cast<float>(1.0 + m.o.drift * std::sin(kTwoPi * t / 9.0 + m.phases[3]));
-    const auto wb = static_cast<float>(m.o.white_balance * std::sin(kTwoPi * t / 13.0 + m.phases[4]));
+    const auto gain =
+        static_cast<float>(1.0 + m.o.drift * std::sin(kTwoPi * t / 9.0 + m.phases[3]));
+    const auto wb =
+        static_cast<float>(m.o.white_balance * std::sin(kTwoPi * t / 13.0 + m.phases[4]));
     m.renderer->toYuyv(m.rgb, gain, wb, static_cast<std::uint64_t>(frame), dst);
 }
 

@@ -10,8 +10,9 @@
 // that name (browDownLeft -> browDown_L); every layout blendshape must exist in the rig. A
 // calibration pose that would hide dots seen at rest is held at less than 1 (see
 // calibrationAmplitudes()). The
-// performance drives all 52 targets (blinks, mouthClose, ... included: motion the layout has
-// no blendshape for, as on a real face), and the truth is the weight of each layout blendshape.
+// performance drives the targets of the layout's blendshapes, or with all_targets all 52
+// (blinks, mouthClose, ...: motion the layout has no blendshape for, as on a real face); the
+// truth is the weight of each layout blendshape.
 //
 // Layout: the given layout's markers (names, colours, windows, regions) are painted on the
 // rig's dots of the same names (rigDots()); the returned layout has every marker's `at` at its
@@ -49,22 +50,27 @@ struct RigSynthOptions {
     double hfov_deg = 70.0;
     double dot_diameter_mm = 3.5;
     RigPerformanceKind performance = RigPerformanceKind::Recorded;
-    double speed = 1.0;               // performance time runs this much faster
-    double performance_seconds = 0.0; // 0: the recording's length / speed (generated: 10 s / speed)
+    double speed = 1.0;  // performance time runs this much faster
+    double performance_seconds =
+        0.0;  // 0: the recording's length / speed (generated: 10 s / speed)
     int rest_frames = 40;
     int ramp_frames = 16;
     int hold_frames = 24;
-    double exposure = 0.0;            // shutter open, in frame periods (0: no motion blur)
-    int blur_samples = 5;             // renders averaged over the exposure
-    double drift = 0.0;               // brightness drift amplitude (0.2 = +-20 %), slow
-    double white_balance = 0.0;       // R/B gain shift amplitude (0.1: R +-10 %, B -+10 %), slow
-    std::array<double, 5> lens{};     // k1, k2, p1, p2, k3 (OpenCV pinhole), applied to projections
-    double slip_px = 0.0;             // helmet slip amplitude: translation (px) ...
-    double slip_deg = 0.0;            // ... and rotation (degrees), slow
+    double exposure = 0.0;         // shutter open, in frame periods (0: no motion blur)
+    int blur_samples = 5;          // renders averaged over the exposure
+    double drift = 0.0;            // brightness drift amplitude (0.2 = +-20 %), slow
+    double white_balance = 0.0;    // R/B gain shift amplitude (0.1: R +-10 %, B -+10 %), slow
+    std::array<double, 5> lens{};  // k1, k2, p1, p2, k3 (OpenCV pinhole), applied to projections
+    double slip_px = 0.0;          // helmet slip amplitude: translation (px) ...
+    double slip_deg = 0.0;         // ... and rotation (degrees), slow
+    // false: the performance drives only the morph targets of the layout's blendshapes (the
+    // others stay 0), so a perfect tracker leaves only the linear model's own error; true: all
+    // 52 (blinks, mouthClose, mouthPress... that the layout cannot explain, as on a real face).
+    bool all_targets = false;
 };
 
 class RigSession {
-public:
+  public:
     // Loads the rig (and performance.csv for Recorded); layout gives the markers, groups and
     // blendshapes. Throws facebox::Error on a bad rig, a marker without a dot, a blendshape the
     // rig lacks, or bad options.
@@ -104,7 +110,7 @@ public:
     // for tests.
     void project(std::span<const float> rig_weights, std::span<Vec2> markers) const;
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

@@ -44,8 +44,8 @@ std::string rigDir() {
     return FACEBOX_SOURCE_DIR "/../shared/data/facecap";
 }
 
-#define REQUIRE_RIG()                                                                  \
-    do {                                                                               \
+#define REQUIRE_RIG()                                                                     \
+    do {                                                                                  \
         if (!fs::exists(rigDir() + "/rig.bin")) GTEST_SKIP() << "no rig at " << rigDir(); \
     } while (0)
 
@@ -120,17 +120,20 @@ TEST(Rig, LoadsTheFaceCapHead) {
     EXPECT_EQ(synth::arkitName("mouthSmile_R"), "mouthSmileRight");
     // jawOpen moves the chin by the README's 46.5 mm at most.
     float largest = 0.0F;
-    for (const Eigen::Vector3f& d : rig.delta(rig.targetIndex("jawOpen"))) largest = std::max(largest, d.norm());
+    for (const Eigen::Vector3f& d : rig.delta(rig.targetIndex("jawOpen")))
+        largest = std::max(largest, d.norm());
     EXPECT_NEAR(largest, 0.0465F, 0.001F);
     // Deforming is neutral + w * delta.
     std::vector<float> w(52, 0.0F);
     w[static_cast<std::size_t>(rig.targetIndex("jawOpen"))] = 0.5F;
     std::vector<Eigen::Vector3f> v(2694);
     rig.deform(w, v);
-    const Eigen::Vector3f expect = rig.neutral()[954] + 0.5F * rig.delta(rig.targetIndex("jawOpen"))[954];
+    const Eigen::Vector3f expect =
+        rig.neutral()[954] + 0.5F * rig.delta(rig.targetIndex("jawOpen"))[954];
     EXPECT_LT((v[954] - expect).norm(), 1e-7F);
     // Every dot is on a vertex of the rig; names are unique.
-    for (const synth::RigDot& d : synth::rigDots()) EXPECT_LT(d.vertex, rig.vertexCount()) << d.marker;
+    for (const synth::RigDot& d : synth::rigDots())
+        EXPECT_LT(d.vertex, rig.vertexCount()) << d.marker;
 }
 
 TEST(Rig, DamagedFilesAreClearErrors) {
@@ -143,7 +146,8 @@ TEST(Rig, DamagedFilesAreClearErrors) {
         (void)synth::Rig::load(dir.string());
         ADD_FAILURE() << "a truncated rig.bin loaded";
     } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find("1773756 bytes, but rig.json"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("1773756 bytes, but rig.json"), std::string::npos)
+            << e.what();
     }
     EXPECT_THROW((void)synth::Rig::load((dir / "missing").string()), Error);
     std::ofstream(dir / "perf.csv") << "time_s,jawOpen,notATarget\n0,0,0\n";
@@ -211,7 +215,9 @@ TEST(RigSession, MarkerLandsWhereTheGeometrySays) {
     const int r = session.layout().markerIndex("mouth_corner_r");
     EXPECT_GT(session.layout().markers[static_cast<std::size_t>(l)].at.x,
               session.layout().markers[static_cast<std::size_t>(r)].at.x);
-    EXPECT_GT(got[static_cast<std::size_t>(lip)].y - session.layout().markers[static_cast<std::size_t>(lip)].at.y, 60.0F);
+    EXPECT_GT(got[static_cast<std::size_t>(lip)].y -
+                  session.layout().markers[static_cast<std::size_t>(lip)].at.y,
+              60.0F);
 }
 
 // Centroid of a colour's chroma distance (2B - R - G or 2G - R - B from U, V) around c.
@@ -241,16 +247,20 @@ TEST(RigSession, RenderedDotsSitOnTheirTruth) {
     RigSession session(defaultConfig().layout, o);
     std::vector<std::uint8_t> frame(1280U * 720U * 2U);
     std::vector<std::uint8_t> visible(session.layout().markers.size());
-    const int f = session.schedule().groups[static_cast<std::size_t>(session.layout().groupIndex("smile"))].first;
+    const int f = session.schedule()
+                      .groups[static_cast<std::size_t>(session.layout().groupIndex("smile"))]
+                      .first;
     session.render(f, frame, visible);
     std::vector<float> w(session.layout().blendshapes.size());
     std::vector<Vec2> truth(session.layout().markers.size());
     session.truth(f, w, truth);
-    EXPECT_EQ(w[static_cast<std::size_t>(session.layout().blendshapeIndex("mouthSmileLeft"))], 1.0F);
+    EXPECT_EQ(w[static_cast<std::size_t>(session.layout().blendshapeIndex("mouthSmileLeft"))],
+              1.0F);
     for (const char* name : {"nose_bridge", "cheek_l_3", "lip_u_l", "chin_c", "brow_r_2"}) {
         const auto m = static_cast<std::size_t>(session.layout().markerIndex(name));
         EXPECT_EQ(visible[m], 1) << name;
-        const Vec2 c = chromaCentroid(frame, 1280, truth[m], session.layout().markers[m].color == MarkerColor::Blue);
+        const Vec2 c = chromaCentroid(frame, 1280, truth[m],
+                                      session.layout().markers[m].color == MarkerColor::Blue);
         // Within a third of a pixel (this centroid is a crude key: thresholded, 4:2:2 chroma).
         EXPECT_NEAR(c.x, truth[m].x, 0.35F) << name;
         EXPECT_NEAR(c.y, truth[m].y, 0.35F) << name;
@@ -261,16 +271,19 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
     REQUIRE_RIG();
     const fs::path dir = freshDir("test_rig_synth_cmd");
     const std::string out = (dir / "s").string();
-    ASSERT_EQ(runCli({"synth", "--rig", rigDir(), "--out", out, "--rest-frames", "6", "--ramp-frames", "2",
-                      "--hold-frames", "5", "--seconds", "0.05", "--performance", "fast", "-q"}),
-              0);
+    ASSERT_EQ(
+        runCli({"synth", "--rig", rigDir(), "--out", out, "--rest-frames", "6", "--ramp-frames",
+                "2", "--hold-frames", "5", "--seconds", "0.05", "--performance", "fast", "-q"}),
+        0);
     // 6 rest + 14 groups x 9 = 132 calibration frames, then 0.05 s at 60 fps (4 frames).
     const auto session = nlohmann::json::parse(slurp(dir / "s" / "session.json"));
     EXPECT_EQ(session.at("schedule").at("performance_start"), 132);
     const int frames = session.at("schedule").at("total_frames").get<int>();
     EXPECT_EQ(frames, 136);
-    EXPECT_EQ(fs::file_size(dir / "s" / "frames.yuyv"), static_cast<std::uintmax_t>(frames) * 1280 * 720 * 2);
-    EXPECT_NE(slurp(dir / "s" / "README.md").find("Face Cap by Bannaflak (https://www.bannaflak.com/face-cap)"),
+    EXPECT_EQ(fs::file_size(dir / "s" / "frames.yuyv"),
+              static_cast<std::uintmax_t>(frames) * 1280 * 720 * 2);
+    EXPECT_NE(slurp(dir / "s" / "README.md")
+                  .find("Face Cap by Bannaflak (https://www.bannaflak.com/face-cap)"),
               std::string::npos);
     const Config config = loadConfig((dir / "s" / "facebox.toml").string());
     EXPECT_EQ(config.camera.fps, 60);
@@ -289,8 +302,10 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
     // Rest frames: zero weights, every marker at the config's `at` (rounded to 0.1 px), seen.
     for (std::size_t c = 2; c < w.header.size(); ++c) EXPECT_EQ(w.rows[3][c], 0.0);
     for (std::size_t i = 0; i < config.layout.markers.size(); ++i) {
-        EXPECT_NEAR(m.rows[3][2 + 2 * i], config.layout.markers[i].at.x, 0.051) << config.layout.markers[i].name;
-        EXPECT_NEAR(m.rows[3][3 + 2 * i], config.layout.markers[i].at.y, 0.051) << config.layout.markers[i].name;
+        EXPECT_NEAR(m.rows[3][2 + 2 * i], config.layout.markers[i].at.x, 0.051)
+            << config.layout.markers[i].name;
+        EXPECT_NEAR(m.rows[3][3 + 2 * i], config.layout.markers[i].at.y, 0.051)
+            << config.layout.markers[i].name;
         EXPECT_EQ(v.rows[3][2 + i], 1.0) << config.layout.markers[i].name;
     }
     // jaw_open's hold: jawOpen at 1, the other blendshapes 0, the lower lip ~140 px down.
@@ -298,16 +313,23 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
     const int hold = 6 + g * 9 + 2 + 2;
     const int jaw = config.layout.blendshapeIndex("jawOpen");
     for (std::size_t c = 2; c < w.header.size(); ++c) {
-        EXPECT_EQ(w.rows[static_cast<std::size_t>(hold)][c], static_cast<int>(c) - 2 == jaw ? 1.0 : 0.0) << w.header[c];
+        EXPECT_EQ(w.rows[static_cast<std::size_t>(hold)][c],
+                  static_cast<int>(c) - 2 == jaw ? 1.0 : 0.0)
+            << w.header[c];
     }
     const auto lip = static_cast<std::size_t>(config.layout.markerIndex("lip_d_c"));
     EXPECT_GT(m.rows[static_cast<std::size_t>(hold)][3 + 2 * lip] - m.rows[3][3 + 2 * lip], 100.0);
     // Smile is shared between mouthSmileLeft and mouthSmileRight by the rig's own motion:
     // the picture's right (actor's left) mouth corner goes mostly to mouthSmileLeft.
-    const BlendshapeDef& left = config.layout.blendshapes[static_cast<std::size_t>(config.layout.blendshapeIndex("mouthSmileLeft"))];
-    EXPECT_GT(left.influence[static_cast<std::size_t>(config.layout.markerIndex("mouth_corner_l"))], 0.8F);
-    EXPECT_LT(left.influence[static_cast<std::size_t>(config.layout.markerIndex("mouth_corner_r"))], 0.2F);
-    EXPECT_THROW(runCli({"synth", "--rig", rigDir(), "--out", out, "--performance", "slow"}), Error);
+    const BlendshapeDef& left =
+        config.layout
+            .blendshapes[static_cast<std::size_t>(config.layout.blendshapeIndex("mouthSmileLeft"))];
+    EXPECT_GT(left.influence[static_cast<std::size_t>(config.layout.markerIndex("mouth_corner_l"))],
+              0.8F);
+    EXPECT_LT(left.influence[static_cast<std::size_t>(config.layout.markerIndex("mouth_corner_r"))],
+              0.2F);
+    EXPECT_THROW(runCli({"synth", "--rig", rigDir(), "--out", out, "--performance", "slow"}),
+                 Error);
     EXPECT_THROW(runCli({"synth", "--rig", rigDir(), "--out", out, "--lens", "0.1,0.2"}), Error);
     EXPECT_THROW(runCli({"synth", "--rig", (dir / "nothing").string(), "--out", out}), Error);
     fs::remove_all(dir);
@@ -323,6 +345,8 @@ struct Figures {
     double weight_rmse_other = 0.0;  // on the others
     double worst = 0.0;
     double weight_rmse_perfect = 0.0;  // the same profile solved from the true marker centres
+    int captured_frames = 0;           // ... with a marker flagged tracked but > 5 px from its dot
+    std::vector<int> captured_per_marker;
     std::vector<int> lost_per_marker;
     std::vector<int> longest_run;
 };
@@ -332,15 +356,16 @@ struct Figures {
 Figures calibrateAndReplay(const fs::path& dir) {
     const fs::path s = dir / "s";
     const std::string input = "yuyv:" + (s / "frames.yuyv").string() + "@1280x720";
-    std::vector<std::string> args = {"calibrate", "-q", "--config", (s / "facebox.toml").string(),
-                                     "--input", input, "--out", (s / "profile.json").string()};
+    std::vector<std::string> args = {"calibrate", "-q",  "--config", (s / "facebox.toml").string(),
+                                     "--input",   input, "--out",    (s / "profile.json").string()};
     std::istringstream cal(slurp(s / "calibration.txt"));
     std::string word;
     while (cal >> word) args.push_back(word);
     EXPECT_EQ(runCli(args), 0);
-    EXPECT_EQ(runCli({"replay", "-q", "--config", (s / "facebox.toml").string(), "--profile",
-                      (s / "profile.json").string(), "--input", input, "--out", (s / "w.csv").string()}),
-              0);
+    EXPECT_EQ(
+        runCli({"replay", "-q", "--config", (s / "facebox.toml").string(), "--profile",
+                (s / "profile.json").string(), "--input", input, "--out", (s / "w.csv").string()}),
+        0);
     const Config config = loadConfig((s / "facebox.toml").string());
     const Csv replayed = readCsv(s / "w.csv");
     const Csv truth_w = readCsv(s / "truth_weights.csv");
@@ -352,9 +377,11 @@ Figures calibrateAndReplay(const fs::path& dir) {
     Figures fig;
     const std::size_t nm = config.layout.markers.size();
     fig.lost_per_marker.assign(nm, 0);
+    fig.captured_per_marker.assign(nm, 0);
     fig.longest_run.assign(nm, 0);
     std::vector<int> run(nm, 0);
-    const auto profile = std::make_shared<const Profile>(loadProfile((s / "profile.json").string()));
+    const auto profile =
+        std::make_shared<const Profile>(loadProfile((s / "profile.json").string()));
     Pipeline pipeline(config.layout, config.pipeline);
     pipeline.setProfile(profile, true);
     BlendshapeSolver perfect(config.layout, config.pipeline.solver, *profile);
@@ -374,12 +401,14 @@ Figures calibrateAndReplay(const fs::path& dir) {
         const auto row = static_cast<std::size_t>(f);
         for (std::size_t c = 2; c < replayed.header.size(); ++c) {
             EXPECT_TRUE(std::isfinite(replayed.rows[row][c]));
-            EXPECT_NEAR(replayed.rows[row][c], result.weights[c - 2], 1e-4) << "replay = the pipeline";
+            EXPECT_NEAR(replayed.rows[row][c], result.weights[c - 2], 1e-4)
+                << "replay = the pipeline";
         }
         if (f < start) continue;
         ++fig.frames;
         bool any = false;
         bool any_visible = false;
+        bool any_captured = false;
         for (std::size_t i = 0; i < nm; ++i) {
             if (result.markers[i].lost) {
                 any = true;
@@ -393,7 +422,12 @@ Figures calibrateAndReplay(const fs::path& dir) {
             const double dy = result.markers[i].pos.y - truth_m.rows[row][3 + 2 * i];
             se_m += dx * dx + dy * dy;
             ++n_m;
+            if (dx * dx + dy * dy > 25.0) {
+                any_captured = true;
+                ++fig.captured_per_marker[i];
+            }
         }
+        fig.captured_frames += any_captured ? 1 : 0;
         for (std::size_t i = 0; i < nm; ++i) {
             true_pos[i] = {static_cast<float>(truth_m.rows[row][2 + 2 * i]),
                            static_cast<float>(truth_m.rows[row][3 + 2 * i])};
@@ -412,21 +446,27 @@ Figures calibrateAndReplay(const fs::path& dir) {
             (any ? n_l : n_o) += 1;
         }
     }
-    auto rms = [](double se, std::size_t n) { return n == 0 ? 0.0 : std::sqrt(se / static_cast<double>(n)); };
+    auto rms = [](double se, std::size_t n) {
+        return n == 0 ? 0.0 : std::sqrt(se / static_cast<double>(n));
+    };
     fig.marker_rmse = rms(se_m, n_m);
     fig.weight_rmse = rms(se_l + se_o, n_l + n_o);
     fig.weight_rmse_lost = rms(se_l, n_l);
     fig.weight_rmse_other = rms(se_o, n_o);
     fig.weight_rmse_perfect = rms(se_p, n_l + n_o);
     std::cout << "rig clip: " << fig.frames << " performance frames, " << fig.lost_frames
-              << " with a lost marker (" << fig.lost_visible << " with a visible dot lost); marker RMSE "
-              << fig.marker_rmse << " px; weight RMSE " << fig.weight_rmse << " (frames with a lost marker "
-              << fig.weight_rmse_lost << ", others " << fig.weight_rmse_other << "); worst error " << fig.worst
-              << "; with perfect tracking (true centres, same profile) weight RMSE " << fig.weight_rmse_perfect << "\n";
+              << " with a lost marker (" << fig.lost_visible << " with a visible dot lost), "
+              << fig.captured_frames << " with a marker tracked > 5 px off its dot; marker RMSE "
+              << fig.marker_rmse << " px; weight RMSE " << fig.weight_rmse
+              << " (frames with a lost marker " << fig.weight_rmse_lost << ", others "
+              << fig.weight_rmse_other << "); worst error " << fig.worst
+              << "; with perfect tracking (true centres, same profile) weight RMSE "
+              << fig.weight_rmse_perfect << "\n";
     for (std::size_t i = 0; i < nm; ++i) {
-        if (fig.lost_per_marker[i] > 0) {
-            std::cout << "  " << config.layout.markers[i].name << ": lost " << fig.lost_per_marker[i]
-                      << " frames, longest run " << fig.longest_run[i] << "\n";
+        if (fig.lost_per_marker[i] > 0 || fig.captured_per_marker[i] > 0) {
+            std::cout << "  " << config.layout.markers[i].name << ": lost "
+                      << fig.lost_per_marker[i] << " frames, longest run " << fig.longest_run[i]
+                      << "; tracked > 5 px off " << fig.captured_per_marker[i] << " frames\n";
         }
     }
     return fig;
@@ -436,10 +476,12 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
     REQUIRE_RIG();
     const bool full = std::getenv("FACEBOX_RIG_FULL") != nullptr;
     const fs::path dir = freshDir("test_rig_clip");
-    std::vector<std::string> args = {"synth", "--rig", rigDir(), "--out", (dir / "s").string(), "-q"};
+    std::vector<std::string> args = {"synth", "--rig", rigDir(), "--out", (dir / "s").string(),
+                                     "-q"};
     if (!full) {
         // Short: quick calibration, the first 1.2 s of the recorded performance.
-        for (const char* a : {"--rest-frames", "8", "--ramp-frames", "5", "--hold-frames", "5", "--seconds", "1.2"}) {
+        for (const char* a : {"--rest-frames", "8", "--ramp-frames", "5", "--hold-frames", "5",
+                              "--seconds", "1.2"}) {
             args.emplace_back(a);
         }
     }
@@ -458,8 +500,8 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
 
 TEST(RigSynthCommand, CheckerboardCornersAreWhereTheTruthSays) {
     const fs::path dir = freshDir("test_rig_checkerboard");
-    ASSERT_EQ(runCli({"synth", "--checkerboard", "9x6", "--out", (dir / "b").string(), "--frames", "2",
-                      "--noise", "0", "--lens", "-0.2,0.05,0.001,0,0", "-q"}),
+    ASSERT_EQ(runCli({"synth", "--checkerboard", "9x6", "--out", (dir / "b").string(), "--frames",
+                      "2", "--noise", "0", "--lens", "-0.2,0.05,0.001,0,0", "-q"}),
               0);
     const std::string frames = slurp(dir / "b" / "frames.yuyv");
     ASSERT_EQ(frames.size(), 2U * 1280 * 720 * 2);
@@ -471,14 +513,16 @@ TEST(RigSynthCommand, CheckerboardCornersAreWhereTheTruthSays) {
     auto luma = [&](int f, double x, double y) {
         const auto xi = static_cast<std::size_t>(std::lround(x));
         const auto yi = static_cast<std::size_t>(std::lround(y));
-        return static_cast<unsigned char>(frames[static_cast<std::size_t>(f) * 1280 * 720 * 2 + (yi * 1280 + xi) * 2]);
+        return static_cast<unsigned char>(
+            frames[static_cast<std::size_t>(f) * 1280 * 720 * 2 + (yi * 1280 + xi) * 2]);
     };
     // Around every true corner, the four quadrants alternate: diagonals alike, neighbours not.
     for (int f = 0; f < 2; ++f) {
         for (std::size_t k = 0; k < 54; ++k) {
             const double x = corners.rows[static_cast<std::size_t>(f)][2 + 2 * k];
             const double y = corners.rows[static_cast<std::size_t>(f)][3 + 2 * k];
-            ASSERT_TRUE(x > 4 && y > 4 && x < 1275 && y < 715) << "corner " << k << " off the frame";
+            ASSERT_TRUE(x > 4 && y > 4 && x < 1275 && y < 715)
+                << "corner " << k << " off the frame";
             const int a = luma(f, x - 3, y - 3);
             const int b = luma(f, x + 3, y - 3);
             const int c = luma(f, x - 3, y + 3);
