@@ -172,7 +172,22 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
     cmd->add_option("--rest-frames", args->rest_frames, "calibration segment: rest frames (default 40)");
     cmd->add_option("--ramp-frames", args->ramp_frames, "calibration segment: frames of each ramp (default 16)");
     cmd->add_option("--hold-frames", args->hold_frames, "calibration segment: frames of each hold (default 24)");
-    cmd->callback([args, &exit_code] { exit_code = runSynth(*args); });
+    cmd->callback([args, cmd, &exit_code] {
+        // Options of the rig synth are refused without --rig (or --checkerboard, which takes
+        // the camera's), rather than silently ignored by the built-in synth.
+        if (args->rig.empty() && args->checkerboard.empty()) {
+            for (const char* o : {"--performance", "--speed", "--seconds", "--distance", "--tilt",
+                                  "--fov", "--dot-mm", "--exposure", "--blur-samples", "--drift",
+                                  "--white-balance", "--lens", "--slip-px", "--slip-deg",
+                                  "--all-targets", "--rest-frames", "--ramp-frames",
+                                  "--hold-frames"}) {
+                if (cmd->count(o) > 0) {
+                    throw Error(std::string(o) + " is an option of the rig synth: add --rig DIR");
+                }
+            }
+        }
+        exit_code = runSynth(*args);
+    });
 }
 
 }  // namespace facebox

@@ -240,6 +240,38 @@ Vec2 chromaCentroid(const std::vector<std::uint8_t>& f, int width, Vec2 c, bool 
     return {static_cast<float>(sx / sm), static_cast<float>(sy / sm)};
 }
 
+// Largest per-frame motion of a marker over the performance segment, from the truth alone.
+float fastestMotion(const RigSession& session, const char* marker) {
+    const auto m = static_cast<std::size_t>(session.layout().markerIndex(marker));
+    std::vector<float> w(session.layout().blendshapes.size());
+    std::vector<Vec2> a(session.layout().markers.size());
+    std::vector<Vec2> b(a.size());
+    float fastest = 0.0F;
+    session.truth(session.schedule().performance_start, w, a);
+    for (int f = session.schedule().performance_start + 1; f < session.frameCount(); ++f) {
+        session.truth(f, w, b);
+        fastest = std::max(fastest, std::hypot(b[m].x - a[m].x, b[m].y - a[m].y));
+        std::swap(a, b);
+    }
+    return fastest;
+}
+
+TEST(RigSession, PerformancesMoveTheLowerLipFast) {
+    REQUIRE_RIG();
+    RigSynthOptions o = shortOptions(0.0);
+    o.performance = RigPerformanceKind::Fast;
+    EXPECT_GT(fastestMotion(RigSession(defaultConfig().layout, o), "lip_d_c"), 30.0F);
+    o.performance = RigPerformanceKind::Recorded;  // the recording's jaw drops: ~40 px a frame
+    EXPECT_GT(fastestMotion(RigSession(defaultConfig().layout, o), "lip_d_c"), 30.0F);
+    o.performance = RigPerformanceKind::Speech;
+    const RigSession speech(defaultConfig().layout, o);
+    EXPECT_GT(fastestMotion(speech, "lip_d_c"), 5.0F);
+    EXPECT_EQ(speech.frameCount() - speech.schedule().performance_start, 601);  // 10 s at 60 fps
+    o.speed = 2.0;
+    const RigSession faster(defaultConfig().layout, o);
+    EXPECT_EQ(faster.frameCount() - faster.schedule().performance_start, 301);
+}
+
 TEST(RigSession, RenderedDotsSitOnTheirTruth) {
     REQUIRE_RIG();
     RigSynthOptions o = shortOptions(0.2);
@@ -332,6 +364,7 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
                  Error);
     EXPECT_THROW(runCli({"synth", "--rig", rigDir(), "--out", out, "--lens", "0.1,0.2"}), Error);
     EXPECT_THROW(runCli({"synth", "--rig", (dir / "nothing").string(), "--out", out}), Error);
+    EXPECT_THROW(runCli({"synth", "--out", out, "--performance", "fast"}), Error);  // needs --rig
     fs::remove_all(dir);
 }
 
