@@ -272,6 +272,68 @@ TEST(RigSession, PerformancesMoveTheLowerLipFast) {
     EXPECT_EQ(faster.frameCount() - faster.schedule().performance_start, 301);
 }
 
+TEST(RigSession, BlurDriftAndSlipDoWhatTheySay) {
+    REQUIRE_RIG();
+    RigSynthOptions o = shortOptions(0.5);
+    RigSession plain(defaultConfig().layout, o);
+    o.exposure = 0.8;
+    o.drift = 0.2;
+    o.slip_px = 8.0;
+    o.slip_deg = 2.0;
+    RigSession effects(defaultConfig().layout, o);
+    const std::size_t bytes = 1280U * 720U * 2U;
+    std::vector<std::uint8_t> a(bytes), b(bytes);
+    // Slip: a similarity of the whole picture, within its amplitude.
+    const int f = effects.frameCount() - 1;
+    std::vector<float> w(plain.layout().blendshapes.size());
+    std::vector<Vec2> pa(plain.layout().markers.size()), pb(pa.size());
+    plain.truth(f, w, pa);
+    effects.truth(f, w, pb);
+    float moved = 0.0F;
+    for (std::size_t i = 0; i < pa.size(); ++i) {
+        const float d = std::hypot(pb[i].x - pa[i].x, pb[i].y - pa[i].y);
+        EXPECT_LT(d, 8.0F * 1.415F + 0.035F * 700.0F);  // +-8 px each way, +-2 degrees
+        moved = std::max(moved, d);
+    }
+    EXPECT_GT(moved, 0.5F);
+    // Blur: averaging renders of a still pose changes nothing; a moving one is smeared.
+    auto differing = [&](int frame) {
+        plain.render(frame, a);
+        RigSynthOptions ob = shortOptions(0.5);
+        ob.exposure = 0.8;
+        RigSession blurred(defaultConfig().layout, ob);
+        blurred.render(frame, b);
+        std::size_t n = 0;
+        for (std::size_t i = 0; i < bytes; ++i) n += a[i] != b[i] ? 1 : 0;
+        return n;
+    };
+    EXPECT_LT(differing(3), bytes / 1000);  // rest
+    const int ramp = plain.schedule()
+                         .groups[static_cast<std::size_t>(plain.layout().groupIndex("jaw_open"))]
+                         .first -
+                     3;
+    EXPECT_GT(differing(ramp), bytes / 1000);
+    // Drift: the same frame, brighter or darker by up to 20 %.
+    RigSynthOptions od = shortOptions(0.5);
+    od.drift = 0.2;
+    RigSession drifting(defaultConfig().layout, od);
+    double ratio_lo = 10.0, ratio_hi = 0.0;
+    for (const int frame : {0, 120, 240}) {
+        plain.render(frame, a);
+        drifting.render(frame, b);
+        double ya = 0, yb = 0;
+        for (std::size_t i = 0; i < bytes; i += 2) {
+            ya += a[i] - 16.0;
+            yb += b[i] - 16.0;
+        }
+        ratio_lo = std::min(ratio_lo, yb / ya);
+        ratio_hi = std::max(ratio_hi, yb / ya);
+    }
+    EXPECT_GT(ratio_lo, 0.78);
+    EXPECT_LT(ratio_hi, 1.22);
+    EXPECT_GT(ratio_hi - ratio_lo, 0.02);
+}
+
 TEST(RigSession, RenderedDotsSitOnTheirTruth) {
     REQUIRE_RIG();
     RigSynthOptions o = shortOptions(0.2);
