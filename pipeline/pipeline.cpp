@@ -26,7 +26,9 @@ Pipeline::Pipeline(const Layout& layout, const PipelineParams& params)
       params_(params),
       tracker_(layout_, params.tracking),
       smoother_(params.smoothing, layout.markers.size()),
-      positions_(layout.markers.size()) {}
+      positions_(layout.markers.size()),
+      predicted_(layout.markers.size()),
+      trusted_(layout.markers.size()) {}
 
 FrameResult makeFrameResult(const Layout& layout) {
     FrameResult r;
@@ -56,7 +58,21 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
     out.frame = frame.sequence;
     out.timestamp_ns = frame.timestamp_ns;
     const std::int64_t t0 = nowNs();
-    tracker_.track(frame, out.markers);
+    // Track, then with a profile predict every marker from the markers that held (the
+    // calibrated model) and let the lost ones, and those the model says were mis-predicted,
+    // search there; without one, recovery follows each marker's tracked neighbours.
+    tracker_.follow(frame, out.markers);
+    if (solver_) {
+        for (std::size_t i = 0; i < out.markers.size(); ++i) {
+            positions_[i] = out.markers[i].pos;
+            trusted_[i] = out.markers[i];
+            trusted_[i].lost = !tracker_.trusted(i, out.markers[i]);
+        }
+        solver_->predict(positions_, trusted_, predicted_);
+        tracker_.recover(frame, predicted_, out.markers);
+    } else {
+        tracker_.recover(frame, {}, out.markers);
+    }
     const std::int64_t t1 = nowNs();
     int lost = 0;
     for (std::size_t i = 0; i < out.markers.size(); ++i) {

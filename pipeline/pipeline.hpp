@@ -68,6 +68,8 @@ private:
     std::shared_ptr<const Profile> profile_;
     std::optional<BlendshapeSolver> solver_;
     std::vector<Vec2> positions_;  // tracked positions, scratch for the smoother
+    std::vector<Vec2> predicted_;  // the model's marker positions this frame (recovery)
+    std::vector<MarkerObservation> trusted_;  // the markers the prediction is solved with
 };
 
 }  // namespace facebox

@@ -87,51 +87,59 @@ void BlendshapeSolver::rebuildGram(Region& r, std::span<const MarkerObservation>
     }
 }
 
+void BlendshapeSolver::solveRegion(Region& r, std::span<const Vec2> positions,
+                                    std::span<const MarkerObservation> observations) {
+    const std::size_t m = r.markers.size();
+    const Eigen::Index n = r.basis.cols();
+    bool changed = false;
+    for (std::size_t i = 0; i < m && !changed; ++i) {
+        changed = (r.lost_mask[i] != 0) != isLost(observations, r.markers[i]);
+    }
+    if (changed) rebuildGram(r, observations);
+
+    // O over tracked rows; lost rows are zero so they drop out of B^T O and the residual.
+    int rows = 0;
+    for (std::size_t i = 0; i < m; ++i) {
+        const auto row = static_cast<Eigen::Index>(2 * i);
+        const int mk = r.markers[i];
+        const bool lost = r.lost_mask[i] != 0;
+        r.offset(row) = lost ? 0.0 : static_cast<double>(positions[mk].x) - rest_[mk].x;
+        r.offset(row + 1) = lost ? 0.0 : static_cast<double>(positions[mk].y) - rest_[mk].y;
+        rows += lost ? 0 : 2;
+    }
+    r.rows = rows;
+    for (Eigen::Index k = 0; k < n; ++k) {
+        double s = 0.0;
+        for (Eigen::Index row = 0; row < r.basis.rows(); ++row) {
+            s += r.basis(row, k) * r.offset(row);
+        }
+        r.rhs(k) = s;
+    }
+    r.nnls.solve(r.gram, r.rhs, r.w);
+
+    // B w column by column (contiguous, vectorised; each row sums its terms in the same
+    // order as a row-wise dot product).
+    const Eigen::Index rows_all = r.basis.rows();
+    double* const fit = r.fit.data();
+    for (Eigen::Index row = 0; row < rows_all; ++row) fit[row] = 0.0;
+    for (Eigen::Index k = 0; k < n; ++k) {
+        const double* const col = r.basis.col(k).data();
+        const double wk = r.w(k);
+        for (Eigen::Index row = 0; row < rows_all; ++row) fit[row] += col[row] * wk;
+    }
+}
+
 void BlendshapeSolver::solve(std::span<const Vec2> positions,
                              std::span<const MarkerObservation> observations,
                              std::span<float> weights, std::span<float> residuals) {
     assert(positions.size() >= rest_.size());
     for (std::size_t ri = 0; ri < regions_.size(); ++ri) {
         Region& r = regions_[ri];
-        const std::size_t m = r.markers.size();
-        const Eigen::Index n = r.basis.cols();
-        bool changed = false;
-        for (std::size_t i = 0; i < m && !changed; ++i) {
-            changed = (r.lost_mask[i] != 0) != isLost(observations, r.markers[i]);
-        }
-        if (changed) rebuildGram(r, observations);
-
-        // O over tracked rows; lost rows are zero so they drop out of B^T O and the residual.
-        int rows = 0;
-        for (std::size_t i = 0; i < m; ++i) {
-            const auto row = static_cast<Eigen::Index>(2 * i);
-            const int mk = r.markers[i];
-            const bool lost = r.lost_mask[i] != 0;
-            r.offset(row) = lost ? 0.0 : static_cast<double>(positions[mk].x) - rest_[mk].x;
-            r.offset(row + 1) = lost ? 0.0 : static_cast<double>(positions[mk].y) - rest_[mk].y;
-            rows += lost ? 0 : 2;
-        }
-        for (Eigen::Index k = 0; k < n; ++k) {
-            double s = 0.0;
-            for (Eigen::Index row = 0; row < r.basis.rows(); ++row) {
-                s += r.basis(row, k) * r.offset(row);
-            }
-            r.rhs(k) = s;
-        }
-        r.nnls.solve(r.gram, r.rhs, r.w);
-
-        // B w column by column (contiguous, vectorised; each row sums its terms in the same
-        // order as a row-wise dot product), then the residual over the tracked rows.
-        const Eigen::Index rows_all = r.basis.rows();
-        double* const fit = r.fit.data();
-        for (Eigen::Index row = 0; row < rows_all; ++row) fit[row] = 0.0;
-        for (Eigen::Index k = 0; k < n; ++k) {
-            const double* const col = r.basis.col(k).data();
-            const double wk = r.w(k);
-            for (Eigen::Index row = 0; row < rows_all; ++row) fit[row] += col[row] * wk;
-        }
+        solveRegion(r, positions, observations);
+        // The residual over the tracked rows.
+        const double* const fit = r.fit.data();
         double sq = 0.0;
-        for (std::size_t i = 0; i < m; ++i) {
+        for (std::size_t i = 0; i < r.markers.size(); ++i) {
             if (r.lost_mask[i]) continue;
             for (Eigen::Index row = 2 * static_cast<Eigen::Index>(i), e = row + 2; row < e; ++row) {
                 const double f = fit[row];
@@ -139,11 +147,40 @@ void BlendshapeSolver::solve(std::span<const Vec2> positions,
             }
         }
         if (ri < residuals.size()) {
-            residuals[ri] = rows > 0 ? static_cast<float>(std::sqrt(sq / rows)) : 0.0F;
+            residuals[ri] = r.rows > 0 ? static_cast<float>(std::sqrt(sq / r.rows)) : 0.0F;
         }
-        for (Eigen::Index k = 0; k < n; ++k) {
+        for (Eigen::Index k = 0; k < r.basis.cols(); ++k) {
             const auto j = static_cast<std::size_t>(r.blendshapes[k]);
             if (j < weights.size()) weights[j] = static_cast<float>(std::clamp(r.w(k), 0.0, 1.0));
+        }
+    }
+}
+
+void BlendshapeSolver::predict(std::span<const Vec2> positions,
+                               std::span<const MarkerObservation> observations,
+                               std::span<Vec2> predicted) {
+    assert(positions.size() >= rest_.size() && predicted.size() >= rest_.size());
+    for (Vec2& p : predicted) p = Vec2{NAN, NAN};
+    for (Region& r : regions_) {
+        solveRegion(r, positions, observations);
+        if (r.rows == 0) continue;  // nothing tracked in the region: no prediction
+        // What the model does not explain, on average over the tracked markers (the head or
+        // helmet moving, a pose between calibrated ones), moves every prediction alike.
+        double ex = 0.0, ey = 0.0;
+        for (std::size_t i = 0; i < r.markers.size(); ++i) {
+            if (r.lost_mask[i]) continue;
+            const auto row = static_cast<Eigen::Index>(2 * i);
+            ex += r.offset(row) - r.fit(row);
+            ey += r.offset(row + 1) - r.fit(row + 1);
+        }
+        const double tracked = r.rows / 2.0;
+        ex /= tracked;
+        ey /= tracked;
+        for (std::size_t i = 0; i < r.markers.size(); ++i) {
+            const auto row = static_cast<Eigen::Index>(2 * i);
+            const auto mk = static_cast<std::size_t>(r.markers[i]);
+            predicted[mk] = Vec2{static_cast<float>(rest_[mk].x + r.fit(row) + ex),
+                                 static_cast<float>(rest_[mk].y + r.fit(row + 1) + ey)};
         }
     }
 }

@@ -40,6 +40,14 @@ public:
     void solve(std::span<const Vec2> positions, std::span<const MarkerObservation> observations,
                std::span<float> weights, std::span<float> residuals);
 
+    // The calibrated model's position of every marker: each region solved with the markers
+    // tracked in `observations` (raw positions), then rest + B w for all its markers, lost
+    // ones included, moved by the mean of what the model leaves unexplained on the tracked
+    // ones. A marker whose region has no tracked marker gets NaN. The tracker searches lost
+    // markers there (tracker.hpp).
+    void predict(std::span<const Vec2> positions, std::span<const MarkerObservation> observations,
+                 std::span<Vec2> predicted);
+
     [[nodiscard]] std::size_t regionCount() const { return regions_.size(); }
 
 private:
@@ -54,10 +62,14 @@ private:
         Eigen::VectorXd rhs;           // n, B^T O
         Eigen::VectorXd w;             // n
         Eigen::VectorXd fit;           // 2m, B w
+        int rows = 0;                  // tracked rows in the last solve
         Nnls nnls;
         explicit Region(int n) : nnls(n) {}
     };
     void rebuildGram(Region& r, std::span<const MarkerObservation> observations);
+    // w and B w of one region (offset, rows and the lost mask updated).
+    void solveRegion(Region& r, std::span<const Vec2> positions,
+                     std::span<const MarkerObservation> observations);
 
     std::vector<Vec2> rest_;
     std::vector<Region> regions_;

@@ -25,6 +25,17 @@ constexpr float kMerge2 = 4.0F;          // px^2: same-colour markers this close
 // 40 % fewer instructions than 16x16-px tiles, whose many small kernel calls cost more than
 // the pixels they save.)
 constexpr int kBandRows = 8;
+// Recovery: candidates kept per searched marker (beyond that the window is noise, not dots),
+// blobs within this distance of each other are one candidate, and up to this many markers of
+// one colour are assigned optimally in one frame (more, after a global jump of a big layout:
+// least distance first).
+constexpr int kCandidatesPerMarker = 12;
+constexpr float kSameBlob2 = 4.0F;  // px^2
+constexpr int kMaxAssign = 48;
+constexpr int kMaxAssignCols = kMaxAssign * (kCandidatesPerMarker + 1);
+// Cost of leaving a marker unassigned, and of a pair outside a marker's gate (never taken).
+constexpr double kUnassigned = 1e12;
+constexpr double kForbidden = 1e15;
 
 float dist2(Vec2 a, Vec2 b) {
     const float dx = a.x - b.x;
@@ -77,6 +88,28 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
     by_x_.resize(markers_.size());
     for (std::size_t i = 0; i < by_x_.size(); ++i) by_x_[i] = static_cast<int>(i);
     merge_pairs_.resize(markers_.size());
+    const std::size_t n = markers_.size();
+    motion_.resize(n);
+    neighbours_.resize(n);
+    search_.resize(n);
+    expected_.resize(n);
+    searched_.resize(n);
+    assigned_.resize(n);
+    candidates_.resize(n * kCandidatesPerMarker);
+    pairs_.resize(n * kCandidatesPerMarker);
+    rows_of_color_.resize(n);
+    row_local_.resize(n);
+    local_.resize(candidates_.size());
+    global_.resize(candidates_.size());
+    const std::size_t rows = std::min<std::size_t>(n, kMaxAssign);
+    const std::size_t cols = std::min<std::size_t>(candidates_.size(), kMaxAssignCols) + rows;
+    cost_.resize(rows * cols);
+    u_.resize(rows + 1);
+    v_.resize(cols + 1);
+    minv_.resize(cols + 1);
+    p_.resize(cols + 1);
+    way_.resize(cols + 1);
+    used_.resize(std::max(cols + 1, candidates_.size()));
     std::vector<Vec2> nominal;
     nominal.reserve(markers_.size());
     for (const MarkerDef& m : markers_) nominal.push_back(m.at);
@@ -90,6 +123,27 @@ void Tracker::reset(std::span<const Vec2> start) {
     for (std::size_t i = 0; i < markers_.size(); ++i) {
         state_[i] = State{start[i], start[i], start[i], 1, 0, true};
         reference_[i] = start[i];
+        motion_[i] = start[i];
+    }
+    // Nearest markers of the same region (an insertion into a short sorted list; O(n^2) once,
+    // not per frame).
+    for (std::size_t i = 0; i < markers_.size(); ++i) {
+        std::array<int, kNeighbours>& nb = neighbours_[i];
+        std::array<float, kNeighbours> d2{};
+        nb.fill(-1);
+        d2.fill(INFINITY);
+        for (std::size_t j = 0; j < markers_.size(); ++j) {
+            if (j == i || markers_[j].region != markers_[i].region) continue;
+            const float d = dist2(reference_[i], reference_[j]);
+            if (!(d < d2[kNeighbours - 1])) continue;
+            int k = kNeighbours - 1;
+            for (; k > 0 && d2[k - 1] > d; --k) {
+                d2[k] = d2[k - 1];
+                nb[k] = nb[k - 1];
+            }
+            d2[k] = d;
+            nb[k] = static_cast<int>(j);
+        }
     }
 }
 
@@ -103,6 +157,11 @@ Vec2 Tracker::predict(const State& s) const {
 }
 
 void Tracker::track(const FrameView& frame, std::span<MarkerObservation> out) {
+    follow(frame, out);
+    recover(frame, {}, out);
+}
+
+void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
     const MomentsKernel moments = kernels_->moments;
     const std::size_t n = markers_.size();
     const auto windowAt = [&](Vec2 c, const MarkerDef& m) {
@@ -113,12 +172,14 @@ void Tracker::track(const FrameView& frame, std::span<MarkerObservation> out) {
         State& s = state_[i];
         const MarkerDef& m = markers_[i];
         if (!s.tracked) {
+            motion_[i] = s.p0;
             ++s.lost_frames;
             out[i] = MarkerObservation{s.p0, 0.0F, true};
             continue;
         }
         const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
         Vec2 c = predict(s);
+        motion_[i] = c;
         float mass = 0.0F;
         bool found = false;
         Rect r = windowAt(c, m);
@@ -154,26 +215,13 @@ void Tracker::track(const FrameView& frame, std::span<MarkerObservation> out) {
         }
     }
     dropMergedMarkers(out);
-    // Pass 2: lost markers look for their dot where the layout says it should be, given how
-    // the tracked ones have moved. That median only changes when a re-acquisition adds a
-    // marker to the tracked set, so it is computed again only then.
-    bool stale = true;
-    Vec2 shift{};
-    for (std::size_t i = 0; i < n; ++i) {
-        if (!out[i].lost) continue;
-        if (stale) {
-            std::size_t k = 0;
-            for (std::size_t j = 0; j < n; ++j) {
-                if (out[j].lost) continue;
-                scratch_dx_[k] = out[j].pos.x - reference_[j].x;
-                scratch_dy_[k] = out[j].pos.y - reference_[j].y;
-                ++k;
-            }
-            shift = k > 0 ? Vec2{median(scratch_dx_, k), median(scratch_dy_, k)} : Vec2{};
-            stale = false;
-        }
-        if (reacquire(frame, i, out, shift)) stale = true;
-    }
+}
+
+bool Tracker::trusted(std::size_t i, const MarkerObservation& o) const {
+    if (o.lost) return false;
+    const MarkerDef& m = markers_[i];
+    return std::abs(o.pos.x - motion_[i].x) <= 0.25F * static_cast<float>(m.window_w) &&
+           std::abs(o.pos.y - motion_[i].y) <= 0.25F * static_cast<float>(m.window_h);
 }
 
 void Tracker::dropMarker(std::size_t k, std::span<MarkerObservation> out) {
@@ -249,107 +297,318 @@ void Tracker::dropMergedMarkers(std::span<MarkerObservation> out) {
     }
 }
 
-bool Tracker::reacquire(const FrameView& frame, std::size_t mi, std::span<MarkerObservation> out,
-                        Vec2 shift) {
-    const MarkerDef& m = markers_[mi];
-    State& s = state_[mi];
-    const Vec2 expected = reference_[mi] + shift;
+Vec2 Tracker::neighbourExpectation(std::size_t m, std::span<const MarkerObservation> out,
+                                   Vec2 shift) const {
+    // The mean offset of up to three tracked neighbours, nearest first.
+    Vec2 sum{};
+    int k = 0;
+    for (const int j : neighbours_[m]) {
+        if (j < 0 || k == 3) break;
+        if (out[static_cast<std::size_t>(j)].lost) continue;
+        sum = sum + (out[static_cast<std::size_t>(j)].pos - reference_[static_cast<std::size_t>(j)]);
+        ++k;
+    }
+    return k > 0 ? reference_[m] + (1.0F / static_cast<float>(k)) * sum : reference_[m] + shift;
+}
 
+int Tracker::addCandidate(Vec2 pos, float mass, MarkerColor color) {
+    // One dot found from two windows (or cut differently by them) is one candidate.
+    for (std::size_t c = 0; c < n_candidates_; ++c) {
+        if (candidates_[c].color == color && dist2(candidates_[c].pos, pos) < kSameBlob2) {
+            return static_cast<int>(c);
+        }
+    }
+    if (n_candidates_ == candidates_.size()) return -1;  // pathological: a window of noise
+    candidates_[n_candidates_] = Candidate{pos, mass, color};
+    return static_cast<int>(n_candidates_++);
+}
+
+void Tracker::addPair(int row, int cand, float cost) {
+    // A row's pairs are the last ones added; keep its kCandidatesPerMarker nearest.
+    std::size_t first = n_pairs_;
+    while (first > 0 && pairs_[first - 1].row == row) --first;
+    for (std::size_t q = first; q < n_pairs_; ++q) {
+        if (pairs_[q].cand == cand) {
+            pairs_[q].cost = std::min(pairs_[q].cost, cost);
+            return;
+        }
+    }
+    if (n_pairs_ - first < static_cast<std::size_t>(kCandidatesPerMarker)) {
+        if (n_pairs_ == pairs_.size()) return;
+        pairs_[n_pairs_++] = Pair{row, cand, cost};
+        return;
+    }
+    std::size_t worst = first;
+    for (std::size_t q = first; q < n_pairs_; ++q) {
+        if (pairs_[q].cost > pairs_[worst].cost) worst = q;
+    }
+    if (cost < pairs_[worst].cost) pairs_[worst] = Pair{row, cand, cost};
+}
+
+bool Tracker::findCandidates(const FrameView& frame, std::size_t mi, int row, Vec2 anchor,
+                             std::span<const MarkerObservation> out) {
+    const MarkerDef& m = markers_[mi];
     const int ww = static_cast<int>(std::ceil(m.window_w * params_.reacquire_scale));
     const int wh = static_cast<int>(std::ceil(m.window_h * params_.reacquire_scale));
     const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
-    // Search around the expectation first, then around where the marker was last seen.
-    const Vec2 anchors[2] = {expected, s.p0};
-    const int n_anchors = dist2(expected, s.p0) < 0.25F * static_cast<float>(ww * ww) ? 1 : 2;
+    const Vec2 expected = expected_[static_cast<std::size_t>(row)];
     float* const weights = scratch_weights_.data();
     int* const labels = scratch_labels_.data();
-    for (int a = 0; a < n_anchors; ++a) {
-        const Rect r = centredWindow(anchors[a], ww, wh, frame.width, frame.height);
-        if (r.empty()) continue;
-        const int rw = r.width();
-        const int rh = r.height();
-        // Key the window band by band, and only the bands where the (vectorised) kernel finds
-        // mass: a blob pixel has weight >= kBlobThreshold, so a band with less mass than that
-        // holds none, and its weights may as well be 0 (they are only compared with the
-        // threshold). The rest of the face keys to 0 anyway; typically a few bands are keyed.
-        const int bands = (rh + kBandRows - 1) / kBandRows;
-        for (int band = 0; band < bands; ++band) {
-            const Rect t{r.x0, r.y0 + band * kBandRows, r.x1,
-                         std::min(r.y1, r.y0 + (band + 1) * kBandRows)};
-            const bool live = kernels_->moments(frame, t, key).mass >= 0.5 * kBlobThreshold;
-            scratch_bands_[static_cast<std::size_t>(band)] = live ? 1 : 0;
-            const std::ptrdiff_t first = static_cast<std::ptrdiff_t>(t.y0 - r.y0) * rw;
-            const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(t.height()) * rw;
-            if (live) {
-                keyWindow(frame, t, key, weights + first, rw);
-                // Labels are only read where the weight reaches the threshold.
-                std::fill_n(labels + first, count, 0);
-            } else {
-                std::fill_n(weights + first, count, 0.0F);
-            }
+    const Rect r = centredWindow(anchor, ww, wh, frame.width, frame.height);
+    if (r.empty()) return false;
+    const int rw = r.width();
+    const int rh = r.height();
+    // Key the window band by band, and only the bands where the (vectorised) kernel finds
+    // mass: a blob pixel has weight >= kBlobThreshold, so a band with less mass than that
+    // holds none, and its weights may as well be 0 (they are only compared with the
+    // threshold). The rest of the face keys to 0 anyway; typically a few bands are keyed.
+    const int bands = (rh + kBandRows - 1) / kBandRows;
+    for (int band = 0; band < bands; ++band) {
+        const Rect t{r.x0, r.y0 + band * kBandRows, r.x1,
+                     std::min(r.y1, r.y0 + (band + 1) * kBandRows)};
+        const bool live = kernels_->moments(frame, t, key).mass >= 0.5 * kBlobThreshold;
+        scratch_bands_[static_cast<std::size_t>(band)] = live ? 1 : 0;
+        const std::ptrdiff_t first = static_cast<std::ptrdiff_t>(t.y0 - r.y0) * rw;
+        const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(t.height()) * rw;
+        if (live) {
+            keyWindow(frame, t, key, weights + first, rw);
+            // Labels are only read where the weight reaches the threshold.
+            std::fill_n(labels + first, count, 0);
+        } else {
+            std::fill_n(weights + first, count, 0.0F);
         }
-        float best_d2 = INFINITY;
-        Vec2 best{};
-        int label = 0;
-        // Blobs in row-major order of their first pixel, as a scan of the whole window finds
-        // them, skipping the bands that hold none.
-        for (int py = 0; py < rh; ++py) {
-            if (scratch_bands_[static_cast<std::size_t>(py / kBandRows)] == 0) continue;
-            for (int start = py * rw; start < (py + 1) * rw; ++start) {
-                if (weights[start] < kBlobThreshold || labels[start] != 0) continue;
-                // Flood fill one 4-connected blob, accumulating its moments.
-                ++label;
-                double mass = 0.0, sx = 0.0, sy = 0.0;
-                std::size_t top = 0;
-                scratch_stack_[top++] = start;
-                labels[start] = label;
-                while (top > 0) {
-                    const int p = scratch_stack_[--top];
-                    const int px = p % rw;
-                    const int qy = p / rw;
-                    const double w = weights[p];
-                    mass += w;
-                    sx += w * (px + r.x0);
-                    sy += w * (qy + r.y0);
-                    const int nb[4] = {px > 0 ? p - 1 : -1, px + 1 < rw ? p + 1 : -1,
-                                       qy > 0 ? p - rw : -1, qy + 1 < rh ? p + rw : -1};
-                    for (int q : nb) {
-                        if (q < 0 || weights[q] < kBlobThreshold || labels[q] != 0) continue;
-                        labels[q] = label;
-                        scratch_stack_[top++] = q;
-                    }
-                }
-                if (mass < params_.min_mass) continue;
-                const Vec2 c{static_cast<float>(sx / mass), static_cast<float>(sy / mass)};
-                // A blob a tracked marker of the same colour sits on belongs to that marker.
-                bool claimed = false;
-                for (std::size_t j = 0; j < markers_.size() && !claimed; ++j) {
-                    if (j == mi || out[j].lost || markers_[j].color != m.color) continue;
-                    const float rad =
-                        std::max(3.0F, 0.25F * static_cast<float>(std::min(markers_[j].window_w,
-                                                                           markers_[j].window_h)));
-                    claimed = dist2(c, out[j].pos) < rad * rad;
-                }
-                if (claimed) continue;
-                const float d2 = dist2(c, anchors[a]);
-                if (d2 < best_d2) {
-                    best_d2 = d2;
-                    best = c;
+    }
+    bool found = false;
+    int label = 0;
+    for (int py = 0; py < rh; ++py) {
+        if (scratch_bands_[static_cast<std::size_t>(py / kBandRows)] == 0) continue;
+        for (int start = py * rw; start < (py + 1) * rw; ++start) {
+            if (weights[start] < kBlobThreshold || labels[start] != 0) continue;
+            // Flood fill one 4-connected blob, accumulating its moments.
+            ++label;
+            double mass = 0.0, sx = 0.0, sy = 0.0;
+            std::size_t top = 0;
+            scratch_stack_[top++] = start;
+            labels[start] = label;
+            while (top > 0) {
+                const int p = scratch_stack_[--top];
+                const int px = p % rw;
+                const int qy = p / rw;
+                const double w = weights[p];
+                mass += w;
+                sx += w * (px + r.x0);
+                sy += w * (qy + r.y0);
+                const int nb[4] = {px > 0 ? p - 1 : -1, px + 1 < rw ? p + 1 : -1,
+                                   qy > 0 ? p - rw : -1, qy + 1 < rh ? p + rw : -1};
+                for (int q : nb) {
+                    if (q < 0 || weights[q] < kBlobThreshold || labels[q] != 0) continue;
+                    labels[q] = label;
+                    scratch_stack_[top++] = q;
                 }
             }
+            if (mass < params_.min_mass) continue;
+            const Vec2 c{static_cast<float>(sx / mass), static_cast<float>(sy / mass)};
+            // A blob a tracked marker of the same colour sits on belongs to that marker (unless
+            // that marker is searching too: then the assignment decides).
+            bool claimed = false;
+            for (std::size_t j = 0; j < markers_.size() && !claimed; ++j) {
+                if (j == mi || out[j].lost || searched_[j] || markers_[j].color != m.color) continue;
+                const float rad = std::max(
+                    3.0F, 0.25F * static_cast<float>(std::min(markers_[j].window_w, markers_[j].window_h)));
+                claimed = dist2(c, out[j].pos) < rad * rad;
+            }
+            if (claimed) continue;
+            const int cand = addCandidate(c, static_cast<float>(mass), m.color);
+            if (cand < 0) continue;
+            addPair(row, cand, dist2(c, expected));
+            found = true;
         }
-        if (best_d2 == INFINITY) continue;
+    }
+    return found;
+}
+
+// The assignment of least total cost, rows (searching markers) to columns (candidates, then one
+// "unassigned" column per row), by the Hungarian method with potentials (Kuhn-Munkres in the
+// O(rows^2 * cols) form). Written here because no library the box uses has one that works in
+// preallocated memory (OpenCV's is internal; the per-frame path must not allocate). A few
+// lost markers make it a few microseconds.
+void Tracker::assign(MarkerColor color) {
+    std::size_t rows = 0;
+    for (std::size_t r = 0; r < n_search_; ++r) {
+        if (markers_[static_cast<std::size_t>(search_[r])].color == color) {
+            rows_of_color_[rows++] = static_cast<int>(r);
+        }
+    }
+    if (rows == 0) return;
+    std::size_t cands = 0;
+    for (std::size_t c = 0; c < n_candidates_; ++c) {
+        local_[c] = -1;
+        if (candidates_[c].color != color) continue;
+        global_[cands] = static_cast<int>(c);
+        local_[c] = static_cast<int>(cands++);
+    }
+    const std::size_t cols = cands + rows;
+    if (rows > static_cast<std::size_t>(kMaxAssign) || rows * cols > cost_.size()) {
+        // More than the matrix holds (a global jump of a big layout): least cost first.
+        std::sort(pairs_.begin(), pairs_.begin() + static_cast<std::ptrdiff_t>(n_pairs_),
+                  [](const Pair& a, const Pair& b) { return a.cost < b.cost; });
+        for (std::size_t c = 0; c < n_candidates_; ++c) used_[c] = 0;
+        for (std::size_t q = 0; q < n_pairs_; ++q) {
+            const Pair& pr = pairs_[q];
+            const auto r = static_cast<std::size_t>(pr.row);
+            if (markers_[static_cast<std::size_t>(search_[r])].color != color) continue;
+            if (assigned_[r] >= 0 || used_[static_cast<std::size_t>(pr.cand)]) continue;
+            assigned_[r] = pr.cand;
+            used_[static_cast<std::size_t>(pr.cand)] = 1;
+        }
+        return;
+    }
+    // cost_[i * cols + j]: row i (local), column j (local candidate, then the dummies).
+    for (std::size_t i = 0; i < rows; ++i) {
+        double* const line = cost_.data() + i * cols;
+        for (std::size_t j = 0; j < cands; ++j) line[j] = kForbidden;
+        for (std::size_t j = cands; j < cols; ++j) line[j] = kUnassigned;
+        row_local_[static_cast<std::size_t>(rows_of_color_[i])] = static_cast<int>(i);
+    }
+    for (std::size_t q = 0; q < n_pairs_; ++q) {
+        const Pair& pr = pairs_[q];
+        const auto r = static_cast<std::size_t>(pr.row);
+        if (markers_[static_cast<std::size_t>(search_[r])].color != color) continue;
+        const auto i = static_cast<std::size_t>(row_local_[r]);
+        const auto j = static_cast<std::size_t>(local_[static_cast<std::size_t>(pr.cand)]);
+        cost_[i * cols + j] = pr.cost;
+    }
+    // 1-based as in the textbook form: p_[j] is the row (1..rows) holding column j, 0 none.
+    const auto a = [&](std::size_t i, std::size_t j) { return cost_[(i - 1) * cols + (j - 1)]; };
+    std::fill_n(u_.begin(), rows + 1, 0.0);
+    std::fill_n(v_.begin(), cols + 1, 0.0);
+    std::fill_n(p_.begin(), cols + 1, 0);
+    std::fill_n(way_.begin(), cols + 1, 0);
+    for (std::size_t i = 1; i <= rows; ++i) {
+        p_[0] = static_cast<int>(i);
+        std::size_t j0 = 0;
+        std::fill_n(minv_.begin(), cols + 1, INFINITY);
+        std::fill_n(used_.begin(), cols + 1, 0);
+        do {
+            used_[j0] = 1;
+            const auto i0 = static_cast<std::size_t>(p_[j0]);
+            double delta = INFINITY;
+            std::size_t j1 = 0;
+            for (std::size_t j = 1; j <= cols; ++j) {
+                if (used_[j]) continue;
+                const double cur = a(i0, j) - u_[i0] - v_[j];
+                if (cur < minv_[j]) {
+                    minv_[j] = cur;
+                    way_[j] = static_cast<int>(j0);
+                }
+                if (minv_[j] < delta) {
+                    delta = minv_[j];
+                    j1 = j;
+                }
+            }
+            for (std::size_t j = 0; j <= cols; ++j) {
+                if (used_[j]) {
+                    u_[static_cast<std::size_t>(p_[j])] += delta;
+                    v_[j] -= delta;
+                } else {
+                    minv_[j] -= delta;
+                }
+            }
+            j0 = j1;
+        } while (p_[j0] != 0);
+        do {
+            const auto j1 = static_cast<std::size_t>(way_[j0]);
+            p_[j0] = p_[j1];
+            j0 = j1;
+        } while (j0 != 0);
+    }
+    for (std::size_t j = 1; j <= cands; ++j) {
+        if (p_[j] == 0) continue;
+        const std::size_t i = static_cast<std::size_t>(p_[j]) - 1;
+        if (cost_[i * cols + (j - 1)] >= kForbidden) continue;
+        assigned_[static_cast<std::size_t>(rows_of_color_[i])] = global_[j - 1];
+    }
+}
+
+void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
+                      std::span<MarkerObservation> out) {
+    const std::size_t n = markers_.size();
+    const bool have_model = model.size() == n;
+    const auto finite = [](Vec2 p) { return std::isfinite(p.x) && std::isfinite(p.y); };
+    // Who searches: the lost, and tracked markers the model says their window missed.
+    n_search_ = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        bool search = out[i].lost;
+        if (!search && have_model && finite(model[i])) {
+            const MarkerDef& m = markers_[i];
+            search = std::abs(motion_[i].x - model[i].x) > 0.5F * static_cast<float>(m.window_w) ||
+                     std::abs(motion_[i].y - model[i].y) > 0.5F * static_cast<float>(m.window_h);
+        }
+        searched_[i] = search ? 1 : 0;
+        if (search) search_[n_search_++] = static_cast<int>(i);
+    }
+    if (n_search_ == 0) return;
+    // Where each should be. The median shift of all tracked markers is the last resort, taken
+    // only when a marker has neither a model prediction nor a tracked neighbour.
+    bool have_shift = false;
+    Vec2 shift{};
+    for (std::size_t r = 0; r < n_search_; ++r) {
+        const auto i = static_cast<std::size_t>(search_[r]);
+        if (have_model && finite(model[i])) {
+            expected_[r] = model[i];
+            continue;
+        }
+        if (!have_shift) {
+            std::size_t k = 0;
+            for (std::size_t j = 0; j < n; ++j) {
+                if (out[j].lost) continue;
+                scratch_dx_[k] = out[j].pos.x - reference_[j].x;
+                scratch_dy_[k] = out[j].pos.y - reference_[j].y;
+                ++k;
+            }
+            shift = k > 0 ? Vec2{median(scratch_dx_, k), median(scratch_dy_, k)} : Vec2{};
+            have_shift = true;
+        }
+        expected_[r] = neighbourExpectation(i, out, shift);
+    }
+    // Candidates: blobs around the expectation; a lost marker with none there looks around
+    // where it was last seen, a tracked one that searches also around where it is now (so its
+    // own dot competes in the assignment).
+    n_candidates_ = 0;
+    n_pairs_ = 0;
+    for (std::size_t r = 0; r < n_search_; ++r) {
+        const auto i = static_cast<std::size_t>(search_[r]);
+        const int row = static_cast<int>(r);
+        assigned_[r] = -1;
+        const bool found = findCandidates(frame, i, row, expected_[r], out);
+        const MarkerDef& m = markers_[i];
+        const float ww = std::ceil(static_cast<float>(m.window_w) * params_.reacquire_scale);
+        const Vec2 here = out[i].lost ? state_[i].p0 : out[i].pos;
+        const bool far = dist2(expected_[r], here) >= 0.25F * ww * ww;
+        if ((!found || !out[i].lost) && far) findCandidates(frame, i, row, here, out);
+    }
+    assign(MarkerColor::Blue);
+    assign(MarkerColor::Green);
+    for (std::size_t r = 0; r < n_search_; ++r) {
+        const auto i = static_cast<std::size_t>(search_[r]);
+        const int c = assigned_[r];
+        if (c < 0) {
+            if (!out[i].lost) dropMarker(i, out);  // its dot went to a better claim
+            continue;
+        }
+        Vec2 best = candidates_[static_cast<std::size_t>(c)].pos;
+        if (!out[i].lost && dist2(best, out[i].pos) < kSameBlob2) continue;  // kept its dot
         // Refine with the ordinary window so the position matches normal tracking.
+        const MarkerDef& m = markers_[i];
+        const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
         const Rect fine = centredWindow(best, m.window_w, m.window_h, frame.width, frame.height);
         const WindowMoments wm = kernels_->moments(frame, fine, key);
         if (wm.mass >= params_.min_mass) {
             best = Vec2{static_cast<float>(wm.sum_x / wm.mass), static_cast<float>(wm.sum_y / wm.mass)};
         }
-        s = State{best, best, best, 1, 0, true};
-        out[mi] = MarkerObservation{best, static_cast<float>(wm.mass), false};
-        return true;
+        state_[i] = State{best, best, best, 1, 0, true};
+        out[i] = MarkerObservation{best, static_cast<float>(wm.mass), false};
     }
-    return false;
 }
 
 }  // namespace facebox

@@ -8,15 +8,26 @@
 // A window with less than `min_mass` keyed weight is empty: the marker keeps its last
 // position and is flagged lost.
 //
-// Re-acquisition (beyond the thesis): a lost marker searches a window `reacquire_scale` times
-// its own, centred where the rest layout says it should be given how the tracked markers have
-// moved (their median offset from rest); blobs of its colour are found by connected
-// components in the keyed image and the one nearest that expectation, not already claimed by
-// a tracked neighbour of the same colour, becomes its new position.
+// Re-acquisition (beyond the thesis), recover(): a lost marker searches a window
+// `reacquire_scale` times its own, centred where it should be. With a calibrated model (the
+// pipeline's profile) that is the model's prediction: the frame is first solved with the
+// markers that were tracked, and every marker predicted as rest + sum of w_k * b_k of its
+// region, so a lower-lip dot lost in a fast jaw drop is looked for where the jaw and chin say
+// it is. Tracked markers whose motion prediction was further from the model's than their own
+// window (the dot may have left the window, and the window caught the wrong dot or a part of
+// one) search around the model's prediction as well. Without a model, a lost marker expects
+// the offset from rest of the nearest tracked markers of its own region (the global median
+// shift when none of them is tracked): a jaw that drops moves the chin, not the brows.
+// The blobs of its colour inside its window are found by connected components in the keyed
+// image; blobs a tracked marker of the colour sits on are not candidates. Candidates are then
+// assigned one to one to the markers that want them, by the assignment of least total squared
+// distance to their expectations (two lost neighbours never swap or share a dot), gated by
+// each marker's own search window.
 //
 // All buffers are sized at construction; track() allocates nothing.
 #pragma once
 
+#include <array>
 #include <span>
 #include <utility>
 #include <vector>
@@ -41,12 +52,29 @@ public:
     // reference layout that re-acquisition matches against.
     void reset(std::span<const Vec2> start);
 
-    // Track one frame. out.size() == number of markers.
+    // Track one frame without a model: follow(), then recover(frame, {}, out).
+    // out.size() == number of markers.
     void track(const FrameView& frame, std::span<MarkerObservation> out);
+
+    // Pass 1: markers tracked last frame follow their motion prediction; of two markers of one
+    // colour on one dot, the one farther from its reference is dropped (lost).
+    void follow(const FrameView& frame, std::span<MarkerObservation> out);
+
+    // Pass 2: lost markers (and, with a model, tracked markers whose motion prediction and
+    // model prediction disagree by more than their window) search around where they should be;
+    // candidates are assigned one to one. `model`: one predicted position per marker from the
+    // calibrated model, or empty for none; a non-finite entry means no prediction for that
+    // marker (its region had no tracked marker).
+    void recover(const FrameView& frame, std::span<const Vec2> model,
+                 std::span<MarkerObservation> out);
 
     [[nodiscard]] std::size_t markerCount() const { return markers_.size(); }
     // Frames each marker has been lost for (0 while tracked).
     [[nodiscard]] int lostFrames(std::size_t marker) const { return state_[marker].lost_frames; }
+    // Whether follow() found the marker close to its motion prediction (within a quarter of
+    // its window): a centroid that ran to the window's edge may be a neighbour's dot or part
+    // of one, and the model prediction is solved without it.
+    [[nodiscard]] bool trusted(std::size_t marker, const MarkerObservation& o) const;
     [[nodiscard]] const ChromaKernels& kernels() const { return *kernels_; }
     // Use a specific kernel set (tests and benchmarks compare them).
     void setKernels(const ChromaKernels& kernels) { kernels_ = &kernels; }
@@ -59,12 +87,35 @@ private:
         bool tracked = false;
     };
 
+    // A blob of one colour that may be a lost marker's dot.
+    struct Candidate {
+        Vec2 pos;
+        float mass = 0.0F;
+        MarkerColor color = MarkerColor::Blue;
+    };
+    // Marker `row` (an index into search_) may take candidate `cand` at squared distance cost.
+    struct Pair {
+        int row = 0;
+        int cand = 0;
+        float cost = 0.0F;
+    };
+
     [[nodiscard]] Vec2 predict(const State& s) const;
     void dropMergedMarkers(std::span<MarkerObservation> out);
     void dropMarker(std::size_t m, std::span<MarkerObservation> out);
-    // shift: median offset of the tracked markers from the reference (0 if none is tracked).
-    bool reacquire(const FrameView& frame, std::size_t m, std::span<MarkerObservation> out,
-                   Vec2 shift);
+    // Where a marker should be without a model: its reference plus the offset of the nearest
+    // tracked markers of its region, or plus `shift` (median of all) when none is tracked.
+    [[nodiscard]] Vec2 neighbourExpectation(std::size_t m, std::span<const MarkerObservation> out,
+                                            Vec2 shift) const;
+    // Connected blobs of marker m's colour in a widened window around `anchor` that no tracked
+    // marker outside the search claims: added to candidates_ and pairs_ for search row `row`.
+    // Returns whether it found any.
+    bool findCandidates(const FrameView& frame, std::size_t m, int row, Vec2 anchor,
+                        std::span<const MarkerObservation> out);
+    int addCandidate(Vec2 pos, float mass, MarkerColor color);
+    void addPair(int row, int cand, float cost);
+    // Assigns candidates to the search rows of one colour (assigned_[row] = candidate or -1).
+    void assign(MarkerColor color);
 
     std::vector<MarkerDef> markers_;
     TrackingParams params_;
@@ -72,6 +123,29 @@ private:
     const ChromaKernels* kernels_;
     std::vector<State> state_;
     std::vector<Vec2> reference_;      // rest layout for re-acquisition
+    std::vector<Vec2> motion_;         // this frame's motion prediction per marker (pass 1)
+    // Per marker, its nearest markers of the same region in the reference (-1: none), nearest
+    // first: the no-model expectation of a lost marker follows them.
+    static constexpr int kNeighbours = 8;
+    std::vector<std::array<int, kNeighbours>> neighbours_;
+    // Recovery scratch, sized at construction: the markers searched this frame (search rows),
+    // their expectations, the candidates, the (row, candidate) pairs, the assignment, and the
+    // assignment solver's arrays.
+    std::vector<int> search_;
+    std::size_t n_search_ = 0;
+    std::vector<char> searched_;       // per marker: searching this frame
+    std::vector<Vec2> expected_;       // per search row
+    std::vector<Candidate> candidates_;
+    std::size_t n_candidates_ = 0;
+    std::vector<Pair> pairs_;
+    std::size_t n_pairs_ = 0;
+    std::vector<int> assigned_;        // per search row: candidate, or -1
+    // One colour's assignment: its search rows, search row -> local row, candidate -> local
+    // column (-1: other colour) and back.
+    std::vector<int> rows_of_color_, row_local_, local_, global_;
+    std::vector<double> cost_, u_, v_, minv_;
+    std::vector<int> p_, way_;
+    std::vector<char> used_;
     // Scratch for re-acquisition, sized for the largest widened window.
     std::vector<float> scratch_weights_;
     std::vector<int> scratch_labels_;

@@ -1,0 +1,231 @@
+// Recovery of lost markers (tracker.hpp, "Re-acquisition"): the model's prediction in a fast
+// jaw drop, the one-to-one assignment of candidate dots, and the neighbour offset without a
+// profile. Each scene is one the median-shift search it replaced could not recover.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "pipeline/calibration.hpp"
+#include "pipeline/pipeline.hpp"
+#include "pipeline/tracker.hpp"
+#include "test_frames.hpp"
+
+namespace facebox {
+namespace {
+
+using testing::TestFrame;
+
+testing::Rgb paint(MarkerColor c) {
+    return c == MarkerColor::Blue ? testing::kBluePaint : testing::kGreenPaint;
+}
+
+float dist(Vec2 a, Vec2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+// A face in two regions. Upper: six still brow and forehead dots. Lower: the jaw, where
+// jawOpen moves cheeks 4 px, mouth corners 10 px, the lower lip 46 px and the chin 56 px
+// (the proportions of a real jaw drop). 20 px windows.
+struct JawFace {
+    Layout layout;
+    Profile profile;
+    std::vector<Vec2> rest;
+    std::vector<Vec2> open;  // the jawOpen pose's offset per marker
+
+    JawFace() {
+        layout.regions = {"upper", "lower"};
+        auto add = [&](const char* name, Vec2 at, int region, Vec2 delta) {
+            MarkerDef m;
+            m.name = name;
+            m.color = layout.markers.size() % 2 ? MarkerColor::Green : MarkerColor::Blue;
+            m.at = at;
+            m.window_w = m.window_h = 20;
+            m.region = region;
+            layout.markers.push_back(m);
+            rest.push_back(at);
+            open.push_back(delta);
+        };
+        for (int i = 0; i < 6; ++i) {
+            add("brow", {60.0F + 40.0F * i, 40.0F + 10.0F * (i % 2)}, 0, {0, 0});
+        }
+        add("cheekL", {50, 140}, 1, {-1, 4});
+        add("cheekR", {270, 140}, 1, {1, 4});
+        add("cheekL2", {70, 175}, 1, {-1, 5});
+        add("cheekR2", {250, 175}, 1, {1, 5});
+        add("cornerL", {120, 190}, 1, {2, 10});
+        add("cornerR", {200, 190}, 1, {-2, 10});
+        add("lipL", {140, 205}, 1, {0, 45});
+        add("lipC", {160, 208}, 1, {0, 46});
+        add("lipR", {180, 205}, 1, {0, 45});
+        add("chinL", {145, 240}, 1, {0, 56});
+        add("chinR", {175, 240}, 1, {0, 56});
+        layout.groups = {{"jaw", 1}};
+        BlendshapeDef b;
+        b.name = "jawOpen";
+        b.group = 0;
+        for (const MarkerDef& m : layout.markers) b.influence.push_back(m.region == 1 ? 1.0F : 0.0F);
+        layout.blendshapes = {b};
+        std::vector<Vec2> pose = rest;
+        for (std::size_t i = 0; i < pose.size(); ++i) pose[i] = rest[i] + open[i];
+        profile = makeProfile(layout, rest, {pose});
+    }
+
+    [[nodiscard]] std::vector<Vec2> at(float jaw) const {
+        std::vector<Vec2> p = rest;
+        for (std::size_t i = 0; i < p.size(); ++i) p[i] = rest[i] + jaw * open[i];
+        return p;
+    }
+};
+
+// jawOpen 0 -> 1 in two frames (the lower lip 23 px per frame, the chin 28), held, then shut
+// in two: with the profile, the lip and chin dots are searched where the model puts them.
+TEST(Recovery, ModelFindsTheLowerLipInAFastJawDrop) {
+    const JawFace face;
+    PipelineParams params;
+    Pipeline pipeline(face.layout, params);
+    pipeline.setProfile(std::make_shared<Profile>(face.profile), true);
+    TestFrame f(320, 320);
+    FrameResult out = pipeline.makeResult();
+    std::vector<float> jaw;
+    for (int i = 0; i < 5; ++i) jaw.push_back(0.0F);
+    jaw.push_back(0.5F);
+    for (int i = 0; i < 8; ++i) jaw.push_back(1.0F);
+    jaw.push_back(0.5F);
+    for (int i = 0; i < 5; ++i) jaw.push_back(0.0F);
+    int lost = 0;
+    float worst = 0.0F;
+    std::uint64_t seq = 0;
+    for (const float w : jaw) {
+        const std::vector<Vec2> truth = face.at(w);
+        f.clear();
+        for (std::size_t i = 0; i < truth.size(); ++i) {
+            f.draw({truth[i], 4.0, paint(face.layout.markers[i].color)});
+        }
+        pipeline.process(f.view(seq++), out);
+        for (std::size_t i = 0; i < truth.size(); ++i) {
+            if (out.markers[i].lost) {
+                ++lost;
+                continue;
+            }
+            worst = std::max(worst, dist(out.markers[i].pos, truth[i]));
+        }
+    }
+    EXPECT_EQ(lost, 0);
+    EXPECT_LT(worst, 0.2F);
+
+    // The same footage without the model loses the lip while the jaw is held open: what the
+    // model adds (a check that the scene is hard, not that recovery without it is broken).
+    Tracker plain(face.layout, params.tracking);
+    std::vector<MarkerObservation> obs(face.rest.size());
+    int plain_lost = 0;
+    for (const float w : jaw) {
+        const std::vector<Vec2> truth = face.at(w);
+        f.clear();
+        for (std::size_t i = 0; i < truth.size(); ++i) {
+            f.draw({truth[i], 4.0, paint(face.layout.markers[i].color)});
+        }
+        plain.track(f.view(), obs);
+        for (const MarkerObservation& o : obs) plain_lost += o.lost ? 1 : 0;
+    }
+    EXPECT_GT(plain_lost, 0);
+}
+
+// Two lost dots of one colour, both inside both markers' search windows, with predictions
+// that are off: nearest-first would give marker 0 the dot of marker 1 and leave 1 lost (or
+// swap them). The assignment of least total squared distance keeps their order.
+TEST(Recovery, TwoLostNeighboursNeverSwapOrShareADot) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"a", MarkerColor::Blue, {100, 50}, 20, 20, 0});
+    l.markers.push_back(MarkerDef{"b", MarkerColor::Blue, {130, 50}, 20, 20, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(240, 100);
+    std::vector<MarkerObservation> out(2);
+    f.draw({{100, 50}, 4.0, testing::kBluePaint});
+    f.draw({{130, 50}, 4.0, testing::kBluePaint});
+    t.track(f.view(), out);
+    ASSERT_FALSE(out[0].lost);
+    ASSERT_FALSE(out[1].lost);
+    // Both jump beyond their windows: a to 82 (18 px from its prediction), b to 114 (16 px
+    // from its own, but 14 px from a's).
+    f.clear();
+    f.draw({{82, 50}, 4.0, testing::kBluePaint});
+    f.draw({{114, 50}, 4.0, testing::kBluePaint});
+    t.follow(f.view(), out);
+    ASSERT_TRUE(out[0].lost);
+    ASSERT_TRUE(out[1].lost);
+    const std::vector<Vec2> model = {{100, 50}, {130, 50}};
+    t.recover(f.view(), model, out);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[0].pos.x, 82.0F, 0.05F);
+    EXPECT_NEAR(out[1].pos.x, 114.0F, 0.05F);
+}
+
+// A tracked marker whose window caught the wrong dot: the model says it should be far from
+// where its motion took it; it searches there, and the dot the model points at wins.
+TEST(Recovery, TrackedMarkerTheModelDisagreesWithMovesToTheRightDot) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"a", MarkerColor::Blue, {100, 50}, 20, 20, 0});
+    l.markers.push_back(MarkerDef{"b", MarkerColor::Blue, {100, 90}, 20, 20, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 160);
+    std::vector<MarkerObservation> out(2);
+    f.draw({{100, 50}, 4.0, testing::kBluePaint});
+    f.draw({{100, 90}, 4.0, testing::kBluePaint});
+    t.track(f.view(), out);
+    // a drops 34 px (past b's old place), b drops 34 px too: a's window, still at 50,
+    // catches nothing; b's catches nothing either; a stray blue dot (a reflection) sits at
+    // (100, 58) inside a's window.
+    f.clear();
+    f.draw({{100, 58}, 4.0, testing::kBluePaint});
+    f.draw({{100, 84}, 4.0, testing::kBluePaint});
+    f.draw({{100, 124}, 4.0, testing::kBluePaint});
+    t.follow(f.view(), out);
+    ASSERT_FALSE(out[0].lost);
+    ASSERT_NEAR(out[0].pos.y, 58.0F, 0.1F);  // the wrong dot
+    const std::vector<Vec2> model = {{100, 83}, {100, 123}};
+    t.recover(f.view(), model, out);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[0].pos.y, 84.0F, 0.1F);
+    EXPECT_NEAR(out[1].pos.y, 124.0F, 0.1F);
+}
+
+// Without a profile a lost marker follows its own region's tracked neighbours, not the median
+// of the whole face: the jaw has dropped 36 px while five brow dots kept still.
+TEST(Recovery, WithoutAModelALostMarkerFollowsItsRegionsNeighbours) {
+    Layout l;
+    l.regions = {"upper", "lower"};
+    for (int i = 0; i < 5; ++i) {
+        l.markers.push_back(MarkerDef{"brow", MarkerColor::Blue, {40.0F + 40.0F * i, 40}, 20, 20, 0});
+    }
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {120, 150}, 20, 20, 1});
+    l.markers.push_back(MarkerDef{"chinL", MarkerColor::Blue, {90, 170}, 20, 20, 1});
+    l.markers.push_back(MarkerDef{"chinR", MarkerColor::Blue, {150, 170}, 20, 20, 1});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(240, 260);
+    std::vector<MarkerObservation> out(l.markers.size());
+    const std::size_t lip = 5;
+    auto show = [&](float drop, bool lip_visible) {
+        f.clear();
+        for (std::size_t i = 0; i < l.markers.size(); ++i) {
+            if (i == lip && !lip_visible) continue;
+            const Vec2 p = l.markers[i].at + Vec2{0, l.markers[i].region == 1 ? drop : 0.0F};
+            f.draw({p, 4.0, paint(l.markers[i].color)});
+        }
+        t.track(f.view(), out);
+    };
+    show(0, true);
+    show(0, false);  // the lip dot hidden (a hand), then the jaw drops slowly
+    for (float d = 4; d <= 36; d += 4) show(d, false);
+    ASSERT_TRUE(out[lip].lost);
+    show(36, true);
+    EXPECT_FALSE(out[lip].lost);
+    EXPECT_NEAR(out[lip].pos.y, 186.0F, 0.1F);
+    for (std::size_t i = 0; i < 5; ++i) EXPECT_NEAR(out[i].pos.y, 40.0F, 0.1F);
+}
+
+}  // namespace
+}  // namespace facebox
