@@ -9,6 +9,13 @@
 // window of the distance image (window at the last position), and solve each region by
 // unconstrained least squares (cv::solve, SVD) clamped to [0, 1]. `--cpu K` pins the process
 // to one core, as docs/PERFORMANCE.md recommends.
+//
+// The floor: the tracker is memory-bound (docs/PERFORMANCE.md), so its cost is set against
+// merely reading every byte of the configured windows once, on the same frames in the same
+// run: each marker's configured window centred where the pipeline tracked it, its bytes
+// summed eight at a time (the loop the compiler vectorises; nothing is keyed). The tracker is
+// reported as a multiple of that floor, with the bytes it read per frame (Tracker::bytesRead,
+// every kernel call counted) against the configured windows' bytes.
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -17,6 +24,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <nlohmann/json.hpp>
 
 #include "firmware-app/commands.hpp"
@@ -44,6 +52,27 @@ struct Stat {
     double median_us = 0;
     double p99_us = 0;
 };
+
+// Sum of the bytes of a window of a YUYV frame, 8 at a time: the floor's read.
+std::uint64_t sumWindow(const FrameView& f, const Rect& r) {
+    std::uint64_t lanes = 0;
+    std::uint64_t tail = 0;
+    const std::size_t bytes = 2 * static_cast<std::size_t>(r.width());
+    for (int y = r.y0; y < r.y1; ++y) {
+        const std::uint8_t* row = f.plane[0] + static_cast<std::size_t>(y) * f.stride[0] + 2 * r.x0;
+        std::size_t i = 0;
+        for (; i + 8 <= bytes; i += 8) {
+            std::uint64_t w;
+            std::memcpy(&w, row + i, 8);
+            // Bytes to 16-bit lanes (never overflows within a window of < 256 rows of 8-byte words).
+            lanes += (w & 0x00FF00FF00FF00FFULL) + ((w >> 8) & 0x00FF00FF00FF00FFULL);
+        }
+        for (; i < bytes; ++i) tail += row[i];
+    }
+    std::uint64_t sum = tail;
+    for (int k = 0; k < 4; ++k) sum += (lanes >> (16 * k)) & 0xFFFFU;
+    return sum;
+}
 
 Stat statOf(std::vector<double> ns) {
     if (ns.empty()) return {};
@@ -161,14 +190,38 @@ int runBench(const BenchArgs& a) {
     FrameResult result = pipeline.makeResult();
     for (const FrameView& f : frames) pipeline.process(f, result);  // warm-up
     pipeline.reset();
-    std::vector<double> track, smooth, solve, total, naive;
-    for (const FrameView& f : frames) {
+    std::vector<double> track, smooth, solve, total, naive, floor;
+    const std::size_t n_markers = config.layout.markers.size();
+    std::vector<Rect> windows(frames.size() * n_markers);
+    std::vector<double> bytes_read;
+    double window_bytes = 0;
+    for (std::size_t fi = 0; fi < frames.size(); ++fi) {
+        const FrameView& f = frames[fi];
         const std::int64_t t0 = nowNs();
         pipeline.process(f, result);
         total.push_back(static_cast<double>(nowNs() - t0));
         track.push_back(static_cast<double>(result.track_ns));
         smooth.push_back(static_cast<double>(result.smooth_ns));
         solve.push_back(static_cast<double>(result.solve_ns));
+        bytes_read.push_back(static_cast<double>(pipeline.tracker().bytesRead()));
+        for (std::size_t i = 0; i < n_markers; ++i) {
+            const MarkerDef& m = config.layout.markers[i];
+            const Rect r = centredWindow(result.markers[i].pos, m.window_w, m.window_h, f.width, f.height);
+            windows[fi * n_markers + i] = r;
+            window_bytes += r.empty() ? 0.0 : 2.0 * r.width() * r.height();
+        }
+    }
+    window_bytes /= static_cast<double>(frames.size());
+    // The floor, on the same frames: warm-up pass, then timed.
+    volatile std::uint64_t sink = 0;
+    for (int pass = 0; pass < 2; ++pass) {
+        for (std::size_t fi = 0; fi < frames.size(); ++fi) {
+            const std::int64_t t0 = nowNs();
+            std::uint64_t s = 0;
+            for (std::size_t i = 0; i < n_markers; ++i) s += sumWindow(frames[fi], windows[fi * n_markers + i]);
+            sink = sink + s;
+            if (pass == 1) floor.push_back(static_cast<double>(nowNs() - t0));
+        }
     }
     NaiveOpenCv reference(config.layout, config.pipeline.tracking, *profile);
     for (const FrameView& f : frames) reference.process(f);  // warm-up
@@ -178,10 +231,14 @@ int runBench(const BenchArgs& a) {
         reference.process(f);
         naive.push_back(static_cast<double>(nowNs() - t0));
     }
-    const Stat st_total = statOf(total), st_naive = statOf(naive);
+    const Stat st_total = statOf(total), st_naive = statOf(naive), st_floor = statOf(floor);
+    const Stat st_track = statOf(track);
+    const double of_floor = st_floor.median_us > 0 ? st_track.median_us / st_floor.median_us : 0.0;
+    std::sort(bytes_read.begin(), bytes_read.end());
+    const double bytes_median = bytes_read[bytes_read.size() / 2];
     const double speedup = st_total.median_us > 0 ? st_naive.median_us / st_total.median_us : 0.0;
     const std::pair<const char*, Stat> stages[] = {
-        {"track", statOf(track)}, {"smooth", statOf(smooth)}, {"solve", statOf(solve)}};
+        {"track", st_track}, {"smooth", statOf(smooth)}, {"solve", statOf(solve)}};
     if (a.json) {
         nlohmann::json j;
         j["frames"] = frames.size();
@@ -189,6 +246,11 @@ int runBench(const BenchArgs& a) {
         j["total"] = {{"median_us", st_total.median_us}, {"p99_us", st_total.p99_us}};
         j["opencv_naive"] = {{"median_us", st_naive.median_us}, {"p99_us", st_naive.p99_us}};
         j["speedup"] = speedup;
+        j["floor"] = {{"median_us", st_floor.median_us}, {"p99_us", st_floor.p99_us},
+                      {"window_bytes", window_bytes}};
+        j["track_over_floor"] = of_floor;
+        j["track_bytes_read"] = {{"median", bytes_median},
+                                 {"of_windows", window_bytes > 0 ? bytes_median / window_bytes : 0.0}};
         std::printf("%s\n", j.dump().c_str());
         return kExitOk;
     }
@@ -200,7 +262,12 @@ int runBench(const BenchArgs& a) {
     for (const auto& [name, s] : stages) std::printf("%-14s %10.2f %10.2f\n", name, s.median_us, s.p99_us);
     std::printf("%-14s %10.2f %10.2f\n", "total", st_total.median_us, st_total.p99_us);
     std::printf("%-14s %10.2f %10.2f\n", "opencv_naive", st_naive.median_us, st_naive.p99_us);
+    std::printf("%-14s %10.2f %10.2f\n", "floor", st_floor.median_us, st_floor.p99_us);
     std::printf("speedup %.1fx\n", speedup);
+    std::printf("track %.2fx the floor (reading the configured windows once, %.0f bytes); "
+                "tracker read %.0f bytes per frame (median), %.0f %% of those\n",
+                of_floor, window_bytes, bytes_median,
+                window_bytes > 0 ? 100.0 * bytes_median / window_bytes : 0.0);
     return kExitOk;
 }
 

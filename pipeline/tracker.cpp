@@ -50,6 +50,12 @@ float median(std::vector<float>& v, std::size_t n) {
     return *mid;
 }
 
+// Bytes of a YUYV frame inside a window (2 per pixel): what a kernel call reads.
+std::uint64_t windowBytes(const Rect& r) {
+    return r.empty() ? 0 : 2ULL * static_cast<std::uint64_t>(r.width()) *
+                               static_cast<std::uint64_t>(r.height());
+}
+
 bool sameRect(const Rect& a, const Rect& b) {
     return a.x0 == b.x0 && a.y0 == b.y0 && a.x1 == b.x1 && a.y1 == b.y1;
 }
@@ -162,6 +168,7 @@ void Tracker::track(const FrameView& frame, std::span<MarkerObservation> out) {
 }
 
 void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
+    bytes_read_ = 0;
     const MomentsKernel moments = kernels_->moments;
     const std::size_t n = markers_.size();
     const auto windowAt = [&](Vec2 c, const MarkerDef& m) {
@@ -186,6 +193,7 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         for (int it = 0; it < params_.iterations; ++it) {
             if (r.empty()) break;
             const WindowMoments wm = moments(frame, r, key);
+            bytes_read_ += windowBytes(r);
             if (wm.mass < params_.min_mass) break;
             const Vec2 next{static_cast<float>(wm.sum_x / wm.mass),
                             static_cast<float>(wm.sum_y / wm.mass)};
@@ -367,11 +375,13 @@ bool Tracker::findCandidates(const FrameView& frame, std::size_t mi, int row, Ve
         const Rect t{r.x0, r.y0 + band * kBandRows, r.x1,
                      std::min(r.y1, r.y0 + (band + 1) * kBandRows)};
         const bool live = kernels_->moments(frame, t, key).mass >= 0.5 * kBlobThreshold;
+        bytes_read_ += windowBytes(t);
         scratch_bands_[static_cast<std::size_t>(band)] = live ? 1 : 0;
         const std::ptrdiff_t first = static_cast<std::ptrdiff_t>(t.y0 - r.y0) * rw;
         const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(t.height()) * rw;
         if (live) {
             keyWindow(frame, t, key, weights + first, rw);
+            bytes_read_ += windowBytes(t);
             // Labels are only read where the weight reaches the threshold.
             std::fill_n(labels + first, count, 0);
         } else {
@@ -603,6 +613,7 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
         const Rect fine = centredWindow(best, m.window_w, m.window_h, frame.width, frame.height);
         const WindowMoments wm = kernels_->moments(frame, fine, key);
+        bytes_read_ += windowBytes(fine);
         if (wm.mass >= params_.min_mass) {
             best = Vec2{static_cast<float>(wm.sum_x / wm.mass), static_cast<float>(wm.sum_y / wm.mass)};
         }

@@ -28,6 +28,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <span>
 #include <utility>
 #include <vector>
@@ -76,6 +77,9 @@ public:
     // of one, and the model prediction is solved without it.
     [[nodiscard]] bool trusted(std::size_t marker, const MarkerObservation& o) const;
     [[nodiscard]] const ChromaKernels& kernels() const { return *kernels_; }
+    // Frame bytes the chroma kernels read for the last frame (follow() and recover(); a
+    // window read twice counts twice): what `facebox bench` sets against its floor.
+    [[nodiscard]] std::uint64_t bytesRead() const { return bytes_read_; }
     // Use a specific kernel set (tests and benchmarks compare them).
     void setKernels(const ChromaKernels& kernels) { kernels_ = &kernels; }
 
@@ -119,6 +123,7 @@ private:
 
     std::vector<MarkerDef> markers_;
     TrackingParams params_;
+    std::uint64_t bytes_read_ = 0;
     ChromaKey keys_[2];
     const ChromaKernels* kernels_;
     std::vector<State> state_;
