@@ -117,6 +117,34 @@ TEST(Tracker, WindowClippedAtFrameEdge) {
     EXPECT_LT(out[1].pos.x, 61.0F);
 }
 
+// A centre far outside the frame (a corrupt profile's rest of 2147483647) clamps in 64-bit
+// arithmetic: an empty window at the edge, never a signed overflow.
+TEST(Tracker, CentredWindowClampsHugeCentres) {
+    const Rect far = centredWindow({2147483647.0F, 3.0e38F}, 28, 28, 64, 48);
+    EXPECT_TRUE(far.empty());
+    EXPECT_EQ(far.x0, 64);
+    EXPECT_EQ(far.y1, 48);
+    const Rect below = centredWindow({-3.0e38F, -2147483648.0F}, 28, 28, 64, 48);
+    EXPECT_TRUE(below.empty());
+    EXPECT_EQ(below.x1, 0);
+    EXPECT_TRUE(centredWindow({NAN, 10.0F}, 28, 28, 64, 48).empty());
+    const Rect inside = centredWindow({10.0F, 10.0F}, 4, 4, 64, 48);
+    EXPECT_EQ(inside.x0, 9);
+    EXPECT_EQ(inside.x1, 13);
+}
+
+TEST(Tracker, ReacquireFromAHugeRestPositionIsSafe) {
+    Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Blue}});
+    Tracker t(l, TrackingParams{});
+    const std::vector<Vec2> start = {{2147483647.0F, 2147483647.0F}};
+    t.reset(start);
+    TestFrame f(200, 100);
+    f.draw({{40.0F, 40.0F}, 4.0, testing::kBluePaint});
+    std::vector<MarkerObservation> out(1);
+    for (int i = 0; i < 3; ++i) t.track(f.view(), out);
+    SUCCEED();
+}
+
 TEST(Tracker, LostHoldsPositionThenReacquires) {
     const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Blue},
                                {{80.0F, 40.0F}, MarkerColor::Green},
