@@ -141,7 +141,8 @@ int runBench(const BenchArgs& a) {
     }
     const Config config = loadConfig(a.config);
     auto profile = std::make_shared<Profile>(loadProfile(a.profile));
-    checkProfileMatches(*profile, config.layout, a.profile);
+    checkProfileMatches(*profile, config.layout, a.profile, config.camera.width,
+                        config.camera.height);
     auto source = openOfflineInput(config, a.input);
 
     // Preload: frames copied out of the source so no I/O is timed.

@@ -25,7 +25,8 @@ struct ReplayArgs {
 int runReplay(const ReplayArgs& a) {
     const Config config = loadConfig(a.config);
     auto profile = std::make_shared<Profile>(loadProfile(a.profile));
-    checkProfileMatches(*profile, config.layout, a.profile);
+    checkProfileMatches(*profile, config.layout, a.profile, config.camera.width,
+                        config.camera.height);
     auto source = openOfflineInput(config, a.input);
 
     Pipeline pipeline(config.layout, config.pipeline);

@@ -101,7 +101,8 @@ Daemon::Daemon(DaemonOptions options)
     if (!profile) {
         if (const auto path = store_.activePath()) {
             std::string warning;
-            if (auto p = loadUsableProfile(*path, config.layout, warning)) {
+            if (auto p = loadUsableProfile(*path, config.layout, warning, config.camera.width,
+                                           config.camera.height)) {
                 profile = std::make_shared<const Profile>(std::move(*p));
                 profile_path = *path;
             } else {

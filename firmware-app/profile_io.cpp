@@ -13,7 +13,9 @@
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <type_traits>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -21,11 +23,15 @@
 #include <limits>
 #include <mutex>
 #include <sstream>
+#include <unordered_set>
 #include <utility>
 
 #include "firmware-app/io_error.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
+#include "pipeline/layout.hpp"
+#include "pipeline/limits.hpp"
+#include "pipeline/text.hpp"
 
 namespace facebox {
 namespace {
@@ -34,6 +40,13 @@ using Json = nlohmann::ordered_json;
 
 constexpr const char* kFormat = "facebox-profile";
 constexpr int kVersion = 1;
+constexpr int kMaxFrameSide = 8192;  // the config's camera.width/height limit
+
+std::string formatNumber(double value) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", value);
+    return buf;
+}
 
 std::mutex hook_mutex;
 std::function<void(const std::string&)> save_hook;
@@ -165,6 +178,75 @@ void syncDirectory(const std::string& dir, const std::string& path) {
     check(rc == 0, [&] { return path + ": saved, but syncing " + dir + " failed"; });
 }
 
+// Json::parse with the path of the value being read, so that a number JSON can write but a
+// double cannot hold (1e400, a 400-digit integer) fails as "P.json: rest[0][1]: number out of
+// range", not as nlohmann's unlocated out_of_range exception.
+class PathTrackingSax : public nlohmann::detail::json_sax_dom_parser<Json> {
+  public:
+    using Base = nlohmann::detail::json_sax_dom_parser<Json>;
+    PathTrackingSax(Json& root, const std::string& name) : Base(root, true), name_(name) {}
+
+    bool null() { return done(Base::null()); }
+    bool boolean(bool v) { return done(Base::boolean(v)); }
+    bool number_integer(number_integer_t v) { return done(Base::number_integer(v)); }
+    bool number_unsigned(number_unsigned_t v) { return done(Base::number_unsigned(v)); }
+    bool number_float(number_float_t v, const string_t& s) { return done(Base::number_float(v, s)); }
+    bool string(string_t& v) { return done(Base::string(v)); }
+    bool binary(binary_t& v) { return done(Base::binary(v)); }
+    bool start_object(std::size_t n) {
+        stack_.push_back({false, 0, {}});
+        return Base::start_object(n);
+    }
+    bool key(string_t& k) {
+        stack_.back().key = k;
+        return Base::key(k);
+    }
+    bool end_object() {
+        stack_.pop_back();
+        return done(Base::end_object());
+    }
+    bool start_array(std::size_t n) {
+        stack_.push_back({true, 0, {}});
+        return Base::start_array(n);
+    }
+    bool end_array() {
+        stack_.pop_back();
+        return done(Base::end_array());
+    }
+    template <class Exception>
+    bool parse_error(std::size_t position, const std::string& token, const Exception& ex) {
+        if constexpr (std::is_base_of_v<nlohmann::detail::out_of_range, Exception>) {
+            throw Error(name_ + ": " + (stack_.empty() ? std::string("value") : path()) +
+                        ": number out of range (" + quote(token.substr(0, 40)) + ")");
+        }
+        return Base::parse_error(position, token, ex);
+    }
+
+  private:
+    struct Level {
+        bool array;
+        std::size_t index;
+        std::string key;
+    };
+    bool done(bool ok) {
+        if (!stack_.empty() && stack_.back().array) ++stack_.back().index;
+        return ok;
+    }
+    [[nodiscard]] std::string path() const {
+        std::string out;
+        for (const Level& l : stack_) {
+            if (l.array) {
+                out += "[" + std::to_string(l.index) + "]";
+            } else {
+                out += (out.empty() ? "" : ".") + l.key;
+            }
+        }
+        return out;
+    }
+    const std::string& name_;
+    std::vector<Level> stack_;
+};
+
 // Field access with messages that name the file and the field ("P.json: quality.pairs[1].a:
 // expected a string, got number").
 class ProfileParser {
@@ -193,27 +275,65 @@ class ProfileParser {
         expect(v, v.is_number(), where + key, "a number");
         return v.get<double>();
     }
-    int integer(const Json& object, const std::string& key, const std::string& where) const {
+    double number(const Json& object, const std::string& key, const std::string& where,
+                  double low, double high) const {
+        const double v = number(object, key, where);
+        if (!std::isfinite(v) || v < low || v > high) {
+            fail(where + key + ": must be between " + formatNumber(low) + " and " +
+                 formatNumber(high) + ", got " + formatNumber(v));
+        }
+        return v;
+    }
+    int integer(const Json& object, const std::string& key, const std::string& where, int low,
+                int high) const {
         const Json& v = need(object, key, where);
         expect(v, v.is_number_integer(), where + key, "an integer");
-        return v.get<int>();
+        // Compared as 64-bit: get<int>() would wrap 4294967297 to 1.
+        const bool in_range = v.is_number_unsigned()
+                                  ? v.get<std::uint64_t>() <= static_cast<std::uint64_t>(high)
+                                  : v.get<std::int64_t>() >= low && v.get<std::int64_t>() <= high;
+        if (!in_range) {
+            fail(where + key + ": must be between " + std::to_string(low) + " and " +
+                 std::to_string(high) + ", got " + v.dump());
+        }
+        return static_cast<int>(v.get<std::int64_t>());
     }
     const Json& array(const Json& object, const std::string& key, const std::string& where) const {
         const Json& v = need(object, key, where);
         expect(v, v.is_array(), where + key, "an array");
         return v;
     }
-    std::vector<std::string> names(const Json& object, const std::string& key) const {
+    // A list of at most `limit` distinct names, each a usable name (no control characters,
+    // at most LayoutLimits::kNameBytes), checked in linear time.
+    std::vector<std::string> names(const Json& object, const std::string& key,
+                                   std::size_t limit) const {
         std::vector<std::string> out;
         const Json& list = array(object, key, "");
+        if (list.size() > limit) {
+            fail(key + ": " + std::to_string(list.size()) + " names, at most " +
+                 std::to_string(limit) + " allowed");
+        }
+        std::unordered_set<std::string> seen;
         for (std::size_t i = 0; i < list.size(); ++i) {
-            expect(list[i], list[i].is_string(), key + "[" + std::to_string(i) + "]", "a string");
+            const std::string at = key + "[" + std::to_string(i) + "]";
+            expect(list[i], list[i].is_string(), at, "a string");
             out.push_back(list[i].get<std::string>());
-            if (std::count(out.begin(), out.end(), out.back()) > 1) {
-                fail(key + ": \"" + out.back() + "\" is listed twice");
+            checkName(out.back(), at);
+            if (!seen.insert(out.back()).second) {
+                fail(key + ": " + quote(out.back()) + " is listed twice");
             }
         }
         return out;
+    }
+    void checkName(const std::string& name, const std::string& field) const {
+        if (name.empty()) fail(field + ": must not be empty");
+        if (name.size() > LayoutLimits::kNameBytes) {
+            fail(field + ": " + quote(name, 20) + " is longer than " +
+                 std::to_string(LayoutLimits::kNameBytes) + " bytes");
+        }
+        if (hasControlCharacter(name)) {
+            fail(field + ": " + quote(name) + " contains a control character");
+        }
     }
     std::vector<Vec2> points(const Json& list, const std::string& field, std::size_t count) const {
         expect(list, list.is_array(), field, "an array of [x, y]");
@@ -224,9 +344,19 @@ class ProfileParser {
         std::vector<Vec2> out;
         for (std::size_t i = 0; i < list.size(); ++i) {
             const Json& p = list[i];
+            const std::string at = field + "[" + std::to_string(i) + "]";
             const bool ok = p.is_array() && p.size() == 2 && p[0].is_number() && p[1].is_number();
-            expect(p, ok, field + "[" + std::to_string(i) + "]", "[x, y] numbers");
-            out.push_back({p[0].get<float>(), p[1].get<float>()});
+            expect(p, ok, at, "[x, y] numbers");
+            const double x = p[0].get<double>();
+            const double y = p[1].get<double>();
+            // Pixels of a frame no camera exceeds; the configured frame is checkProfileMatches'.
+            if (!std::isfinite(x) || !std::isfinite(y) || x < 0 || y < 0 || x >= kMaxFrameSide ||
+                y >= kMaxFrameSide) {
+                fail(at + ": [" + formatNumber(x) + ", " + formatNumber(y) +
+                     "] is not a position in a camera frame (0 to " +
+                     std::to_string(kMaxFrameSide) + " pixels)");
+            }
+            out.push_back({static_cast<float>(x), static_cast<float>(y)});
         }
         return out;
     }
@@ -245,12 +375,12 @@ QualityReport parseQuality(const ProfileParser& in, const Json& root) {
         in.expect(regions[i], regions[i].is_object(), where, "an object");
         RegionQuality r;
         r.region = in.string(regions[i], "region", where);
-        r.markers = in.integer(regions[i], "markers", where);
-        r.blendshapes = in.integer(regions[i], "blendshapes", where);
+        r.markers = in.integer(regions[i], "markers", where, 0, LayoutLimits::kMarkers);
+        r.blendshapes = in.integer(regions[i], "blendshapes", where, 0, LayoutLimits::kMarkers);
         const Json& condition = in.need(regions[i], "condition", where);
         r.condition = condition.is_null() ? std::numeric_limits<double>::infinity()
-                                          : in.number(regions[i], "condition", where);
-        r.sigma_min = in.number(regions[i], "sigma_min", where);
+                                          : in.number(regions[i], "condition", where, 0, 1e300);
+        r.sigma_min = in.number(regions[i], "sigma_min", where, 0, 1e300);
         report.regions.push_back(r);
     }
     const Json& pairs = in.array(q, "pairs", "quality.");
@@ -259,7 +389,7 @@ QualityReport parseQuality(const ProfileParser& in, const Json& root) {
         in.expect(pairs[i], pairs[i].is_object(), where, "an object");
         report.pairs.push_back({in.string(pairs[i], "region", where),
                                 in.string(pairs[i], "a", where), in.string(pairs[i], "b", where),
-                                in.number(pairs[i], "cosine", where)});
+                                in.number(pairs[i], "cosine", where, -1.0001, 1.0001)});
     }
     const Json& warnings = in.array(q, "warnings", "quality.");
     for (std::size_t i = 0; i < warnings.size(); ++i) {
@@ -274,7 +404,7 @@ QualityReport parseQuality(const ProfileParser& in, const Json& root) {
 std::string nameList(const std::vector<std::string>& names) {
     std::string out;
     for (std::size_t i = 0; i < names.size() && i < 8; ++i) {
-        out += (i > 0 ? ", \"" : "\"") + names[i] + "\"";
+        out += (i > 0 ? ", " : "") + quote(names[i]);
     }
     if (names.size() > 8) out += " and " + std::to_string(names.size() - 8) + " more";
     return out;
@@ -283,9 +413,10 @@ std::string nameList(const std::vector<std::string>& names) {
 // Names in `a` that are not in `b`, in `a`'s order.
 std::vector<std::string> without(const std::vector<std::string>& a,
                                  const std::vector<std::string>& b) {
+    const std::unordered_set<std::string> in_b(b.begin(), b.end());
     std::vector<std::string> out;
     for (const auto& name : a) {
-        if (std::find(b.begin(), b.end(), name) == b.end()) out.push_back(name);
+        if (in_b.count(name) == 0) out.push_back(name);
     }
     return out;
 }
@@ -349,8 +480,9 @@ Profile profileFromJson(const std::string& text, const std::string& name) {
     const ProfileParser in(name);
     Json root;
     try {
-        root = Json::parse(text);
-    } catch (const Json::parse_error& e) {
+        PathTrackingSax sax(root, name);
+        Json::sax_parse(text, &sax);
+    } catch (const Json::exception& e) {
         std::string what = e.what();  // "[json.exception.parse_error.101] parse error at ..."
         const auto bracket = what.find("] ");
         in.fail("not valid JSON: " +
@@ -367,33 +499,65 @@ Profile profileFromJson(const std::string& text, const std::string& name) {
     }
     Profile p;
     p.name = in.string(root, "name", "");
+    if (hasControlCharacter(p.name)) in.fail("name: " + quote(p.name) + " contains a control character");
     p.created_utc = in.string(root, "created_utc", "");
     p.layout_fingerprint = in.string(root, "layout_fingerprint", "");
-    p.markers = in.names(root, "markers");
-    p.groups = in.names(root, "groups");
+    p.markers = in.names(root, "markers", LayoutLimits::kMarkers);
+    p.groups = in.names(root, "groups", LayoutLimits::kGroups);
     p.rest = in.points(in.need(root, "rest", ""), "rest", p.markers.size());
     const Json& poses = in.need(root, "poses", "");
     in.expect(poses, poses.is_object(), "poses", "an object");
     for (const auto& group : p.groups) {
         const auto it = poses.find(group);
-        if (it == poses.end()) in.fail("poses: no pose for group \"" + group + "\"");
+        if (it == poses.end()) in.fail("poses: no pose for group " + quote(group));
         p.poses.push_back(in.points(*it, "poses." + group, p.markers.size()));
     }
-    for (auto it = poses.begin(); it != poses.end(); ++it) {
-        if (std::find(p.groups.begin(), p.groups.end(), it.key()) == p.groups.end()) {
-            in.fail("poses: \"" + it.key() + "\" is not in \"groups\"");
+    // Every group has its pose and names are unique, so more poses means one not in "groups".
+    if (poses.size() > p.groups.size()) {
+        const std::unordered_set<std::string> groups(p.groups.begin(), p.groups.end());
+        for (auto it = poses.begin(); it != poses.end(); ++it) {
+            if (groups.count(it.key()) == 0) {
+                in.fail("poses: " + quote(it.key()) + " is not in \"groups\"");
+            }
         }
     }
     p.quality = parseQuality(in, root);
     return p;
 }
 
-void checkProfileMatches(const Profile& profile, const Layout& layout, const std::string& path) {
+namespace {
+
+void checkInsideFrame(const std::vector<Vec2>& points, const std::vector<std::string>& markers,
+                      const std::string& field, int width, int height, const std::string& path) {
+    for (std::size_t i = 0; i < points.size() && i < markers.size(); ++i) {
+        const Vec2 p = points[i];
+        if (!(p.x >= 0 && p.y >= 0 && p.x < static_cast<float>(width) &&
+              p.y < static_cast<float>(height))) {
+            throw Error(path + ": " + field + "[" + std::to_string(i) + "] (marker " +
+                        quote(markers[i]) + ") at [" + formatNumber(p.x) + ", " +
+                        formatNumber(p.y) + "] is outside the " + std::to_string(width) + "x" +
+                        std::to_string(height) + " camera frame");
+        }
+    }
+}
+
+}  // namespace
+
+void checkProfileMatches(const Profile& profile, const Layout& layout, const std::string& path,
+                         int frame_width, int frame_height) {
     std::vector<std::string> markers, groups;
     for (const MarkerDef& m : layout.markers) markers.push_back(m.name);
     for (const GroupDef& g : layout.groups) groups.push_back(g.name);
     if (profile.layout_fingerprint == layoutFingerprint(layout) && profile.markers == markers &&
         profile.groups == groups) {
+        if (frame_width > 0 && frame_height > 0) {
+            checkInsideFrame(profile.rest, profile.markers, "rest", frame_width, frame_height,
+                             path);
+            for (std::size_t g = 0; g < profile.poses.size() && g < profile.groups.size(); ++g) {
+                checkInsideFrame(profile.poses[g], profile.markers, "poses." + profile.groups[g],
+                                 frame_width, frame_height, path);
+            }
+        }
         return;
     }
     std::vector<std::string> parts;

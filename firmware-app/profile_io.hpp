@@ -21,8 +21,10 @@ void saveProfile(const Profile& profile, const std::string& path);
 Profile loadProfile(const std::string& path);
 
 // Throws facebox::Error unless `profile` was made for `layout` (same layoutFingerprint and
-// marker/group lists); the message lists markers and groups missing or extra.
-void checkProfileMatches(const Profile& profile, const Layout& layout, const std::string& path);
+// marker/group lists); the message lists markers and groups missing or extra. With a frame
+// size (the configured camera's), every rest and pose position must lie inside it too.
+void checkProfileMatches(const Profile& profile, const Layout& layout, const std::string& path,
+                         int frame_width = 0, int frame_height = 0);
 
 // The JSON text saveProfile writes, and its parser (`name` stands for the file in messages).
 std::string profileToJson(const Profile& profile);

@@ -98,10 +98,11 @@ std::vector<ProfileEntry> ProfileStore::list() const {
 }
 
 std::optional<Profile> loadUsableProfile(const std::string& path, const Layout& layout,
-                                         std::string& warning) {
+                                         std::string& warning, int frame_width,
+                                         int frame_height) {
     try {
         Profile p = loadProfile(path);
-        checkProfileMatches(p, layout, path);
+        checkProfileMatches(p, layout, path, frame_width, frame_height);
         return p;
     } catch (const Error& e) {
         warning = e.what();

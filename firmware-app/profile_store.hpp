@@ -50,6 +50,7 @@ class ProfileStore {
 // Loads the profile at `path` and checks it against `layout`; nullopt and `warning` set when it
 // cannot be used (the daemon then runs uncalibrated).
 std::optional<Profile> loadUsableProfile(const std::string& path, const Layout& layout,
-                                         std::string& warning);
+                                         std::string& warning,
+                                         int frame_width = 0, int frame_height = 0);
 
 }  // namespace facebox

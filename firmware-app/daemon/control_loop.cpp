@@ -203,7 +203,8 @@ void ControlLoop::activateNow(const std::string& name, CommandDone done) {
         store_.activate(name);
         const std::string path = *store_.activePath();
         std::string warning;
-        auto profile = loadUsableProfile(path, config_.layout, warning);
+        auto profile = loadUsableProfile(path, config_.layout, warning, config_.camera.width,
+                                         config_.camera.height);
         if (!profile) throw Error(warning);
         spdlog::info("profile: {} activated", name);
         box_.activate(std::make_shared<const Profile>(std::move(*profile)), path, std::move(done));

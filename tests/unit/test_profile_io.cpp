@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -270,6 +271,8 @@ std::string loadError(const std::string& text) {
         profileFromJson(text, "P.json");
     } catch (const Error& e) {
         return e.what();
+    } catch (const std::exception& e) {
+        return std::string("(not a facebox::Error: exit 3) ") + e.what();
     }
     return "(no error)";
 }
@@ -322,6 +325,86 @@ TEST(ProfileIoErrors, LoadErrorsNameFileAndField) {
         EXPECT_EQ(message.rfind(expected, 0), 0U)
             << "message:  " << message << "\nexpected: " << expected;
     }
+}
+
+// Numbers a double cannot hold, or an int, or a frame: a `file: key` error, never exit 3.
+TEST(ProfileIoErrors, NumbersOutOfRangeNameTheField) {
+    std::string valid = profileToJson(testProfile(testLayout()));
+    const auto replaceFirstRest = [&](const std::string& number) {
+        Json j = Json::parse(valid);
+        std::string text = j.dump();
+        const std::string rest = "\"rest\":[[";
+        const auto at = text.find(rest) + rest.size();
+        const auto comma = text.find(',', at);
+        return text.substr(0, at) + number + text.substr(comma);
+    };
+    const std::pair<std::string, std::string> cases[] = {
+        {replaceFirstRest("1e400"), "P.json: rest[0][0]: number out of range"},
+        {replaceFirstRest(std::string(400, '9')), "P.json: rest[0][0]: number out of range"},
+        {replaceFirstRest("2147483647"), "P.json: rest[0]: [2.14748e+09, 100.5] is not a position"},
+        {replaceFirstRest("-1"), "P.json: rest[0]: [-1, 100.5] is not a position"},
+        {replaceFirstRest("1e300"), "P.json: rest[0]: [1e+300, 100.5] is not a position"},
+        {edited([](Json& j) { j["quality"]["regions"][0]["markers"] = 4294967297LL; }),
+         "P.json: quality.regions[0].markers: must be between 0 and"},
+        {edited([](Json& j) { j["quality"]["regions"][0]["sigma_min"] = -1.0; }),
+         "P.json: quality.regions[0].sigma_min: must be between 0 and"},
+        {edited([](Json& j) { j["quality"]["pairs"][0]["cosine"] = 7.0; }),
+         "P.json: quality.pairs[0].cosine: must be between"},
+    };
+    for (const auto& [text, expected] : cases) {
+        const std::string message = loadError(text);
+        EXPECT_EQ(message.rfind(expected, 0), 0U)
+            << "message:  " << message << "\nexpected: " << expected;
+    }
+}
+
+TEST(ProfileIoErrors, NamesAreLimitedAndHaveNoControlCharacters) {
+    const std::pair<std::string, std::string> cases[] = {
+        {edited([](Json& j) { j["markers"][1] = "bad\nname"; }),
+         "P.json: markers[1]: \"bad\\nname\" contains a control character"},
+        {edited([](Json& j) { j["name"] = "x\x1b[2J"; }),
+         "P.json: name: \"x\\x1b[2J\" contains a control character"},
+        {edited([](Json& j) { j["groups"][0] = std::string(65, 'g'); }),
+         "P.json: groups[0]: \"gggg"},
+        {edited([](Json& j) {
+             j["markers"] = Json::array();
+             for (int i = 0; i < 1025; ++i) j["markers"].push_back("m" + std::to_string(i));
+         }),
+         "P.json: markers: 1025 names, at most 1024 allowed"},
+    };
+    for (const auto& [text, expected] : cases) {
+        const std::string message = loadError(text);
+        EXPECT_EQ(message.rfind(expected, 0), 0U)
+            << "message:  " << message << "\nexpected: " << expected;
+        EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+    }
+}
+
+// 100k marker names used to take 30 s (a quadratic duplicate check) before being refused.
+TEST(ProfileIoErrors, HugeNameListIsRefusedQuickly) {
+    Json j = Json::parse(profileToJson(testProfile(testLayout())));
+    j["markers"] = Json::array();
+    for (int i = 0; i < 100000; ++i) j["markers"].push_back("m" + std::to_string(i));
+    const std::string text = j.dump();
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_EQ(loadError(text).rfind("P.json: markers: 100000 names", 0), 0U);
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+}
+
+TEST(ProfileMatch, PositionsOutsideTheCameraFrameAreRefused) {
+    const Layout layout = testLayout();
+    Profile p = testProfile(layout);
+    EXPECT_NO_THROW(checkProfileMatches(p, layout, "P.json", 1280, 720));
+    p.rest[2] = {150.0F, 900.0F};
+    try {
+        checkProfileMatches(p, layout, "P.json", 1280, 720);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(std::string(e.what()),
+                  "P.json: rest[2] (marker \"jaw\") at [150, 900] is outside the 1280x720 "
+                  "camera frame");
+    }
+    EXPECT_NO_THROW(checkProfileMatches(p, layout, "P.json"));  // frame size unknown
 }
 
 TEST(ProfileIoErrors, MissingFile) {
