@@ -16,6 +16,7 @@
 #include "firmware-app/default_config.hpp"
 #include "firmware-app/offline.hpp"
 #include "firmware-app/profile_io.hpp"
+#include "hal/camera_source.hpp"
 #include "hal/demo_source.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
@@ -70,7 +71,8 @@ int runDaemon(const RunArgs& a) {
     ::setenv("LIBCAMERA_LOG_LEVELS", "*:ERROR", 0);
     std::string path;
     Config config = resolveConfig(a.config, path);
-    const bool demo = a.demo || config.camera.source == "demo:";
+    // "demo" and "demo:" alike: both are the demo, and the demo calibrates itself.
+    const bool demo = a.demo || CameraSource::parseOrThrow(config.camera.source).isDemo();
     if (a.demo) config.camera.source = "demo:";
     if (!a.listen.empty()) config.http.listen = a.listen;
     spdlog::info("config {}: {} markers, {} blendshapes, source {}", path,
@@ -83,7 +85,8 @@ int runDaemon(const RunArgs& a) {
         textHash(config.path.empty() ? std::string(defaultConfigText()) : readText(config.path));
     if (!a.profile.empty()) {
         auto profile = std::make_shared<Profile>(loadProfile(a.profile));
-        checkProfileMatches(*profile, config.layout, a.profile);
+        checkProfileMatches(*profile, config.layout, a.profile, config.camera.width,
+                        config.camera.height);
         options.initial_profile = profile;
         options.initial_profile_origin = a.profile;
     } else if (demo) {
@@ -92,7 +95,7 @@ int runDaemon(const RunArgs& a) {
         ProfileStore store(config.calibration.profile_dir);
         std::string warning;
         const auto active = store.activePath();
-        if (!active || !loadUsableProfile(*active, config.layout, warning)) {
+        if (!active || !loadUsableProfile(*active, config.layout, warning, config.camera.width, config.camera.height)) {
             spdlog::info("demo: calibrating from the demo's own calibration segment");
             options.initial_profile = calibrateDemo(config);
             options.initial_profile_origin = "demo self-calibration";

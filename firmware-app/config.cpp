@@ -13,6 +13,7 @@
 
 #include "firmware-app/config.hpp"
 #include "firmware-app/config_reader.hpp"
+#include "hal/camera_source.hpp"
 
 namespace facebox {
 
@@ -60,7 +61,12 @@ void parseControls(const std::string& file, const toml::table& table, CameraConf
 
 void parseCamera(const TableReader& r, CameraConfig& camera) {
     r.allowOnly({"source", "width", "height", "fps", "pixel_format", "controls"});
-    if (auto v = r.text("source")) camera.source = *v;
+    if (auto v = r.text("source")) {
+        std::string error;
+        const auto source = CameraSource::parse(*v, error);
+        if (!source) r.failKey("source", error);
+        camera.source = source->spec;
+    }
     if (auto v = r.intIn("width", 1, 8192)) camera.width = *v;
     if (camera.width % 2 != 0) {
         r.failKey("width", "must be even (YUYV packs two pixels per sample), got " +

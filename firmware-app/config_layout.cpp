@@ -3,7 +3,10 @@
 // resolved, influence sized to all markers).
 #include <algorithm>
 #include <cmath>
-#include <map>
+#include <unordered_map>
+
+#include "pipeline/limits.hpp"
+#include "pipeline/text.hpp"
 
 #include "firmware-app/config_reader.hpp"
 
@@ -15,9 +18,22 @@ constexpr double kMaxInfluence = 10.0;  // |influence|; "any value" (thesis 4.4)
 
 const char* kNameRule = "may contain only letters, digits, '_', '-' and '.'";
 
-// [[name]] entries, or an empty list when absent.
+// Names go into CSV headers, OSC addresses and JSON keys: a safe alphabet, and short.
+void checkName(const TableReader& r, std::string_view key, const std::string& name) {
+    if (name.size() > LayoutLimits::kNameBytes) {
+        r.failKey(key, quoted(name.substr(0, 20)) + "... is longer than " +
+                           std::to_string(LayoutLimits::kNameBytes) + " bytes");
+    }
+    if (!isValidName(name)) r.failKey(key, quoted(name) + " " + kNameRule);
+}
+
+using NameLines = std::unordered_map<std::string, int>;     // name -> line first defined
+using NameIndex = std::unordered_map<std::string, int>;     // name -> index in its list
+
+// [[name]] entries, or an empty list when absent; more than `limit` is an error at the first
+// entry too many, before any of them is parsed.
 std::vector<const toml::table*> tableArray(const std::string& file, const toml::table& root,
-                                           std::string_view name) {
+                                           std::string_view name, int limit) {
     std::vector<const toml::table*> tables;
     const toml::node* node = root.get(name);
     if (node == nullptr) return tables;
@@ -33,6 +49,11 @@ std::vector<const toml::table*> tableArray(const std::string& file, const toml::
             fail(file, lineOf(element),
                  std::string(name) + ": expected a table, got " + typeName(element));
         }
+        if (tables.size() == static_cast<std::size_t>(limit)) {
+            fail(file, lineOf(element),
+                 "too many [[" + std::string(name) + "]] entries (" +
+                     std::to_string(array->size()) + "): at most " + std::to_string(limit));
+        }
         tables.push_back(table);
     }
     return tables;
@@ -47,9 +68,9 @@ std::string entryContext(const toml::table& table, std::string_view kind, std::s
 }
 
 // The entry's name, checked for spelling and uniqueness within its kind.
-std::string uniqueName(const TableReader& r, std::map<std::string, int>& seen) {
+std::string uniqueName(const TableReader& r, NameLines& seen) {
     std::string name = r.requireText("name");
-    if (!isValidName(name)) r.failKey("name", quoted(name) + " " + kNameRule);
+    checkName(r, "name", name);
     const auto [it, inserted] = seen.emplace(name, r.lineOf("name"));
     if (!inserted) {
         r.failTable("duplicate name, first defined on line " + std::to_string(it->second),
@@ -84,8 +105,8 @@ std::pair<double, double> readPair(const TableReader& r, std::string_view key, b
     return {values[0], values[1]};
 }
 
-MarkerDef parseMarker(const TableReader& r, const CameraConfig& camera,
-                      std::map<std::string, int>& names, std::vector<std::string>& regions) {
+MarkerDef parseMarker(const TableReader& r, const CameraConfig& camera, NameLines& names,
+                      std::vector<std::string>& regions, NameIndex& region_index) {
     r.allowOnly({"name", "color", "at", "window", "region"});
     MarkerDef m;
     m.name = uniqueName(r, names);
@@ -112,50 +133,56 @@ MarkerDef parseMarker(const TableReader& r, const CameraConfig& camera,
         m.window_h = static_cast<int>(h);
     }
     const std::string region = r.requireText("region");
-    if (!isValidName(region)) r.failKey("region", quoted(region) + " " + kNameRule);
-    const auto it = std::find(regions.begin(), regions.end(), region);
-    m.region = static_cast<int>(it - regions.begin());
-    if (it == regions.end()) regions.push_back(region);
+    checkName(r, "region", region);
+    const auto [it, inserted] = region_index.emplace(region, static_cast<int>(regions.size()));
+    if (inserted) {
+        if (regions.size() == static_cast<std::size_t>(LayoutLimits::kRegions)) {
+            r.failKey("region", "too many regions: at most " +
+                                    std::to_string(LayoutLimits::kRegions));
+        }
+        regions.push_back(region);
+    }
+    m.region = it->second;
     return m;
 }
 
 GroupDef parseGroup(const TableReader& r, const std::vector<std::string>& regions,
-                    std::map<std::string, int>& names) {
+                    const NameIndex& region_index, NameLines& names) {
     r.allowOnly({"name", "region"});
     GroupDef g;
     g.name = uniqueName(r, names);
     const std::string region = r.requireText("region");
-    const auto it = std::find(regions.begin(), regions.end(), region);
-    if (it == regions.end()) {
+    const auto it = region_index.find(region);
+    if (it == region_index.end()) {
         r.failKey("region", "no marker has region " + quoted(region) + didYouMean(region, regions));
     }
-    g.region = static_cast<int>(it - regions.begin());
+    g.region = it->second;
     return g;
 }
 
 // influence = { marker = weight, ... }: listed markers get their weight, the others 0.
-void parseInfluence(const TableReader& r, const Layout& layout, const GroupDef& group,
-                    std::vector<float>& influence) {
+void parseInfluence(const TableReader& r, const Layout& layout, const NameIndex& marker_index,
+                    const GroupDef& group, std::vector<float>& influence) {
     const toml::node* node = r.find("influence");
     const auto* table = node->as_table();
     if (table == nullptr) {
         r.failKey("influence", "expected a table of marker = weight, got " + typeName(*node));
-    }
-    std::vector<std::string> region_markers;
-    for (const MarkerDef& m : layout.markers) {
-        if (m.region == group.region) region_markers.push_back(m.name);
     }
     std::fill(influence.begin(), influence.end(), 0.0F);
     const std::string where = r.context() + " influence: ";
     for (const auto& [key, value] : inFileOrder(*table)) {
         const std::string name(key->str());
         const int line = lineOf(*key);
-        const auto it = std::find_if(layout.markers.begin(), layout.markers.end(),
-                                     [&](const MarkerDef& m) { return m.name == name; });
-        if (it == layout.markers.end()) {
+        const auto found = marker_index.find(name);
+        if (found == marker_index.end()) {
+            std::vector<std::string> region_markers;
+            for (const MarkerDef& m : layout.markers) {
+                if (m.region == group.region) region_markers.push_back(m.name);
+            }
             fail(r.file(), line,
                  where + "unknown marker " + quoted(name) + didYouMean(name, region_markers));
         }
+        const auto it = layout.markers.begin() + found->second;
         if (it->region != group.region) {
             fail(r.file(), line,
                  where + "marker " + quoted(name) + " is in region " +
@@ -181,22 +208,23 @@ void parseInfluence(const TableReader& r, const Layout& layout, const GroupDef& 
 }
 
 BlendshapeDef parseBlendshape(const TableReader& r, const Layout& layout,
-                              std::map<std::string, int>& names) {
+                              const NameIndex& marker_index, const NameIndex& group_index,
+                              NameLines& names) {
     r.allowOnly({"name", "group", "influence"});
     BlendshapeDef b;
     b.name = uniqueName(r, names);
     const std::string group = r.requireText("group");
-    const auto it = std::find_if(layout.groups.begin(), layout.groups.end(),
-                                 [&](const GroupDef& g) { return g.name == group; });
-    if (it == layout.groups.end()) {
+    const auto found = group_index.find(group);
+    if (found == group_index.end()) {
         std::vector<std::string> groups;
         for (const GroupDef& g : layout.groups) groups.push_back(g.name);
         r.failKey("group", "unknown group " + quoted(group) + didYouMean(group, groups));
     }
-    b.group = static_cast<int>(it - layout.groups.begin());
+    const auto it = layout.groups.begin() + found->second;
+    b.group = found->second;
     b.influence.assign(layout.markers.size(), 0.0F);
     if (r.has("influence")) {
-        parseInfluence(r, layout, *it, b.influence);
+        parseInfluence(r, layout, marker_index, *it, b.influence);
     } else {
         for (std::size_t m = 0; m < layout.markers.size(); ++m) {
             if (layout.markers[m].region == it->region) b.influence[m] = 1.0F;
@@ -209,29 +237,34 @@ BlendshapeDef parseBlendshape(const TableReader& r, const Layout& layout,
 
 Layout parseLayout(const std::string& file, const toml::table& root, const CameraConfig& camera) {
     Layout layout;
-    std::map<std::string, int> marker_names, group_names, blendshape_names;
-    const auto markers = tableArray(file, root, "marker");
+    NameLines marker_names, group_names, blendshape_names;
+    NameIndex region_index, marker_index, group_index;
+    // All three counts are checked before any entry is parsed: a huge file fails at once.
+    const auto markers = tableArray(file, root, "marker", LayoutLimits::kMarkers);
+    const auto groups = tableArray(file, root, "group", LayoutLimits::kGroups);
+    const auto blendshapes = tableArray(file, root, "blendshape", LayoutLimits::kBlendshapes);
     for (std::size_t i = 0; i < markers.size(); ++i) {
         const TableReader r(file, *markers[i], entryContext(*markers[i], "marker", i));
-        layout.markers.push_back(parseMarker(r, camera, marker_names, layout.regions));
+        layout.markers.push_back(
+            parseMarker(r, camera, marker_names, layout.regions, region_index));
+        marker_index.emplace(layout.markers.back().name, static_cast<int>(i));
     }
     if (layout.markers.empty()) fail(file, 1, "no [[marker]] defined: a layout needs markers");
-    const auto groups = tableArray(file, root, "group");
     for (std::size_t i = 0; i < groups.size(); ++i) {
         const TableReader r(file, *groups[i], entryContext(*groups[i], "group", i));
-        layout.groups.push_back(parseGroup(r, layout.regions, group_names));
+        layout.groups.push_back(parseGroup(r, layout.regions, region_index, group_names));
+        group_index.emplace(layout.groups.back().name, static_cast<int>(i));
     }
-    const auto blendshapes = tableArray(file, root, "blendshape");
+    std::vector<bool> used(layout.groups.size(), false);
     for (std::size_t i = 0; i < blendshapes.size(); ++i) {
         const TableReader r(file, *blendshapes[i], entryContext(*blendshapes[i], "blendshape", i));
-        layout.blendshapes.push_back(parseBlendshape(r, layout, blendshape_names));
+        layout.blendshapes.push_back(
+            parseBlendshape(r, layout, marker_index, group_index, blendshape_names));
+        used[static_cast<std::size_t>(layout.blendshapes.back().group)] = true;
     }
     // A group without a blendshape would make the actor perform a pose that moves nothing.
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
-        const bool used =
-            std::any_of(layout.blendshapes.begin(), layout.blendshapes.end(),
-                        [&](const BlendshapeDef& b) { return b.group == static_cast<int>(g); });
-        if (!used) {
+        if (!used[g]) {
             fail(file, lineOf(*groups[g]),
                  "group " + quoted(layout.groups[g].name) +
                      ": has no blendshape (add a "

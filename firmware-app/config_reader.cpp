@@ -1,6 +1,7 @@
 // TableReader and the helpers behind every config error message (config_reader.hpp).
 #include "firmware-app/config_reader.hpp"
 #include "firmware-app/host_port.hpp"
+#include "pipeline/text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -45,7 +46,7 @@ std::string typeName(const toml::node& node) {
 }
 
 std::string quoted(std::string_view text) {
-    return "\"" + std::string(text) + "\"";
+    return quote(text);
 }
 
 std::string formatNumber(double value) {
@@ -87,11 +88,17 @@ std::vector<std::pair<const toml::key*, const toml::node*>> inFileOrder(const to
 }
 
 std::string closest(std::string_view word, const std::vector<std::string>& candidates) {
+    // Suggestions are for typos in short names: a long word, or a list too long to scan
+    // pairwise, gets none rather than costing seconds.
+    if (word.size() > 64 || candidates.size() > 4096) return "";
     // About one typo per three letters; short words must be nearly right to be suggested.
     const std::size_t limit = std::max<std::size_t>(1, word.size() / 3);
     std::string best;
     std::size_t best_distance = limit + 1;
     for (const auto& candidate : candidates) {
+        const std::size_t gap = candidate.size() > word.size() ? candidate.size() - word.size()
+                                                               : word.size() - candidate.size();
+        if (gap >= best_distance) continue;  // the distance is at least the length difference
         const std::size_t d = editDistance(word, candidate);
         if (d < best_distance) {
             best_distance = d;

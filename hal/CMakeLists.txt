@@ -1,5 +1,6 @@
 # hal/: devices and frame sources. Each backend behind a small interface.
 add_library(facebox_hal STATIC
+  camera_source.cpp
   frame_source.cpp
   yuyv_file.cpp
   opencv_source.cpp

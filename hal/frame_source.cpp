@@ -1,7 +1,8 @@
 // Opens a frame source from its SPEC string.
 #include "hal/frame_source.hpp"
 
-#include <charconv>
+#include <sys/stat.h>
+
 
 #include "pipeline/error.hpp"
 
@@ -10,42 +11,43 @@ namespace facebox {
 std::unique_ptr<FrameSource> openDemoSource(const SourceOptions& options);
 std::unique_ptr<FrameSource> openOpenCvSource(const std::string& spec, double fallback_fps);
 
-namespace {
-
-bool parseInt(std::string_view s, int& out) {
-    const auto* end = s.data() + s.size();
-    const auto r = std::from_chars(s.data(), end, out);
-    return r.ec == std::errc() && r.ptr == end;
+const char* describeFileType(unsigned mode) {
+    if (S_ISFIFO(mode)) return "a FIFO";
+    if (S_ISDIR(mode)) return "a directory";
+    if (S_ISSOCK(mode)) return "a socket";
+    if (S_ISBLK(mode)) return "a block device";
+    if (S_ISLNK(mode)) return "a symbolic link";
+    return "not a file";
 }
 
-std::unique_ptr<FrameSource> openYuyvSpec(const std::string& spec, const SourceOptions& o) {
-    // yuyv:PATH@WIDTHxHEIGHT; the path itself may contain '@', the size is after the last one.
-    const std::string body = spec.substr(5);
-    const auto at = body.rfind('@');
-    const auto x = at == std::string::npos ? std::string::npos : body.find('x', at);
-    int w = 0;
-    int h = 0;
-    if (at == std::string::npos || x == std::string::npos || at == 0 ||
-        !parseInt(std::string_view(body).substr(at + 1, x - at - 1), w) ||
-        !parseInt(std::string_view(body).substr(x + 1), h)) {
-        throw Error("bad source '" + spec + "': expected yuyv:PATH@WIDTHxHEIGHT");
+void checkInputFileType(const std::string& path, const std::string& label) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) return;  // missing: the opener says so in its words
+    if (!S_ISREG(st.st_mode) && !S_ISCHR(st.st_mode)) {
+        throw Error(label + ": " + describeFileType(st.st_mode) +
+                    ", not a regular file or a character device");
     }
-    return openYuyvFile(body.substr(0, at), w, h, o.fps);
 }
-
-}  // namespace
 
 std::unique_ptr<FrameSource> openSource(const std::string& spec, const SourceOptions& options) {
-    if (spec == "demo:" || spec == "demo") {
-        if (options.layout == nullptr) throw Error("demo: needs a layout to render");
-        return openDemoSource(options);
+    return openSource(CameraSource::parseOrThrow(spec), options);
+}
+
+std::unique_ptr<FrameSource> openSource(const CameraSource& source, const SourceOptions& options) {
+    switch (source.kind) {
+        case CameraSource::Kind::Demo:
+            if (options.layout == nullptr) throw Error("demo: needs a layout to render");
+            return openDemoSource(options);
+        case CameraSource::Kind::Yuyv:
+            return openYuyvFile(source.path, source.width, source.height, options.fps);
+        case CameraSource::Kind::V4l2:
+        case CameraSource::Kind::Libcamera:
+            throw Error("source '" + source.spec +
+                        "': live cameras are not supported by this build yet");
+        case CameraSource::Kind::File:
+            break;
     }
-    if (spec.rfind("yuyv:", 0) == 0) return openYuyvSpec(spec, options);
-    if (spec.rfind("v4l2:", 0) == 0 || spec.rfind("libcamera:", 0) == 0) {
-        throw Error("source '" + spec + "': live cameras are not supported by this build yet");
-    }
-    if (spec.empty()) throw Error("empty source");
-    return openOpenCvSource(spec, options.fps);
+    return openOpenCvSource(source.path, options.fps);
 }
 
 }  // namespace facebox

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "hal/camera_source.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/types.hpp"
 
@@ -58,10 +59,17 @@ struct SourceOptions {
 // Opens a source by its string. Throws facebox::Error with a one-line reason (missing file,
 // bad size, unreadable video).
 std::unique_ptr<FrameSource> openSource(const std::string& spec, const SourceOptions& options);
+std::unique_ptr<FrameSource> openSource(const CameraSource& source, const SourceOptions& options);
 
 // Raw YUYV file reader (exposed for tests).
 std::unique_ptr<FrameSource> openYuyvFile(const std::string& path, int width, int height,
                                           double fps);
+
+// "a FIFO", "a directory", "a socket", ...: what a path is, for errors refusing it as input.
+const char* describeFileType(unsigned mode);
+// Throws facebox::Error unless `path` is a regular file or a character device (stat, without
+// opening: a FIFO would block). `label` starts the message.
+void checkInputFileType(const std::string& path, const std::string& label);
 
 // Converts an 8-bit BGR image (OpenCV's order) to YUYV, BT.601 limited range, chroma co-sited
 // with the even pixel ([1 2 1] / 4 filter). dst holds width*height*2 bytes; width even.

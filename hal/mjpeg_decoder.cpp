@@ -1,5 +1,6 @@
 // MJPEG -> planar YUV with libjpeg-turbo (see mjpeg_decoder.hpp for formats, range, siting).
 #include "hal/mjpeg_decoder.hpp"
+#include "pipeline/limits.hpp"
 
 #include <turbojpeg.h>
 
@@ -95,6 +96,12 @@ MjpegStatus MjpegDecoder::decode(const std::uint8_t* data, std::size_t size,
         return fail(MjpegStatus::Corrupt, "corrupt JPEG header: " + why);
     }
     if (width <= 0 || height <= 0) return fail(MjpegStatus::Corrupt, "JPEG with no pixels");
+    // Checked before the planes are allocated: a corrupt header may claim 65535x65535.
+    if (width > kMaxFrameSide || height > kMaxFrameSide) {
+        return fail(MjpegStatus::Corrupt, "JPEG header claims " + std::to_string(width) + "x" +
+                                              std::to_string(height) + ", more than " +
+                                              std::to_string(kMaxFrameSide) + " a side");
+    }
     const bool gray = subsamp == TJSAMP_GRAY;
     if (!gray && colorspace != TJCS_YCbCr) {
         return fail(MjpegStatus::Unsupported, "JPEG colour space is not YCbCr");

@@ -11,6 +11,7 @@
 
 #include "hal/frame_source.hpp"
 #include "pipeline/error.hpp"
+#include "pipeline/limits.hpp"
 
 namespace facebox {
 namespace {
@@ -23,6 +24,7 @@ public:
             throw Error(spec + ": no such file (sources: demo:, yuyv:PATH@WxH, a video file or "
                                "an image pattern like frames/%05d.png)");
         }
+        if (!pattern) checkInputFileType(spec, spec);
         const int api = pattern ? cv::CAP_IMAGES : cv::CAP_ANY;
         if (!capture_.open(spec, api) || !capture_.isOpened()) {
             throw Error(spec + ": cannot open as a video or image sequence");
@@ -33,6 +35,12 @@ public:
         info_.frames = count > 0 ? static_cast<std::int64_t>(count) : -1;
         info_.width = static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_WIDTH));
         info_.height = static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_HEIGHT));
+        if (info_.width <= 0 || info_.height <= 0 || info_.width > kMaxFrameSide ||
+            info_.height > kMaxFrameSide) {
+            throw Error(spec + ": frame size " + std::to_string(info_.width) + "x" +
+                        std::to_string(info_.height) + " is not 1 to " +
+                        std::to_string(kMaxFrameSide) + " pixels each way");
+        }
         if (info_.width % 2 != 0) {
             throw Error(spec + ": frame width " + std::to_string(info_.width) +
                         " is odd; YUYV needs an even width");

@@ -4,27 +4,52 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 #include <vector>
 
 #include "hal/frame_source.hpp"
 #include "pipeline/error.hpp"
+#include "pipeline/limits.hpp"
 
 namespace facebox {
 namespace {
 
+// Opens `path` for reading if it is a regular file or a character device (/dev/zero, a capture
+// node). A FIFO would block open() or read() forever, a directory or socket cannot be read as
+// frames: refused before anything is read. O_NONBLOCK keeps open() of a FIFO from blocking.
+std::FILE* openInputFile(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) throw Error("yuyv:" + path + ": cannot open: " + std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd, &st) != 0 || !(S_ISREG(st.st_mode) || S_ISCHR(st.st_mode))) {
+        ::close(fd);
+        throw Error("yuyv:" + path + ": " + describeFileType(st.st_mode) +
+                    ", not a regular file or a character device");
+    }
+    ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+    std::FILE* file = ::fdopen(fd, "rb");
+    if (file == nullptr) {
+        const int err = errno;
+        ::close(fd);
+        throw Error("yuyv:" + path + ": cannot open: " + std::strerror(err));
+    }
+    return file;
+}
+
 class YuyvFileSource final : public FrameSource {
 public:
-    YuyvFileSource(const std::string& path, int width, int height, double fps)
-        : path_(path), buffer_(static_cast<std::size_t>(width) * height * 2) {
-        if (width <= 0 || height <= 0 || width % 2 != 0) {
+    YuyvFileSource(const std::string& path, int width, int height, double fps) : path_(path) {
+        // The size is checked before the frame buffer exists: a typo must not allocate GBs.
+        if (width <= 0 || height <= 0 || width % 2 != 0 || width > kMaxFrameSide ||
+            height > kMaxFrameSide) {
             throw Error("yuyv:" + path + ": bad frame size " + std::to_string(width) + "x" +
-                        std::to_string(height) + " (width must be even)");
+                        std::to_string(height) + " (width must be even, both 1 to " +
+                        std::to_string(kMaxFrameSide) + ")");
         }
-        file_ = std::fopen(path.c_str(), "rb");
-        if (file_ == nullptr) {
-            throw Error("yuyv:" + path + ": cannot open: " + std::strerror(errno));
-        }
+        file_ = openInputFile(path);
+        buffer_.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 2);
         struct stat st {};
         if (fstat(fileno(file_), &st) == 0 && S_ISREG(st.st_mode)) {
             const auto size = static_cast<std::uint64_t>(st.st_size);

@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "hal/camera.hpp"
+#include "hal/camera_source.hpp"
 #include "hal/clock.hpp"
 #include "hal/v4l2_logic.hpp"
 
@@ -49,8 +50,9 @@ CameraService::~CameraService() {
 
 void CameraService::start() {
     // USB hotplug: a camera plugged in is reopened at once instead of at the next 1 s retry.
-    if (config_.camera.source.rfind("v4l2:", 0) == 0) {
-        std::string error;
+    std::string error;
+    const auto source = CameraSource::parse(config_.camera.source, error);
+    if (source && source->kind == CameraSource::Kind::V4l2) {
         std::optional<std::pair<std::uint16_t, std::uint16_t>> filter;
         if (auto src = v4l2::parseV4l2Source(config_.camera.source, error); src && src->usb) {
             filter = std::make_pair(src->usb->vendor, src->usb->product);

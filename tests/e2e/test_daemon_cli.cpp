@@ -253,5 +253,26 @@ TEST(DaemonCli, ATakeCutOffBySigkillIsRecoveredAtTheNextStart) {
     while (std::getline(in, line)) EXPECT_EQ(std::count(line.begin(), line.end(), ','), fields);
 }
 
+// `source = "demo"` is the demo as much as "demo:" is (the camera factory always said so): with
+// no profile yet it calibrates itself from its own calibration segment, so weights move.
+TEST(DaemonCli, DemoWithoutColonSelfCalibratesLikeDemoColon) {
+    for (const std::string source : {"demo:", "demo"}) {
+        TempDir dir(source == "demo" ? "demo_plain" : "demo_colon");
+        const std::string config = writeConfig(dir);
+        std::string text = testing::slurp(config);
+        text = std::regex_replace(text, std::regex("\nsource = \"demo:\""),
+                                  "\nsource = \"" + source + "\"");
+        std::ofstream(config) << text;
+        Daemon d({"run", "--config", config, "--quiet", "--frames", "3"}, dir);
+        int status = 0;
+        ASSERT_TRUE(d.waitExit(60s, status)) << source;
+        EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << d.log();
+        EXPECT_NE(d.log().find("calibrating from the demo's own calibration segment"),
+                  std::string::npos)
+            << "source = \"" << source << "\":\n"
+            << d.log();
+    }
+}
+
 }  // namespace
 }  // namespace facebox

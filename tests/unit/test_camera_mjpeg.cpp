@@ -161,6 +161,32 @@ TEST(Mjpeg, UnsupportedSubsamplingIsSaid) {
     EXPECT_NE(dec.lastError().find("4:1:1"), std::string::npos);
 }
 
+// The header's size is checked before the planes are allocated: a corrupt frame claiming
+// 60000x60000 must not cost 5 GB.
+TEST(Mjpeg, HugeHeaderSizeIsRefusedBeforeAllocating) {
+    const YuvImage im = pattern(64, 32, TJSAMP_422);
+    auto jpeg = compress(im, TJSAMP_422);
+    // SOF0/SOF2 marker: FF C0/C2, length (2), precision (1), height (2), width (2).
+    bool patched = false;
+    for (std::size_t i = 2; i + 9 < jpeg.size(); ++i) {
+        if (jpeg[i] == 0xFF && (jpeg[i + 1] == 0xC0 || jpeg[i + 1] == 0xC2)) {
+            jpeg[i + 5] = 0xEA;  // height 60000
+            jpeg[i + 6] = 0x60;
+            jpeg[i + 7] = 0xEA;  // width 60000
+            jpeg[i + 8] = 0x60;
+            patched = true;
+            break;
+        }
+    }
+    ASSERT_TRUE(patched);
+    MjpegDecoder dec;
+    std::vector<std::uint8_t> storage;
+    FrameView f;
+    EXPECT_EQ(dec.decode(jpeg.data(), jpeg.size(), storage, f), MjpegStatus::Corrupt);
+    EXPECT_NE(dec.lastError().find("60000x60000"), std::string::npos) << dec.lastError();
+    EXPECT_EQ(storage.capacity(), 0U);
+}
+
 TEST(Mjpeg, CorruptFramesAreSkippedAndTheNextGoodOneDecodes) {
     const YuvImage im = pattern(160, 96, TJSAMP_422);
     const auto good = compress(im, TJSAMP_422);

@@ -2,6 +2,8 @@
 // every validation error names the file, the exact line and the key.
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include <unistd.h>
 
 #include <filesystem>
@@ -611,6 +613,75 @@ TEST(ConfigErrors, Outputs) {
          withLayout("[[output]]\ntype = \"vmc\"\ntarget = \"h:1\"\n[[output]]\ntype = "
                     "\"vmc\"\ntarget = \"h:1\"\n"),
          "t.toml:4: output #2: same type and target as output #1 (line 1)"},
+    });
+}
+
+// Names with control characters are refused and echoed escaped: the message stays one line.
+TEST(ConfigErrors, ControlCharactersInNamesAreEscaped) {
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {twoMarkers("[[marker]]\nname = \"m\\nx\"\ncolor = \"blue\"\nat = [20, 20]\n"
+                    "region = \"upper\""),
+         "t.toml:8: marker #2 name: \"m\\nx\" may contain only letters, digits"},
+        {twoMarkers("[[marker]]\nname = \"m2\"\ncolor = \"blue\"\nat = [20, 20]\n"
+                    "region = \"up\\u001b[2Jper\""),
+         "t.toml:11: marker \"m2\" region: \"up\\x1b[2Jper\" may contain only"},
+        {"[camera]\nsource = \"v4l2:\"\n" + std::string(kMinimalLayout),
+         "t.toml:2: [camera] source: bad source 'v4l2:'"},
+        {"[camera]\nsource = \"a\\nb\"\n" + std::string(kMinimalLayout),
+         "t.toml:2: [camera] source: bad source \"a\\nb\": contains a control character"},
+    };
+    for (const auto& [text, expected] : cases) {
+        const std::string message = errorOf(text);
+        EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+        EXPECT_NE(message.find(expected), std::string::npos)
+            << "  message:  " << message << "\n  expected: " << expected;
+    }
+}
+
+// A layout much larger than a face is refused at once, and names are short: these used to
+// take 30-50 s (quadratic lookups) before being accepted or refused.
+TEST(ConfigErrors, LayoutLimitsAreCheckedEarly) {
+    const auto markers = [](int n, const std::string& region_prefix, int regions) {
+        std::string t;
+        for (int i = 0; i < n; ++i) {
+            t += "[[marker]]\nname = \"m" + std::to_string(i) +
+                 "\"\ncolor = \"blue\"\nat = [10, 10]\nregion = \"" + region_prefix +
+                 std::to_string(i % regions) + "\"\n";
+        }
+        return t;
+    };
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_NE(errorOf(markers(1025, "r", 1)).find("too many [[marker]] entries (1025): at most 1024"),
+              std::string::npos)
+        << errorOf(markers(1025, "r", 1));
+    EXPECT_NE(errorOf(markers(65, "r", 65)).find("too many regions: at most 64"), std::string::npos)
+        << errorOf(markers(65, "r", 65));
+    EXPECT_NE(errorOf(twoMarkers("[[marker]]\nname = \"" + std::string(65, 'n') +
+                                 "\"\ncolor = \"blue\"\nat = [20, 20]\nregion = \"upper\""))
+                  .find("is longer than 64 bytes"),
+              std::string::npos);
+    // 1024 markers in one region and a blendshape whose influence names every one: accepted,
+    // quickly (hash lookups).
+    std::string big = markers(1024, "r", 1) + "[[group]]\nname = \"g\"\nregion = \"r0\"\n" +
+                      "[[blendshape]]\nname = \"b\"\ngroup = \"g\"\ninfluence = { ";
+    for (int i = 0; i < 1024; ++i) big += (i > 0 ? ", m" : "m") + std::to_string(i) + " = 1.0";
+    big += " }\n";
+    EXPECT_EQ(errorOf("[camera]\nwidth = 1280\n" + big), "(no error)");
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+}
+
+// Numbers from the file are range-checked with the file's line: a huge integer is an error,
+// not a wrapped int.
+TEST(ConfigErrors, HugeNumbersAreRangeErrors) {
+    expectErrors({
+        {"huge width", withLayout("[camera]\nwidth = 9223372036854775807\n"),
+         "t.toml:2: [camera] width: must be between 1 and 8192"},
+        {"huge at", twoMarkers("[[marker]]\nname = \"m2\"\ncolor = \"blue\"\n"
+                               "at = [2147483647, 20]\nregion = \"upper\""),
+         "t.toml:10: marker \"m2\" at: [2.14748e+09, 20] is outside the 1280x720 camera frame"},
+        {"huge float", twoMarkers("[[marker]]\nname = \"m2\"\ncolor = \"blue\"\n"
+                                  "at = [1e300, 20]\nregion = \"upper\""),
+         "is outside the 1280x720 camera frame"},
     });
 }
 

@@ -5,10 +5,16 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 
+#include "hal/camera_source.hpp"
 #include "hal/frame_source.hpp"
 #include "pipeline/error.hpp"
 
@@ -80,6 +86,32 @@ TEST(YuyvFile, BadSpecsAreClearErrors) {
     expectError("yuyv:/dev/null@63x48", "width must be even");
     expectError("/nonexistent/video.mp4", "no such file");
     expectError("v4l2:/dev/video0", "not supported");
+}
+
+TEST(CameraSource, ParsesEveryKindOnce) {
+    using Kind = CameraSource::Kind;
+    EXPECT_EQ(CameraSource::parseOrThrow("demo:").kind, Kind::Demo);
+    EXPECT_EQ(CameraSource::parseOrThrow("demo").kind, Kind::Demo);
+    EXPECT_EQ(CameraSource::parseOrThrow("demo").text(), "demo:");
+    EXPECT_EQ(CameraSource::parseOrThrow("v4l2:/dev/video0").kind, Kind::V4l2);
+    EXPECT_EQ(CameraSource::parseOrThrow("v4l2:usb:046d:0825").kind, Kind::V4l2);
+    EXPECT_EQ(CameraSource::parseOrThrow("libcamera:0").kind, Kind::Libcamera);
+    const CameraSource y = CameraSource::parseOrThrow("yuyv:a@b.yuyv@640x480");
+    EXPECT_EQ(y.kind, Kind::Yuyv);
+    EXPECT_EQ(y.path, "a@b.yuyv");
+    EXPECT_EQ(y.width, 640);
+    EXPECT_EQ(y.height, 480);
+    EXPECT_EQ(y.text(), "yuyv:a@b.yuyv@640x480");
+    const CameraSource f = CameraSource::parseOrThrow("frames/%05d.png");
+    EXPECT_EQ(f.kind, Kind::File);
+    EXPECT_EQ(f.path, "frames/%05d.png");
+    std::string error;
+    EXPECT_FALSE(CameraSource::parse("", error));
+    EXPECT_FALSE(CameraSource::parse("v4l2:", error));
+    EXPECT_FALSE(CameraSource::parse("libcamera:", error));
+    EXPECT_FALSE(CameraSource::parse("yuyv:x@12x", error));
+    EXPECT_FALSE(CameraSource::parse("a\nb", error));
+    EXPECT_EQ(error, "bad source \"a\\nb\": contains a control character");
 }
 
 TEST(ColorConvert, Bt601LimitedRangeCoSitedChroma) {
