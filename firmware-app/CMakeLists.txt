@@ -1,11 +1,47 @@
 # firmware-app/: the daemon and the CLI. facebox_app is everything but main(), so the tests
 # link exactly what the binary runs.
-add_library(facebox_app STATIC
+
+# Parts of facebox_app that stand alone, as small libraries of their own so that the fuzz
+# build (tests/fuzz, FACEBOX_FUZZ) compiles only them: the config reader, the profile and take
+# files, and the HTTP API's routing. facebox_app links them all.
+add_library(facebox_config STATIC
   config.cpp
   config_reader.cpp
   config_layout.cpp
+  host_port.cpp
+)
+target_include_directories(facebox_config PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_config PUBLIC facebox_pipeline)
+if(FACEBOX_FUZZ)
+  # toml++ compiled in (header-only) rather than Debian's shared library, so that its parser
+  # is instrumented too and the fuzzer is guided through it.
+  target_include_directories(facebox_config SYSTEM PUBLIC ${TOMLPP_INCLUDE_DIRS})
+  target_compile_definitions(facebox_config PUBLIC TOML_HEADER_ONLY=1)
+else()
+  target_link_libraries(facebox_config PUBLIC PkgConfig::TOMLPP)
+endif()
+
+add_library(facebox_files STATIC
   profile_io.cpp
   csv.cpp
+  takes.cpp
+)
+target_include_directories(facebox_files PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_files PUBLIC facebox_pipeline nlohmann_json::nlohmann_json)
+
+find_package(Boost 1.74 REQUIRED)
+add_library(facebox_router STATIC
+  box_state.cpp
+  net/api_json.cpp
+  net/router.cpp
+  net/api_routes.cpp
+)
+target_include_directories(facebox_router PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_router PUBLIC facebox_config facebox_files facebox_hal_core
+  facebox_pipeline Boost::headers nlohmann_json::nlohmann_json spdlog::spdlog
+  PRIVATE facebox_web)
+
+add_library(facebox_app STATIC
   progress.cpp
   layout_svg.cpp
   cmd_check_config.cpp
@@ -16,7 +52,6 @@ add_library(facebox_app STATIC
   cmd_bench.cpp
   cmd_devices.cpp
   calibration_controller.cpp
-  takes.cpp
   offline.cpp
   profile_store.cpp
   daemon.cpp
@@ -26,14 +61,9 @@ add_library(facebox_app STATIC
   daemon/preview_tap.cpp
   daemon/printer.cpp
   daemon/take_recorder.cpp
-  box_state.cpp
-  host_port.cpp
   net/udp_encoders.cpp
   net/preview.cpp
   net/preview_service.cpp
-  net/api_json.cpp
-  net/router.cpp
-  net/api_routes.cpp
   net/http_server.cpp
   net/streams.cpp
   net/udp_outputs.cpp
@@ -47,7 +77,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_
 file(READ ${PROJECT_SOURCE_DIR}/config/facebox.toml FACEBOX_DEFAULT_CONFIG_TEXT)
 configure_file(default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
 target_sources(facebox_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp)
-target_link_libraries(facebox_app PUBLIC facebox_hal facebox_pipeline PkgConfig::TOMLPP
+target_link_libraries(facebox_app PUBLIC facebox_config facebox_files facebox_router facebox_hal facebox_pipeline PkgConfig::TOMLPP
   nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11 Threads::Threads
   PRIVATE facebox::opencv_core facebox::opencv_imgproc)
 
@@ -62,8 +92,7 @@ target_link_libraries(facebox_app PRIVATE PkgConfig::LIBLO)
 target_link_libraries(facebox_app PRIVATE PkgConfig::TURBOJPEG)
 
 # HTTP, WebSocket and UDP on one Asio loop: Boost.Beast / Boost.Asio (header-only in 1.74),
-# serving the status page embedded from web/.
-find_package(Boost 1.74 REQUIRED)
+# serving the status page embedded from web/ (Boost is found above, for facebox_router).
 target_link_libraries(facebox_app PRIVATE Boost::headers facebox_web)
 
 add_executable(facebox main.cpp)

@@ -1,22 +1,42 @@
 # hal/: devices and frame sources. Each backend behind a small interface.
+
+# MJPEG frames from UVC cameras are decoded with libjpeg-turbo (TurboJPEG API). GLOBAL: the
+# camera tests compress their test JPEGs with it too.
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
+
+# The byte-format readers, alone (no device, no OpenCV): the MJPEG decoder and the raw YUYV
+# file source. Part of facebox_hal; the fuzz targets (tests/fuzz) link only this.
+add_library(facebox_hal_formats STATIC
+  mjpeg_decoder.cpp
+  yuyv_file.cpp
+)
+target_include_directories(facebox_hal_formats PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_hal_formats PUBLIC facebox_pipeline PRIVATE PkgConfig::TURBOJPEG)
+
+# What needs no device and no library: the button and LED logic (debounce, state names) and
+# the backend-independent camera interface (state names, frame slots). Part of facebox_hal;
+# the HTTP API's JSON (firmware-app's facebox_router) needs their names.
+add_library(facebox_hal_core STATIC
+  button_logic.cpp
+  camera.cpp
+)
+target_include_directories(facebox_hal_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_hal_core PUBLIC facebox_pipeline)
+
 add_library(facebox_hal STATIC
   frame_source.cpp
-  yuyv_file.cpp
   opencv_source.cpp
   color_convert.cpp
   demo_source.cpp
-  button_logic.cpp
   buttons.cpp
   gpio_panel.cpp
   synth/session.cpp
   synth/face_model.cpp
   synth/render.cpp
-  camera.cpp
   camera_factory.cpp
   camera_manager.cpp
   source_camera.cpp
 
-  mjpeg_decoder.cpp
   v4l2_logic.cpp
   v4l2_setup.cpp
   v4l2_controls.cpp
@@ -29,14 +49,10 @@ add_library(facebox_hal STATIC
   device_list.cpp
 )
 target_include_directories(facebox_hal PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(facebox_hal PUBLIC facebox_pipeline PRIVATE facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
+target_link_libraries(facebox_hal PUBLIC facebox_hal_formats facebox_hal_core facebox_pipeline PRIVATE facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
 # Buttons and LED: libgpiod 1.6 (Debian 12), used by gpio_panel.cpp only.
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::GPIOD)
-# MJPEG frames from UVC cameras are decoded with libjpeg-turbo (TurboJPEG API). GLOBAL: the
-# camera tests compress their test JPEGs with it too.
-pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
-target_link_libraries(facebox_hal PRIVATE PkgConfig::TURBOJPEG)
 # USB cameras: hotplug, reset and listing through libusb-1.0 (usb_camera.cpp only).
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::LIBUSB)
