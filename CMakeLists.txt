@@ -19,6 +19,9 @@ endif()
 
 option(FACEBOX_PIPELINE_ONLY "Build only pipeline/ and its tests (cross builds)" OFF)
 option(FACEBOX_WERROR "Treat warnings as errors" OFF)
+# libFuzzer targets (tests/fuzz, the `fuzz` preset, clang only): builds just the few small
+# libraries they need and the targets, nothing else (no daemon, tests or benches).
+option(FACEBOX_FUZZ "Build only the libFuzzer targets of tests/fuzz (clang)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
 # GCC 12 warns falsely on `"literal" + std::string` at -O2 (GCC bug 105329).
@@ -54,6 +57,27 @@ add_custom_target(check_layers ALL
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_layers.sh ${CMAKE_CURRENT_SOURCE_DIR}
   COMMENT "Checking that includes run one way: pipeline <- hal <- firmware-app"
   VERBATIM)
+
+if(FACEBOX_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FACEBOX_FUZZ needs clang (libFuzzer): cmake --preset fuzz")
+  endif()
+  # Only what tests/fuzz links is built: every library directory is out of `all`, and the
+  # fuzz targets pull in the few libraries they need.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(spdlog REQUIRED)
+  find_package(CLI11 REQUIRED)
+  include(cmake/FaceboxOpenCV.cmake)
+  find_package(Threads REQUIRED)
+  add_subdirectory(pipeline EXCLUDE_FROM_ALL)
+  add_subdirectory(hal EXCLUDE_FROM_ALL)
+  add_subdirectory(web EXCLUDE_FROM_ALL)
+  add_subdirectory(firmware-app EXCLUDE_FROM_ALL)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 add_subdirectory(pipeline)
 if(NOT FACEBOX_PIPELINE_ONLY)
