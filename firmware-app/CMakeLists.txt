@@ -16,7 +16,17 @@ if(FACEBOX_FUZZ)
   # toml++ compiled in (header-only) rather than Debian's shared library, so that its parser
   # is instrumented too and the fuzzer is guided through it.
   target_include_directories(facebox_config SYSTEM PUBLIC ${TOMLPP_INCLUDE_DIRS})
+  # Two known toml++ 3.3 bugs the fuzzer finds at once would stop every run there; both are
+  # fixed upstream after 3.4, and on both the library facebox links (Debian's, built by GCC
+  # with NDEBUG) reports a parse error: see tests/fuzz/README.md. tests/unit/
+  # test_fuzz_regressions.cpp holds that behaviour; the fuzz build works around them:
+  #  - parse_table_header() calls parse_key() on a character that starts no key (`[[[1]]]`,
+  #    `[&`): an assert (tomlplusplus issue 294, PR 301). Asserts off, as in a release build.
+  #  - is_non_ascii_horizontal_whitespace() reaches TOML_UNREACHABLE on some non-ASCII code
+  #    points (issues 190, 295, PR 305): UBSan's `unreachable` check off for this library.
   target_compile_definitions(facebox_config PUBLIC TOML_HEADER_ONLY=1)
+  target_compile_options(facebox_config PRIVATE -fno-sanitize=unreachable
+    -include ${PROJECT_SOURCE_DIR}/tests/fuzz/toml_asserts_off.h)
 else()
   target_link_libraries(facebox_config PUBLIC PkgConfig::TOMLPP)
 endif()

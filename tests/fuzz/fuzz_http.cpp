@@ -181,7 +181,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const Router& router = (data[0] & 1) != 0 ? w.guarded : w.open;
     w.ensureTake();
     beast::flat_buffer buffer;
-    {
+    if (size > 1) {
         auto in = buffer.prepare(size - 1);
         std::memcpy(in.data(), data + 1, size - 1);
         buffer.commit(size - 1);
@@ -193,19 +193,23 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         parser.body_limit(64 * 1024);
         parser.header_limit(8 * 1024);
         beast::error_code ec;
+        // As http::read does: feed what there is; the end of the input is the end of the stream.
         while (!parser.is_done()) {
+            if (buffer.size() == 0) {
+                parser.put_eof(ec);
+                break;
+            }
             const std::size_t used = parser.put(buffer.data(), ec);
             buffer.consume(used);
             if (ec == http::error::need_more) {
                 ec = {};
-                if (buffer.size() == 0) {
+                if (used == 0) {  // needs more than all that is left
                     parser.put_eof(ec);
                     break;
                 }
-                if (used == 0) break;  // cannot happen with a whole buffer; be safe
                 continue;
             }
-            if (ec) break;
+            if (ec || used == 0) break;
         }
         if (ec || !parser.is_done()) {
             // The server answers a malformed request with 400 (413, 431 for the limits) and
