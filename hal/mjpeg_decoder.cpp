@@ -95,6 +95,12 @@ MjpegStatus MjpegDecoder::decode(const std::uint8_t* data, std::size_t size,
         return fail(MjpegStatus::Corrupt, "corrupt JPEG header: " + why);
     }
     if (width <= 0 || height <= 0) return fail(MjpegStatus::Corrupt, "JPEG with no pixels");
+    // A corrupt header can claim up to 65535x65535 (8 GiB of planes): no camera sends that.
+    if (width > kMaxJpegSide || height > kMaxJpegSide) {
+        return fail(MjpegStatus::Corrupt, "JPEG size " + std::to_string(width) + "x" +
+                                              std::to_string(height) + " is over " +
+                                              std::to_string(kMaxJpegSide) + " a side");
+    }
     const bool gray = subsamp == TJSAMP_GRAY;
     if (!gray && colorspace != TJCS_YCbCr) {
         return fail(MjpegStatus::Unsupported, "JPEG colour space is not YCbCr");

@@ -38,6 +38,10 @@ namespace facebox {
 
 enum class MjpegStatus { Ok, Corrupt, Unsupported };
 
+// Larger JPEGs are Corrupt (a damaged header, found by tests/fuzz fuzz_mjpeg): decoding one
+// would size the planes from it, gigabytes. UVC cameras send at most 4096 a side.
+inline constexpr int kMaxJpegSide = 8192;
+
 struct MjpegOptions {
     bool full_range = true;  // JFIF data: rescale to BT.601 limited range
 };

@@ -16,11 +16,14 @@ namespace {
 class YuyvFileSource final : public FrameSource {
 public:
     YuyvFileSource(const std::string& path, int width, int height, double fps)
-        : path_(path), buffer_(static_cast<std::size_t>(width) * height * 2) {
+        : path_(path) {
         if (width <= 0 || height <= 0 || width % 2 != 0) {
             throw Error("yuyv:" + path + ": bad frame size " + std::to_string(width) + "x" +
                         std::to_string(height) + " (width must be even)");
         }
+        // Sized only once the size is known good: a negative one made a huge size_t and
+        // std::length_error escaped instead of this Error (found by tests/fuzz fuzz_yuyv).
+        buffer_.resize(static_cast<std::size_t>(width) * height * 2);
         file_ = std::fopen(path.c_str(), "rb");
         if (file_ == nullptr) {
             throw Error("yuyv:" + path + ": cannot open: " + std::strerror(errno));

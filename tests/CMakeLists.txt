@@ -30,6 +30,8 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     LIBS facebox_app facebox_testing facebox::opencv_core facebox::opencv_imgcodecs)
   # test_udp_encoders.cpp reads the OSC bundles back with liblo's own parser.
   target_link_libraries(app_tests PRIVATE PkgConfig::LIBLO)
+  # test_fuzz_regressions.cpp makes its test JPEG with TurboJPEG.
+  target_link_libraries(app_tests PRIVATE PkgConfig::TURBOJPEG)
   facebox_test(e2e_tests LABELS e2e
     SOURCES e2e/test_cli.cpp e2e/test_end_to_end.cpp e2e/test_daemon_cli.cpp
             e2e/test_oscdump.cpp
