@@ -33,6 +33,9 @@ packages=(
 if [[ -n "$test_deps" ]]; then
   # scripts/cross-aarch64.sh: the pipeline tests cross-built for aarch64, run under qemu-user
   packages+=(crossbuild-essential-arm64 qemu-user googletest)
+  # tests/fuzz/run.sh: the libFuzzer targets, built with Debian's clang (14) and its runtime
+  # libraries (libFuzzer, ASan, UBSan)
+  packages+=(clang libclang-rt-14-dev)
   # tests/systemd/check_unit.sh: systemd-analyze, systemd-sysusers, cpack's dpkg-shlibdeps
   packages+=(systemd dpkg-dev)
   # tests/web/run.sh: the status page in Chromium through playwright-core 1.61 (from npm;
