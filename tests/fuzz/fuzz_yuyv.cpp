@@ -30,15 +30,24 @@ std::unique_ptr<FrameSource> openOpenCvSource(const std::string& spec, double) {
 
 namespace {
 
-const std::string& tempPath() {
-    static const std::string path = [] {
+// One temp file for the whole run, removed at exit.
+struct TempFile {
+    std::string path;
+    TempFile() {
         char tmpl[] = "/tmp/facebox-fuzz-yuyv-XXXXXX";
         const int fd = ::mkstemp(tmpl);
         if (fd < 0) std::abort();
         ::close(fd);
-        return std::string(tmpl);
-    }();
-    return path;
+        path = tmpl;
+    }
+    ~TempFile() { ::unlink(path.c_str()); }
+    TempFile(const TempFile&) = delete;
+    TempFile& operator=(const TempFile&) = delete;
+};
+
+const std::string& tempPath() {
+    static const TempFile file;
+    return file.path;
 }
 
 // The size as the source will read it, to skip the large ones (see above).
