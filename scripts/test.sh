@@ -2,7 +2,8 @@
 # One command from a fresh Debian 12 machine to every facebox test: installs what it needs,
 # builds the release preset and runs the whole suite with ctest (the VM scenarios included),
 # then the same unit and black-box tests again in an AddressSanitizer + UBSan build (the asan
-# preset; the VM scenarios stay release-only), then cross-builds the pipeline for aarch64 and
+# preset; the VM scenarios stay release-only), then fuzzes the parsers for a short while
+# (tests/fuzz/run.sh), then cross-builds the pipeline for aarch64 and
 # runs its tests under qemu-aarch64 (the NEON kernels).
 #
 # The VM scenarios run one at a time on one emulated core (about ten minutes); they start in
@@ -47,6 +48,10 @@ cmake --build --preset asan
 stage "asan build"
 ctest --preset asan -LE vm
 stage "asan tests"
+# libFuzzer targets (tests/fuzz): a small clang build of the parsers alone, their seed corpora
+# and regression inputs replayed, then 15 s of fuzzing each.
+tests/fuzz/run.sh 15
+stage "fuzzing"
 scripts/cross-aarch64.sh
 stage "aarch64 cross build and tests"
 if [[ -n "$vm_pid" ]]; then
