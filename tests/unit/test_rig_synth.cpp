@@ -153,6 +153,7 @@ TEST(Rig, DamagedFilesAreClearErrors) {
     std::ofstream(dir / "perf.csv") << "time_s,jawOpen,notATarget\n0,0,0\n";
     const synth::Rig rig = synth::Rig::load(rigDir());
     EXPECT_THROW((void)synth::RigPerformance::load((dir / "perf.csv").string(), rig), Error);
+    fs::remove_all(dir);
 }
 
 TEST(Rig, PerformanceIsResampledLinearly) {
