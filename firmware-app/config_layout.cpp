@@ -107,7 +107,7 @@ std::pair<double, double> readPair(const TableReader& r, std::string_view key, b
 
 MarkerDef parseMarker(const TableReader& r, const CameraConfig& camera, NameLines& names,
                       std::vector<std::string>& regions, NameIndex& region_index) {
-    r.allowOnly({"name", "color", "at", "window", "region"});
+    r.allowOnly({"name", "color", "at", "window", "region", "rigid"});
     MarkerDef m;
     m.name = uniqueName(r, names);
     const auto color = r.choice<MarkerColor>(
@@ -143,6 +143,7 @@ MarkerDef parseMarker(const TableReader& r, const CameraConfig& camera, NameLine
         regions.push_back(region);
     }
     m.region = it->second;
+    m.rigid = r.boolean("rigid").value_or(false);
     return m;
 }
 

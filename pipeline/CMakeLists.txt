@@ -12,6 +12,7 @@ add_library(facebox_pipeline STATIC
   solver.cpp
   calibration.cpp
   pipeline.cpp
+  slip.cpp
 )
 target_include_directories(facebox_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_pipeline PUBLIC Eigen3::Eigen)

@@ -17,6 +17,9 @@ struct MarkerDef {
     int window_w = 28;   // search window size in pixels
     int window_h = 28;
     int region = 0;      // index into Layout::regions
+    // A dot no blendshape moves (nose bridge, forehead): it moves only when the helmet slips,
+    // and the pipeline removes that motion from every marker before the solve (slip.hpp).
+    bool rigid = false;
 };
 
 struct GroupDef {

@@ -28,7 +28,11 @@ Pipeline::Pipeline(const Layout& layout, const PipelineParams& params)
       smoother_(params.smoothing, layout.markers.size()),
       positions_(layout.markers.size()),
       predicted_(layout.markers.size()),
-      trusted_(layout.markers.size()) {}
+      trusted_(layout.markers.size()),
+      rigid_use_(layout.markers.size()),
+      stabilised_(layout.markers.size()) {
+    for (const MarkerDef& m : layout_.markers) has_rigid_ = has_rigid_ || m.rigid;
+}
 
 FrameResult makeFrameResult(const Layout& layout) {
     FrameResult r;
@@ -82,7 +86,20 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
     out.lost = lost;
     smoother_.apply(positions_, frame.timestamp_ns, out.smoothed);
     const std::int64_t t2 = nowNs();
-    if (solver_) {
+    out.slip = Similarity{};
+    if (solver_ && has_rigid_) {
+        // The helmet's slip against the rest pose, from the rigid markers that are tracked;
+        // every marker is solved as it would be without it.
+        for (std::size_t i = 0; i < out.markers.size(); ++i) {
+            rigid_use_[i] = layout_.markers[i].rigid && !out.markers[i].lost ? 1 : 0;
+        }
+        out.slip = estimateSimilarity(profile_->rest, out.smoothed, rigid_use_);
+        for (std::size_t i = 0; i < out.smoothed.size(); ++i) {
+            stabilised_[i] = out.slip.undo(out.smoothed[i]);
+        }
+        solver_->solve(stabilised_, out.markers, out.weights, out.residuals);
+        out.solved = true;
+    } else if (solver_) {
         solver_->solve(out.smoothed, out.markers, out.weights, out.residuals);
         out.solved = true;
     } else {

@@ -11,6 +11,7 @@
 
 #include "pipeline/layout.hpp"
 #include "pipeline/profile.hpp"
+#include "pipeline/slip.hpp"
 #include "pipeline/smoothing.hpp"
 #include "pipeline/solver.hpp"
 #include "pipeline/tracker.hpp"
@@ -33,6 +34,9 @@ struct FrameResult {
     std::vector<float> residuals;         // per region, RMS px; zeros without a profile
     int lost = 0;                         // markers lost this frame
     bool solved = false;                  // weights come from a solve
+    // Helmet slip against the profile's rest pose, from the rigid markers (identity, markers
+    // = 0, without a profile or rigid markers); removed from every marker before the solve.
+    Similarity slip;
     // Time spent per stage, nanoseconds (steady clock), filled by process().
     std::int64_t track_ns = 0, smooth_ns = 0, solve_ns = 0;
 };
@@ -70,6 +74,9 @@ private:
     std::vector<Vec2> positions_;  // tracked positions, scratch for the smoother
     std::vector<Vec2> predicted_;  // the model's marker positions this frame (recovery)
     std::vector<MarkerObservation> trusted_;  // the markers the prediction is solved with
+    std::vector<char> rigid_use_;             // rigid and tracked this frame
+    std::vector<Vec2> stabilised_;            // smoothed positions with the slip removed
+    bool has_rigid_ = false;
 };
 
 }  // namespace facebox

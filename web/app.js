@@ -145,6 +145,7 @@ function setState(text, cls) {
 }
 
 function renderStatus(s) {
+  renderSlip(s.slip);
   setState(s.state || '?', String(s.state || '').replace(/\s+/g, '-'));
   $('rec').hidden = !(s.take && s.take.recording);
   setText($('fps'), fixed(s.fps));
@@ -173,6 +174,15 @@ function renderStatus(s) {
       live.residuals = r;
     }
   }
+}
+
+// Helmet slip, from the rigid markers (docs/CONFIG.md, `rigid`): shown only when the layout has
+// rigid markers and a profile is active.
+function renderSlip(slip) {
+  if (!slip || !slip.rigid_markers) { setText($('slip'), ''); return; }
+  const dist = Math.hypot(slip.dx, slip.dy);
+  setText($('slip'), `· helmet slip ${dist.toFixed(1)} px, ${slip.angle_deg.toFixed(1)}°` +
+    (Math.abs(slip.scale - 1) >= 0.005 ? `, scale ${slip.scale.toFixed(3)}` : ''));
 }
 
 // ---------------------------------------------------------------------------------------------

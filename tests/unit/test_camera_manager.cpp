@@ -53,7 +53,9 @@ TEST(SourceCamera, FilesArePacedThroughThePollableFd) {
     FrameRef ref;
     const ReadResult first = cam->read(ref);
     // The timer has not fired yet, unless this machine was too busy to read within a period.
-    if (Clock::now() - started < milliseconds(15)) EXPECT_EQ(first, ReadResult::WouldBlock);
+    if (Clock::now() - started < milliseconds(15)) {
+        EXPECT_EQ(first, ReadResult::WouldBlock);
+    }
 
     const auto t0 = Clock::now();
     std::vector<std::int64_t> stamps;
