@@ -58,12 +58,8 @@ add_custom_target(check_layers ALL
   COMMENT "Checking that includes run one way: pipeline <- hal <- firmware-app"
   VERBATIM)
 
-if(FACEBOX_FUZZ)
-  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "FACEBOX_FUZZ needs clang (libFuzzer): cmake --preset fuzz")
-  endif()
-  # Only what tests/fuzz links is built: every library directory is out of `all`, and the
-  # fuzz targets pull in the few libraries they need.
+# The libraries hal/, web/ and firmware-app/ link (the full build and the fuzz build).
+macro(facebox_find_app_dependencies)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
   find_package(nlohmann_json 3 REQUIRED)
@@ -71,6 +67,15 @@ if(FACEBOX_FUZZ)
   find_package(CLI11 REQUIRED)
   include(cmake/FaceboxOpenCV.cmake)
   find_package(Threads REQUIRED)
+endmacro()
+
+if(FACEBOX_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FACEBOX_FUZZ needs clang (libFuzzer): cmake --preset fuzz")
+  endif()
+  # Only what tests/fuzz links is built: every library directory is out of `all`, and the
+  # fuzz targets pull in the few libraries they need.
+  facebox_find_app_dependencies()
   add_subdirectory(pipeline EXCLUDE_FROM_ALL)
   add_subdirectory(hal EXCLUDE_FROM_ALL)
   add_subdirectory(web EXCLUDE_FROM_ALL)
@@ -81,14 +86,8 @@ endif()
 
 add_subdirectory(pipeline)
 if(NOT FACEBOX_PIPELINE_ONLY)
-  find_package(PkgConfig REQUIRED)
-  pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
-  find_package(nlohmann_json 3 REQUIRED)
-  find_package(spdlog REQUIRED)
-  find_package(CLI11 REQUIRED)
-  include(cmake/FaceboxOpenCV.cmake)
+  facebox_find_app_dependencies()
   find_package(benchmark REQUIRED)
-  find_package(Threads REQUIRED)
   add_subdirectory(hal)
   add_subdirectory(web)
   add_subdirectory(firmware-app)

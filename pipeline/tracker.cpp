@@ -551,8 +551,8 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         bool search = out[i].lost;
         if (!search && have_model && finite(model[i])) {
             const MarkerDef& m = markers_[i];
-            search = std::abs(motion_[i].x - model[i].x) > 0.5F * static_cast<float>(m.window_w) ||
-                     std::abs(motion_[i].y - model[i].y) > 0.5F * static_cast<float>(m.window_h);
+            search = std::abs(motion_[i].x - model[i].x) > static_cast<float>(m.window_w) ||
+                     std::abs(motion_[i].y - model[i].y) > static_cast<float>(m.window_h);
         }
         searched_[i] = search ? 1 : 0;
         if (search) search_[n_search_++] = static_cast<int>(i);
