@@ -2,6 +2,7 @@
 #include "pipeline/pipeline.hpp"
 
 #include <chrono>
+#include <cmath>
 
 namespace facebox {
 namespace {
@@ -73,6 +74,20 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
             trusted_[i].lost = !tracker_.trusted(i, out.markers[i]);
         }
         solver_->predict(positions_, trusted_, predicted_);
+        // A trusted marker the model puts half a window or more from where it was found is
+        // on another dot (or the model is being pulled by one that is): solved again without.
+        bool outliers = false;
+        for (std::size_t i = 0; i < out.markers.size(); ++i) {
+            if (trusted_[i].lost) continue;
+            const MarkerDef& m = layout_.markers[i];
+            const Vec2 d = positions_[i] - predicted_[i];
+            if (std::abs(d.x) > 0.5F * static_cast<float>(m.window_w) ||
+                std::abs(d.y) > 0.5F * static_cast<float>(m.window_h)) {
+                trusted_[i].lost = true;
+                outliers = true;
+            }
+        }
+        if (outliers) solver_->predict(positions_, trusted_, predicted_);
         tracker_.recover(frame, predicted_, out.markers);
     } else {
         tracker_.recover(frame, {}, out.markers);

@@ -551,8 +551,15 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         bool search = out[i].lost;
         if (!search && have_model && finite(model[i])) {
             const MarkerDef& m = markers_[i];
-            search = std::abs(motion_[i].x - model[i].x) > static_cast<float>(m.window_w) ||
-                     std::abs(motion_[i].y - model[i].y) > static_cast<float>(m.window_h);
+            const auto w = static_cast<float>(m.window_w);
+            const auto h = static_cast<float>(m.window_h);
+            // Its window was put where the model says the dot is not, or it sits on a dot
+            // half a window or more from where the model puts it (a neighbour's, typically:
+            // a chin marker that slid onto the lower lip's dot in a jaw drop).
+            search = std::abs(motion_[i].x - model[i].x) > w ||
+                     std::abs(motion_[i].y - model[i].y) > h ||
+                     std::abs(out[i].pos.x - model[i].x) > 0.5F * w ||
+                     std::abs(out[i].pos.y - model[i].y) > 0.5F * h;
         }
         searched_[i] = search ? 1 : 0;
         if (search) search_[n_search_++] = static_cast<int>(i);
