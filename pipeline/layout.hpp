@@ -63,8 +63,8 @@ struct TrackingParams {
     // removes the bias of a dot cut by the window edge when the prediction was off. Passes
     // stop early once the centroid moves less than 0.5 px (the dot was not cut).
     int iterations = 2;
-    // Re-acquisition of lost markers: search this many times the marker's window around the
-    // position the rest layout and the tracked markers predict.
+    // Re-acquisition of lost markers: search this many times the marker's window around where
+    // the calibrated model (or, without a profile, the region's tracked neighbours) put it.
     float reacquire_scale = 3.0F;
 };
 
