@@ -212,6 +212,22 @@ closure() {
             n = split($1, a, "/"); print "/usr/lib/x86_64-linux-gnu/" a[n], $3; next }
         $1 ~ /^\// { n = split($1, a, "/"); print $1, root "lib/x86_64-linux-gnu/" a[n] }' | sort -u
 }
+# in_root PATH: the file PATH of the unpacked packages, every symlink followed inside $root (an
+# absolute target is $root + target, as the guest will see it), never out onto the host: udev's
+# /lib/systemd/systemd-udevd is a link to /bin/udevadm, which a plain test or cp -L would take
+# from the host, and a fresh machine has no udev (found by ../shared/tools/fresh-machine.sh).
+in_root() {
+    local p=$1 n=0 t
+    while [ -L "$root$p" ]; do
+        t=$(readlink "$root$p")
+        case $t in /*) p=$t ;; *) p=$(dirname "$p")/$t ;; esac
+        n=$((n + 1))
+        [ $n -lt 40 ] || die "$1: a symlink loop in the unpacked packages"
+    done
+    printf '%s\n' "$root$p"
+}
+guest_bins=()
+for b in "${bins[@]}"; do guest_bins+=("$(in_root "$b")"); done
 ipa=$root/usr/lib/x86_64-linux-gnu/libcamera/ipa_vimc.so
 # ldd over 250 libraries takes seconds: the answer is kept while the binary, the unpacked
 # packages and the host's installed packages (dpkg's status file) stay the same.
@@ -220,7 +236,7 @@ closure_key=$( { sha256sum "$facebox"; ls "$root/.unpacked"; stat -c %Y /var/lib
 if [ "$(head -1 "$cache/closure" 2>/dev/null)" = "$closure_key" ]; then
     lib_list=$(tail -n +2 "$cache/closure")
 else
-    lib_list=$(closure "$facebox" "${bins[@]/#/$root}" "$ipa")
+    lib_list=$(closure "$facebox" "${guest_bins[@]}" "$ipa")
     grep -q '^MISSING\|^HOST' <<<"$lib_list" || printf '%s\n%s\n' "$closure_key" "$lib_list" > "$cache/closure"
 fi
 if grep -q '^MISSING' <<<"$lib_list"; then
@@ -289,7 +305,7 @@ if [ ! -f "$cache/base.cpio" ] || [ ! -f "$cache/usr.img" ] ||
    [ "$(cat "$cache/base.hash" 2>/dev/null)" != "$base_hash" ]; then
     t_base=$SECONDS
     # --- usr.img ----------------------------------------------------------------------------
-    for b in "${bins[@]}"; do put "$root$b" "$b"; done
+    for b in "${bins[@]}"; do put "$(in_root "$b")" "$b"; done
     while read -r dest src; do put "$src" "$dest"; done <<<"$lib_list"
     # libcamera: the vimc IPA (its .sign lets it run in-process), its proxy (above) and config.
     cp "$ipa" "$ipa.sign" "$us/lib/x86_64-linux-gnu/libcamera/"
