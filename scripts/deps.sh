@@ -42,7 +42,11 @@ if [[ -n "$test_deps" ]]; then
   # it needs node >= 18, which Debian 12's nodejs 18 is). A NodeSource nodejs bundles npm
   # and conflicts with Debian's npm package, so npm only when there is none.
   packages+=(chromium nodejs)
-  command -v npm >/dev/null || packages+=(npm)
+  # (Once installed, Debian's npm stays on the list, so --list names what the tests use.)
+  if ! command -v npm >/dev/null ||
+     dpkg-query -W -f='${Status}' npm 2>/dev/null | grep -q "install ok installed"; then
+    packages+=(npm)
+  fi
   # tests/e2e/test_oscdump.cpp, tests/net: liblo's oscdump, a real OSC receiver
   packages+=(liblo-tools)
   # tests/net/test_network.py and tests/vm/host/compare.py: Debian's python3, its websockets
