@@ -11,7 +11,7 @@ add_library(facebox_config STATIC
   host_port.cpp
 )
 target_include_directories(facebox_config PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(facebox_config PUBLIC facebox_pipeline)
+target_link_libraries(facebox_config PUBLIC facebox_hal_core facebox_pipeline)
 if(FACEBOX_FUZZ)
   # toml++ compiled in (header-only) rather than Debian's shared library, so that its parser
   # is instrumented too and the fuzzer is guided through it.

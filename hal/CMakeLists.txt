@@ -13,18 +13,22 @@ add_library(facebox_hal_formats STATIC
 target_include_directories(facebox_hal_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal_formats PUBLIC facebox_pipeline PRIVATE PkgConfig::TURBOJPEG)
 
-# What needs no device and no library: the button and LED logic (debounce, state names) and
-# the backend-independent camera interface (state names, frame slots). Part of facebox_hal;
-# the HTTP API's JSON (firmware-app's facebox_router) needs their names.
+# What needs no device and no library: the button and LED logic (debounce, state names), the
+# backend-independent camera interface (state names, frame slots) and the camera source's
+# parser with the V4L2 and libcamera decisions it uses. Part of facebox_hal; the config reader
+# (firmware-app's facebox_config) parses camera.source with it, the HTTP API's JSON
+# (facebox_router) needs the names.
 add_library(facebox_hal_core STATIC
   button_logic.cpp
   camera.cpp
+  camera_source.cpp
+  v4l2_logic.cpp
+  libcamera_logic.cpp
 )
 target_include_directories(facebox_hal_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal_core PUBLIC facebox_pipeline)
 
 add_library(facebox_hal STATIC
-  camera_source.cpp
   frame_source.cpp
   opencv_source.cpp
   color_convert.cpp
@@ -42,11 +46,9 @@ add_library(facebox_hal STATIC
   camera_manager.cpp
   source_camera.cpp
 
-  v4l2_logic.cpp
   v4l2_setup.cpp
   v4l2_controls.cpp
   v4l2_camera.cpp
-  libcamera_logic.cpp
   libcamera_stream.cpp
   libcamera_camera.cpp
   libcamera_devices.cpp

@@ -31,4 +31,4 @@ target_compile_definitions(fuzz_http PRIVATE FACEBOX_FUZZ_CONFIG="${PROJECT_SOUR
 facebox_fuzz(fuzz_mjpeg LIBS facebox_hal_formats)
 # frame_source.cpp (the source-string parser) is compiled in with stand-ins for the OpenCV and
 # demo sources it can also open, so that only the yuyv: path is linked.
-facebox_fuzz(fuzz_yuyv SOURCES ${PROJECT_SOURCE_DIR}/hal/frame_source.cpp LIBS facebox_hal_formats)
+facebox_fuzz(fuzz_yuyv SOURCES ${PROJECT_SOURCE_DIR}/hal/frame_source.cpp LIBS facebox_hal_formats facebox_hal_core)
