@@ -18,7 +18,6 @@ using synth::Rig;
 using synth::RigCamera;
 
 constexpr double kTwoPi = 6.283185307179586;
-constexpr int kSettleFrames = 2;        // as the built-in synth: holds skip their first frames
 constexpr double kFadeInSeconds = 0.5;  // the recording starts from the rest pose
 constexpr double kGeneratedSeconds = 10.0;
 
@@ -27,14 +26,6 @@ double smoothstep(double t) {
     return t * t * (3.0 - 2.0 * t);
 }
 
-FrameRange holdRange(int first, int n) {
-    FrameRange r{first, first + n - 1};
-    if (n >= kSettleFrames + 3) {
-        r.first += kSettleFrames;
-        r.last -= 1;
-    }
-    return r;
-}
 
 void check(bool ok, const std::string& what) {
     if (!ok) throw Error("rig synth: " + what);

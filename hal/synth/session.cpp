@@ -48,15 +48,6 @@ void validate(const Layout& layout, const SynthOptions& o) {
     if (layout.markers.empty()) throw Error("synthetic camera: the layout has no markers");
 }
 
-// A hold of frames [first, first + n - 1], trimmed at both ends when it is long enough.
-FrameRange holdRange(int first, int n) {
-    FrameRange r{first, first + n - 1};
-    if (n >= kSettleFrames + 3) {
-        r.first += kSettleFrames;
-        r.last -= 1;
-    }
-    return r;
-}
 
 // A smooth band-limited signal: the sum of a few sinusoids with random rates and phases.
 struct Wobble {
@@ -352,6 +343,15 @@ void SynthSession::renderMarkers(std::span<const Vec2> centres, int noise_frame,
     const std::size_t bytes = static_cast<std::size_t>(impl_->options.width) * impl_->options.height * 2;
     if (dst.size() < bytes) throw Error("synthetic session: frame buffer too small");
     impl_->renderer.render(centres, static_cast<std::uint64_t>(noise_frame), dst.first(bytes));
+}
+
+FrameRange holdRange(int first, int n) {
+    FrameRange r{first, first + n - 1};
+    if (n >= kSettleFrames + 3) {
+        r.first += kSettleFrames;
+        r.last -= 1;
+    }
+    return r;
 }
 
 }  // namespace facebox

@@ -44,6 +44,10 @@ struct FrameRange {
     int last = 0;   // inclusive
 };
 
+// A hold of frames [first, first + n - 1], trimmed at both ends when it is long enough (its
+// first frames are still settling): what the calibration averages. Both synths schedule with it.
+FrameRange holdRange(int first, int n);
+
 struct SynthSchedule {
     FrameRange rest;                 // frames to average for the rest pose
     std::vector<FrameRange> groups;  // per layout group: frames of the held pose
