@@ -15,32 +15,17 @@
 #include "firmware-app/default_config.hpp"
 #include "hal/synth/session.hpp"
 
+#include "../support/numeric_csv.hpp"
+
 namespace facebox {
 namespace {
 
 using testing::CommandResult;
 using testing::TempDir;
 
-struct Csv {
-    std::vector<std::string> header;
-    std::vector<std::vector<double>> rows;
-};
+using testing::Csv;
 
-Csv readCsv(const std::string& path) {
-    Csv csv;
-    std::ifstream in(path);
-    std::string line, cell;
-    std::getline(in, line);
-    std::stringstream h(line);
-    while (std::getline(h, cell, ',')) csv.header.push_back(cell);
-    while (std::getline(in, line)) {
-        std::vector<double> row;
-        std::stringstream s(line);
-        while (std::getline(s, cell, ',')) row.push_back(std::stod(cell));
-        csv.rows.push_back(std::move(row));
-    }
-    return csv;
-}
+Csv readCsv(const std::filesystem::path& path) { return testing::readCsv(path.string()); }
 
 std::string oneLine(std::string s) {
     for (char& c : s) c = (c == '\n') ? ' ' : c;

@@ -34,6 +34,8 @@
 #include "pipeline/profile.hpp"
 #include "pipeline/solver.hpp"
 
+#include "../support/numeric_csv.hpp"
+
 namespace facebox {
 namespace {
 
@@ -68,27 +70,9 @@ int runCli(const std::vector<std::string>& args) {
     return code;
 }
 
-struct Csv {
-    std::vector<std::string> header;
-    std::vector<std::vector<double>> rows;
-};
+using testing::Csv;
 
-Csv readCsv(const fs::path& path) {
-    Csv csv;
-    std::ifstream in(path);
-    std::string line;
-    std::string cell;
-    std::getline(in, line);
-    std::stringstream h(line);
-    while (std::getline(h, cell, ',')) csv.header.push_back(cell);
-    while (std::getline(in, line)) {
-        std::vector<double> row;
-        std::stringstream s(line);
-        while (std::getline(s, cell, ',')) row.push_back(std::stod(cell));
-        csv.rows.push_back(std::move(row));
-    }
-    return csv;
-}
+Csv readCsv(const std::filesystem::path& path) { return testing::readCsv(path.string()); }
 
 fs::path freshDir(const std::string& name) {
     const fs::path dir = fs::path(FACEBOX_BINARY_DIR) / name;
