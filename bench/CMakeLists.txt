@@ -1,5 +1,5 @@
 # bench/: Google Benchmark micro-benchmarks of the pipeline's stages (docs/PERFORMANCE.md).
-# `facebox bench` (firmware-app/cmd_bench.cpp) times the real pipeline on recorded frames;
+# `facebox bench` (firmware-app/cli/cmd_bench.cpp) times the real pipeline on recorded frames;
 # facebox_microbench times each kernel and stage on its own, on synthetic scenes.
 add_executable(facebox_microbench
   scene.cpp

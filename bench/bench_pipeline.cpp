@@ -10,7 +10,7 @@
 #include <memory>
 
 #include "bench/scene.hpp"
-#include "firmware-app/default_config.hpp"
+#include "firmware-app/config/default_config.hpp"
 #include "pipeline/pipeline.hpp"
 
 namespace facebox::bench {

@@ -11,7 +11,7 @@
 #include <emmintrin.h>
 #endif
 
-#include "firmware-app/default_config.hpp"
+#include "firmware-app/config/default_config.hpp"
 #include "hal/synth/random.hpp"
 #include "hal/synth/session.hpp"
 #include "pipeline/calibration.hpp"

@@ -1,14 +1,20 @@
-# firmware-app/: the daemon and the CLI. facebox_app is everything but main(), so the tests
-# link exactly what the binary runs.
+# firmware-app/: the daemon and the CLI, in rooms (docs/ARCHITECTURE.md, "Where to put what"):
+#   cli/      main() and one cmd_*.cpp per subcommand, the offline calibrate/replay driver
+#   config/   facebox.toml -> Config (fills the hal/ settings structs), the compiled-in default
+#   storage/  files on disk: profiles, takes, CSV
+#   daemon/   the services `facebox run` wires together, and the controllers the buttons and
+#             the HTTP API share
+#   net/      HTTP/WebSocket server, routes, UDP outputs, preview
+# facebox_app is everything but main(), so the tests link exactly what the binary runs.
 
 # Parts of facebox_app that stand alone, as small libraries of their own so that the fuzz
 # build (tests/fuzz, FACEBOX_FUZZ) compiles only them: the config reader, the profile and take
 # files, and the HTTP API's routing. facebox_app links them all.
 add_library(facebox_config STATIC
-  config.cpp
-  config_reader.cpp
-  config_layout.cpp
-  host_port.cpp
+  config/config.cpp
+  config/config_reader.cpp
+  config/config_layout.cpp
+  config/host_port.cpp
 )
 target_include_directories(facebox_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_config PUBLIC facebox_hal_core facebox_pipeline)
@@ -32,16 +38,16 @@ else()
 endif()
 
 add_library(facebox_files STATIC
-  profile_io.cpp
-  csv.cpp
-  takes.cpp
+  storage/profile_io.cpp
+  storage/csv.cpp
+  storage/takes.cpp
 )
 target_include_directories(facebox_files PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_files PUBLIC facebox_pipeline nlohmann_json::nlohmann_json)
 
 find_package(Boost 1.74 REQUIRED)
 add_library(facebox_router STATIC
-  box_state.cpp
+  daemon/box_state.cpp
   net/api_json.cpp
   net/router.cpp
   net/api_routes.cpp
@@ -52,21 +58,21 @@ target_link_libraries(facebox_router PUBLIC facebox_config facebox_files facebox
   PRIVATE facebox_web)
 
 add_library(facebox_app STATIC
-  progress.cpp
-  layout_svg.cpp
-  cmd_check_config.cpp
-  cmd_calibrate.cpp
-  cmd_replay.cpp
-  cmd_synth.cpp
-  cmd_synth_rig.cpp
-  synth_cli.cpp
-  cmd_run.cpp
-  cmd_bench.cpp
-  cmd_devices.cpp
-  calibration_controller.cpp
-  offline.cpp
-  profile_store.cpp
-  daemon.cpp
+  cli/progress.cpp
+  cli/layout_svg.cpp
+  cli/cmd_check_config.cpp
+  cli/cmd_calibrate.cpp
+  cli/cmd_replay.cpp
+  cli/cmd_synth.cpp
+  cli/cmd_synth_rig.cpp
+  cli/synth_cli.cpp
+  cli/cmd_run.cpp
+  cli/cmd_bench.cpp
+  cli/cmd_devices.cpp
+  cli/offline.cpp
+  storage/profile_store.cpp
+  daemon/calibration_controller.cpp
+  daemon/daemon.cpp
   daemon/camera_service.cpp
   daemon/control_loop.cpp
   daemon/pipeline_loop.cpp
@@ -87,7 +93,7 @@ target_compile_definitions(facebox_app PUBLIC FACEBOX_DEFAULT_CONFIG="${PROJECT_
 # without the source tree. Generated into the build tree; cmake re-runs when the file changes.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/config/facebox.toml)
 file(READ ${PROJECT_SOURCE_DIR}/config/facebox.toml FACEBOX_DEFAULT_CONFIG_TEXT)
-configure_file(default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
+configure_file(config/default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
 target_sources(facebox_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp)
 target_link_libraries(facebox_app PUBLIC facebox_config facebox_files facebox_router facebox_hal facebox_pipeline PkgConfig::TOMLPP
   nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11 Threads::Threads
@@ -107,5 +113,5 @@ target_link_libraries(facebox_app PRIVATE PkgConfig::TURBOJPEG)
 # serving the status page embedded from web/ (Boost is found above, for facebox_router).
 target_link_libraries(facebox_app PRIVATE Boost::headers facebox_web)
 
-add_executable(facebox main.cpp)
+add_executable(facebox cli/main.cpp)
 target_link_libraries(facebox PRIVATE facebox_app)

@@ -37,6 +37,7 @@ LibcameraCamera::LibcameraCamera(LibcameraSettings settings) : settings_(std::mo
     info_.backend = "libcamera";
     info_.device = settings_.source;
     info_.requested_fps = settings_.fps;
+    source_ = libcam::parseLibcameraSource(settings_.source, source_error_);
 }
 
 LibcameraCamera::~LibcameraCamera() {
@@ -56,15 +57,14 @@ CameraResult LibcameraCamera::open() {
 }
 
 CameraResult LibcameraCamera::openSteps() {
+    if (!source_) return CameraResult::failure(CameraErrorKind::NoDevice, source_error_);
     std::string error;
-    const auto source = libcam::parseLibcameraSource(settings_.source, error);
-    if (!source) return CameraResult::failure(CameraErrorKind::NoDevice, error);
     manager_ = LibcameraManagerRef::acquire(error);
     if (!manager_) return CameraResult::failure(CameraErrorKind::Io, error);
     const std::vector<std::shared_ptr<lc::Camera>> cameras = manager_->get().cameras();
     std::vector<std::string> ids;
     for (const auto& c : cameras) ids.push_back(c->id());
-    const auto index = libcam::findCamera(*source, ids, settings_.source, error);
+    const auto index = libcam::findCamera(*source_, ids, settings_.source, error);
     if (!index) return CameraResult::failure(CameraErrorKind::NoDevice, error);
     camera_ = cameras[*index];
     info_.device = camera_->id();

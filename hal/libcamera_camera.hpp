@@ -88,6 +88,10 @@ class LibcameraCamera final : public Camera {
     void noteRate(std::optional<std::int64_t> frame_duration_us, const FrameView& frame);
 
     LibcameraSettings settings_;
+    // settings_.source read once, at construction (nullopt: source_error_ says why; open()
+    // reports it as NoDevice).
+    std::optional<libcam::LibcameraSource> source_;
+    std::string source_error_;
     std::unique_ptr<LibcameraManagerRef> manager_;
     std::shared_ptr<libcamera::Camera> camera_;
     bool acquired_ = false;

@@ -61,6 +61,7 @@ V4l2Camera::V4l2Camera(V4l2Settings settings)
     info_.backend = "v4l2";
     info_.device = settings_.source;
     info_.requested_fps = settings_.fps;
+    source_ = v4l2::parseV4l2Source(settings_.source, source_error_);
 }
 
 V4l2Camera::~V4l2Camera() {
@@ -73,15 +74,14 @@ CameraResult V4l2Camera::failWith(const CameraResult& result) {
 }
 
 CameraResult V4l2Camera::resolvePath(std::string& path) {
-    std::string error;
-    const auto source = v4l2::parseV4l2Source(settings_.source, error);
-    if (!source) return CameraResult::failure(CameraErrorKind::NoDevice, error);
-    if (!source->usb) {
-        path = source->path;
+    if (!source_) return CameraResult::failure(CameraErrorKind::NoDevice, source_error_);
+    if (!source_->usb) {
+        path = source_->path;
         return CameraResult::success();
     }
+    std::string error;
     const auto node =
-        v4l2::findUsbVideoNode(settings_.sysfs_root, settings_.dev_root, *source->usb, error);
+        v4l2::findUsbVideoNode(settings_.sysfs_root, settings_.dev_root, *source_->usb, error);
     if (!node) return CameraResult::failure(CameraErrorKind::NoDevice, error);
     path = *node;
     return CameraResult::success();

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "hal/camera.hpp"
+#include "hal/v4l2_logic.hpp"
 
 namespace facebox {
 
@@ -92,6 +93,10 @@ class V4l2Camera final : public Camera {
     ReadResult lose(int err);
 
     V4l2Settings settings_;
+    // settings_.source read once, at construction (nullopt: source_error_ says why; open()
+    // reports it as NoDevice), so a reconnect never parses the string again.
+    std::optional<v4l2::V4l2Source> source_;
+    std::string source_error_;
     std::shared_ptr<V4l2Sys> sys_;
     std::shared_ptr<V4l2Device> dev_;
     std::uint32_t fourcc_ = 0;

@@ -1,5 +1,5 @@
 // The validated description of a face layout and the per-stage parameters, as the pipeline
-// sees them. The config parser (firmware-app/config.cpp) fills these from TOML once, after
+// sees them. The config parser (firmware-app/config/config.cpp) fills these from TOML once, after
 // one validation pass; the pipeline trusts them (indices in range, names unique).
 #pragma once
 

@@ -1,6 +1,6 @@
 // A calibration profile: the actor's rest pose and each group's captured pose, the layout it
 // was made for, and the quality report of the basis derived from it. Serialised to JSON by
-// firmware-app/profile_io.cpp; this header is pure data.
+// firmware-app/storage/profile_io.cpp; this header is pure data.
 #pragma once
 
 #include <string>

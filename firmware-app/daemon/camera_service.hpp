@@ -15,8 +15,8 @@
 #include <string>
 #include <thread>
 
-#include "firmware-app/channels.hpp"
-#include "firmware-app/config.hpp"
+#include "firmware-app/daemon/channels.hpp"
+#include "firmware-app/config/config.hpp"
 #include "hal/camera_manager.hpp"
 #include "hal/fd.hpp"
 #include "hal/usb_camera.hpp"

@@ -12,7 +12,7 @@
 #include <cstdio>
 #include <cstring>
 
-#include "firmware-app/daemon.hpp"
+#include "firmware-app/daemon/daemon.hpp"
 #include "pipeline/error.hpp"
 
 namespace facebox {

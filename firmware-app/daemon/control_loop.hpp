@@ -16,11 +16,11 @@
 #include <utility>
 #include <vector>
 
-#include "firmware-app/calibration_controller.hpp"
-#include "firmware-app/command_result.hpp"
-#include "firmware-app/config.hpp"
+#include "firmware-app/daemon/calibration_controller.hpp"
+#include "firmware-app/daemon/command_result.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/daemon/profile_board.hpp"
-#include "firmware-app/profile_store.hpp"
+#include "firmware-app/storage/profile_store.hpp"
 #include "hal/buttons.hpp"
 #include "hal/fd.hpp"
 

@@ -5,7 +5,7 @@
 #include <spdlog/spdlog.h>
 #include <systemd/sd-daemon.h>
 
-#include "firmware-app/profile_store.hpp"
+#include "firmware-app/storage/profile_store.hpp"
 #include "hal/clock.hpp"
 
 namespace facebox {

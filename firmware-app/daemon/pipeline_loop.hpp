@@ -18,10 +18,10 @@
 #include <thread>
 #include <vector>
 
-#include "firmware-app/calibration_controller.hpp"
-#include "firmware-app/channels.hpp"
-#include "firmware-app/command_result.hpp"
-#include "firmware-app/config.hpp"
+#include "firmware-app/daemon/calibration_controller.hpp"
+#include "firmware-app/daemon/channels.hpp"
+#include "firmware-app/daemon/command_result.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/daemon/preview_tap.hpp"
 #include "firmware-app/daemon/profile_board.hpp"
 #include "firmware-app/daemon/take_recorder.hpp"

@@ -7,7 +7,7 @@
 #include <memory>
 #include <thread>
 
-#include "firmware-app/channels.hpp"
+#include "firmware-app/daemon/channels.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/pipeline.hpp"
 

@@ -6,7 +6,7 @@
 
 #include <optional>
 
-#include "firmware-app/io_error.hpp"
+#include "firmware-app/storage/io_error.hpp"
 
 namespace facebox {
 namespace {

@@ -16,10 +16,10 @@
 #include <thread>
 #include <vector>
 
-#include "firmware-app/channels.hpp"
-#include "firmware-app/command_result.hpp"
-#include "firmware-app/config.hpp"
-#include "firmware-app/takes.hpp"
+#include "firmware-app/daemon/channels.hpp"
+#include "firmware-app/daemon/command_result.hpp"
+#include "firmware-app/config/config.hpp"
+#include "firmware-app/storage/takes.hpp"
 #include "pipeline/pipeline.hpp"
 
 namespace facebox {

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/config.hpp"
-#include "firmware-app/daemon.hpp"
+#include "firmware-app/config/config.hpp"
+#include "firmware-app/daemon/daemon.hpp"
 #include "pipeline/pipeline.hpp"
 
 namespace facebox::net {

@@ -6,7 +6,7 @@
 #include <boost/beast/websocket/rfc6455.hpp>
 #include <filesystem>
 
-#include "firmware-app/takes.hpp"
+#include "firmware-app/storage/takes.hpp"
 #include "web/web_assets.hpp"
 
 namespace facebox::net {

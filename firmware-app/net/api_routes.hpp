@@ -7,7 +7,7 @@
 #include <functional>
 #include <memory>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/net/api_json.hpp"
 #include "firmware-app/net/box_api.hpp"
 #include "firmware-app/net/router.hpp"

@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/channels.hpp"
-#include "firmware-app/command_result.hpp"
-#include "firmware-app/daemon.hpp"
+#include "firmware-app/daemon/channels.hpp"
+#include "firmware-app/daemon/command_result.hpp"
+#include "firmware-app/daemon/daemon.hpp"
 
 namespace facebox::net {
 

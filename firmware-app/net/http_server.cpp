@@ -13,7 +13,7 @@
 #include <mutex>
 #include <optional>
 
-#include "firmware-app/host_port.hpp"
+#include "firmware-app/config/host_port.hpp"
 #include "firmware-app/net/connections.hpp"
 #include "hal/clock.hpp"
 #include "pipeline/error.hpp"

@@ -12,7 +12,7 @@
 #include <memory>
 #include <string>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/net/router.hpp"
 #include "firmware-app/net/streams.hpp"
 

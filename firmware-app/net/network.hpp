@@ -15,8 +15,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "firmware-app/config.hpp"
-#include "firmware-app/daemon.hpp"
+#include "firmware-app/config/config.hpp"
+#include "firmware-app/daemon/daemon.hpp"
 #include "firmware-app/net/api_json.hpp"
 #include "firmware-app/net/box_api.hpp"
 

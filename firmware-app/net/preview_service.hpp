@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/net/box_api.hpp"
 
 namespace facebox::net {

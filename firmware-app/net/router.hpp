@@ -17,7 +17,7 @@
 #include <utility>
 #include <vector>
 
-#include "firmware-app/command_result.hpp"
+#include "firmware-app/daemon/command_result.hpp"
 
 namespace facebox::net {
 

@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/net/api_json.hpp"
 #include "firmware-app/net/connections.hpp"
 #include "firmware-app/net/router.hpp"

@@ -18,7 +18,7 @@
 #include <string_view>
 #include <vector>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/pipeline.hpp"
 

@@ -7,7 +7,7 @@
 #include <mutex>
 #include <optional>
 
-#include "firmware-app/host_port.hpp"
+#include "firmware-app/config/host_port.hpp"
 #include "firmware-app/net/udp_encoders.hpp"
 
 namespace facebox::net {

@@ -10,7 +10,7 @@
 #include <memory>
 #include <vector>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/net/api_json.hpp"
 #include "pipeline/pipeline.hpp"
 

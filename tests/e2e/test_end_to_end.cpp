@@ -12,7 +12,7 @@
 #include <sstream>
 
 #include "../support/run_command.hpp"
-#include "firmware-app/default_config.hpp"
+#include "firmware-app/config/default_config.hpp"
 #include "hal/synth/session.hpp"
 
 #include "../support/numeric_csv.hpp"

@@ -1,4 +1,4 @@
-// libFuzzer target: facebox.toml text -> Config (firmware-app/config*.cpp, toml++ compiled
+// libFuzzer target: facebox.toml text -> Config (firmware-app/config/config*.cpp, toml++ compiled
 // in). Any input may be rejected, but only with a facebox::Error (a ConfigError naming a
 // line); anything else escaping, a crash or a sanitizer report is a bug. An accepted config is
 // also summarised (check-config's output), which walks the whole layout.
@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const std::string text(reinterpret_cast<const char*>(data), size);

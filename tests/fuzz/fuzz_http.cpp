@@ -32,7 +32,7 @@
 
 #include <stdlib.h>  // mkdtemp
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "firmware-app/net/api_json.hpp"
 #include "firmware-app/net/api_routes.hpp"
 #include "firmware-app/net/box_api.hpp"

@@ -1,4 +1,4 @@
-// libFuzzer target: profile JSON text -> Profile (firmware-app/profile_io.cpp,
+// libFuzzer target: profile JSON text -> Profile (firmware-app/storage/profile_io.cpp,
 // profileFromJson: what loadProfile does after reading the file). Rejections must be
 // facebox::Error; an accepted profile must write back to JSON that reads again to the same
 // JSON (the round trip saveProfile and loadProfile rely on).
@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "firmware-app/profile_io.hpp"
+#include "firmware-app/storage/profile_io.hpp"
 #include "pipeline/error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -3,8 +3,8 @@
 
 #include <gtest/gtest.h>
 
-#include "firmware-app/default_config.hpp"
-#include "firmware-app/host_port.hpp"
+#include "firmware-app/config/default_config.hpp"
+#include "firmware-app/config/host_port.hpp"
 #include "firmware-app/net/network.hpp"
 #include "firmware-app/net/router.hpp"
 #include "pipeline/error.hpp"

@@ -2,7 +2,7 @@
 // back and reset, refused actions, failed captures, and the animated weights.
 #include <gtest/gtest.h>
 
-#include "firmware-app/calibration_controller.hpp"
+#include "firmware-app/daemon/calibration_controller.hpp"
 
 namespace facebox {
 namespace {

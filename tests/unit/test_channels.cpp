@@ -1,6 +1,6 @@
-// The daemon's thread hand-offs (firmware-app/channels.hpp): latest-wins mailbox and the
+// The daemon's thread hand-offs (firmware-app/daemon/channels.hpp): latest-wins mailbox and the
 // bounded drop-oldest queue.
-#include "firmware-app/channels.hpp"
+#include "firmware-app/daemon/channels.hpp"
 
 #include <gtest/gtest.h>
 

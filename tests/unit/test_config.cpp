@@ -1,4 +1,4 @@
-// Config parsing (firmware-app/config.cpp): a full config lands in the right fields, and
+// Config parsing (firmware-app/config/config.cpp): a full config lands in the right fields, and
 // every validation error names the file, the exact line and the key.
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <fstream>
 #include <string>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 
 namespace facebox {
 namespace {

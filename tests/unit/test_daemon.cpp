@@ -1,8 +1,8 @@
-// The daemon in-process (firmware-app/daemon.hpp): a test camera showing synthetic footage
+// The daemon in-process (firmware-app/daemon/daemon.hpp): a test camera showing synthetic footage
 // frame by frame and a fake button panel pressed like a real one. Live calibration by
 // buttons to a saved, active profile that is loaded again at the next start; takes by RECORD;
 // a camera unplugged and plugged back; a stalled consumer that never slows the pipeline.
-#include "firmware-app/daemon.hpp"
+#include "firmware-app/daemon/daemon.hpp"
 #include "../support/fake_button_panel.hpp"
 
 #include <gtest/gtest.h>
@@ -17,8 +17,8 @@
 
 #include "../support/run_command.hpp"
 #include "../support/tiny_fs.hpp"
-#include "firmware-app/default_config.hpp"
-#include "firmware-app/profile_io.hpp"
+#include "firmware-app/config/default_config.hpp"
+#include "firmware-app/storage/profile_io.hpp"
 #include "hal/synth/session.hpp"
 #include "../support/test_camera.hpp"
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/config.hpp"
+#include "firmware-app/config/config.hpp"
 #include "hal/frame_source.hpp"
 #include "hal/mjpeg_decoder.hpp"
 #include "pipeline/error.hpp"

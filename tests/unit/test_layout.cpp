@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/config.hpp"
-#include "firmware-app/default_config.hpp"
-#include "firmware-app/layout_svg.hpp"
+#include "firmware-app/config/config.hpp"
+#include "firmware-app/config/default_config.hpp"
+#include "firmware-app/cli/layout_svg.hpp"
 #include "hal/synth/face_model.hpp"
 #include "hal/synth/session.hpp"
 

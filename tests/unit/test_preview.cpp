@@ -16,7 +16,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "firmware-app/default_config.hpp"
+#include "firmware-app/config/default_config.hpp"
 #include "firmware-app/net/preview.hpp"
 #include "hal/synth/session.hpp"
 

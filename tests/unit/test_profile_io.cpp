@@ -1,4 +1,4 @@
-// Profile files (firmware-app/profile_io.cpp): round trip, atomic replacement (a failure or
+// Profile files (firmware-app/storage/profile_io.cpp): round trip, atomic replacement (a failure or
 // crash before the rename leaves the old profile intact and no temp file), load errors, and
 // the check that a profile fits the configured layout.
 #include <gtest/gtest.h>
@@ -15,8 +15,8 @@
 #include <limits>
 #include <sstream>
 
-#include "firmware-app/config.hpp"
-#include "firmware-app/profile_io.hpp"
+#include "firmware-app/config/config.hpp"
+#include "firmware-app/storage/profile_io.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
 

@@ -1,5 +1,5 @@
-// The box's profile directory (firmware-app/profile_store.hpp).
-#include "firmware-app/profile_store.hpp"
+// The box's profile directory (firmware-app/storage/profile_store.hpp).
+#include "firmware-app/storage/profile_store.hpp"
 
 #include <gtest/gtest.h>
 
@@ -7,8 +7,8 @@
 #include <fstream>
 
 #include "../support/run_command.hpp"
-#include "firmware-app/default_config.hpp"
-#include "firmware-app/profile_io.hpp"
+#include "firmware-app/config/default_config.hpp"
+#include "firmware-app/storage/profile_io.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
 

@@ -21,11 +21,11 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/commands.hpp"
-#include "firmware-app/config.hpp"
-#include "firmware-app/default_config.hpp"
-#include "firmware-app/offline.hpp"
-#include "firmware-app/profile_io.hpp"
+#include "firmware-app/cli/commands.hpp"
+#include "firmware-app/config/config.hpp"
+#include "firmware-app/config/default_config.hpp"
+#include "firmware-app/cli/offline.hpp"
+#include "firmware-app/storage/profile_io.hpp"
 #include "hal/synth/rig.hpp"
 #include "hal/synth/rig_render.hpp"
 #include "hal/synth/rig_session.hpp"

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/commands.hpp"
-#include "firmware-app/config.hpp"
+#include "firmware-app/cli/commands.hpp"
+#include "firmware-app/config/config.hpp"
 #include "hal/demo_source.hpp"
 #include "hal/frame_source.hpp"
 #include "hal/synth/session.hpp"

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "../support/run_command.hpp"
-#include "firmware-app/takes.hpp"
+#include "firmware-app/storage/takes.hpp"
 
 namespace facebox {
 namespace {

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "firmware-app/default_config.hpp"
+#include "firmware-app/config/default_config.hpp"
 #include "firmware-app/net/udp_encoders.hpp"
 
 namespace facebox::net {

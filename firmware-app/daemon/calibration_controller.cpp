@@ -1,0 +1,151 @@
+// Live calibration state machine (see calibration_controller.hpp).
+#include "firmware-app/daemon/calibration_controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pipeline/error.hpp"
+
+namespace facebox {
+
+namespace {
+
+CommandResult refused(const char* why) { return CommandResult::failed(CommandError::Refused, why); }
+
+}  // namespace
+
+CalibrationController::CalibrationController(const Layout& layout, int capture_frames)
+    : layout_(layout),
+      capture_frames_(std::max(1, capture_frames)),
+      accumulator_(layout.markers.size()),
+      poses_(layout.groups.size()) {}
+
+CommandResult CalibrationController::apply(CalibrationAction action) {
+    ++revision_;  // a refusal changes last_error in status() too
+    if (capturing_ && action != CalibrationAction::Reset) {
+        return refused("a pose is being captured; wait for it to finish");
+    }
+    const int groups = static_cast<int>(layout_.groups.size());
+    switch (action) {
+        case CalibrationAction::Rest:
+            // REST starts (or restarts) the sequence at the rest pose.
+            step_ = 0;
+            finished_.reset();
+            break;
+        case CalibrationAction::Pose:
+            if (step_ < 1 || step_ > groups) {
+                return refused(step_ < 0 ? "not calibrating: press REST first (relaxed face)"
+                                         : "the rest pose comes first: press REST");
+            }
+            break;
+        case CalibrationAction::Back:
+            if (step_ < 1) return refused("nothing to go back to");
+            step_ = std::max(1, step_ - 1);  // redo the previous group (or the first)
+            step_start_ns_ = -1;
+            last_error_.clear();
+            return CommandResult::done();
+        case CalibrationAction::Reset:
+            step_ = -1;
+            capturing_ = false;
+            accumulator_.reset();
+            last_error_.clear();
+            return CommandResult::done();
+    }
+    capturing_ = true;
+    accumulator_.reset();
+    last_error_.clear();
+    return CommandResult::done();
+}
+
+float CalibrationController::animationLevel(double t) {
+    constexpr double kUp = 0.8, kHold = 0.6, kDown = 0.8, kRest = 0.4;
+    const double phase = std::fmod(std::max(t, 0.0), kUp + kHold + kDown + kRest);
+    if (phase < kUp) return static_cast<float>(phase / kUp);
+    if (phase < kUp + kHold) return 1.0F;
+    if (phase < kUp + kHold + kDown) return static_cast<float>(1.0 - (phase - kUp - kHold) / kDown);
+    return 0.0F;
+}
+
+bool CalibrationController::onFrame(FrameResult& result) {
+    if (step_ < 0) return false;
+    if (capturing_) {
+        accumulator_.add(result.markers);
+        if (accumulator_.frames() >= capture_frames_) finishCapture();
+    }
+    if (step_ < 0) return false;  // the last capture finished the calibration
+    if (step_start_ns_ < 0) step_start_ns_ = result.timestamp_ns;
+    std::fill(result.weights.begin(), result.weights.end(), 0.0F);
+    if (step_ >= 1) {
+        const float level =
+            animationLevel(static_cast<double>(result.timestamp_ns - step_start_ns_) * 1e-9);
+        for (std::size_t j = 0; j < layout_.blendshapes.size(); ++j) {
+            if (layout_.blendshapes[j].group == step_ - 1) result.weights[j] = level;
+        }
+    }
+    result.solved = false;
+    return true;
+}
+
+void CalibrationController::finishCapture() {
+    ++revision_;
+    capturing_ = false;
+    const int region = step_ == 0 ? -1 : layout_.groups[step_ - 1].region;
+    for (std::size_t m = 0; m < layout_.markers.size(); ++m) {
+        // A group's pose needs its own region's markers; the rest pose needs them all.
+        if (region >= 0 && layout_.markers[m].region != region) continue;
+        if (accumulator_.tracked(m) == 0) {
+            last_error_ = "marker \"" + layout_.markers[m].name +
+                          "\" was not found in any captured frame; check the dot and try again";
+            return;
+        }
+    }
+    const std::vector<Vec2> mean = accumulator_.mean();
+    if (step_ == 0) {
+        rest_ = mean;
+    } else {
+        poses_[step_ - 1] = mean;
+    }
+    ++step_;
+    step_start_ns_ = -1;
+    if (step_ <= static_cast<int>(layout_.groups.size())) return;
+    try {
+        finished_ = makeProfile(layout_, rest_, poses_);
+    } catch (const Error& e) {
+        last_error_ = e.what();
+    }
+    step_ = -1;
+}
+
+std::optional<Profile> CalibrationController::takeProfile() {
+    std::optional<Profile> p;
+    p.swap(finished_);
+    return p;
+}
+
+std::string CalibrationController::instruction() const {
+    if (step_ < 0) return "press REST with a relaxed face to start calibrating";
+    if (capturing_) return "hold still: capturing";
+    if (step_ == 0) return "relax your face and press REST";
+    return "make the pose \"" + layout_.groups[step_ - 1].name +
+           "\" and press POSE (hold POSE 2 s to redo the previous one, REST 3 s to abandon)";
+}
+
+CalibrationStatus CalibrationController::status() const {
+    CalibrationStatus s;
+    s.active = step_ >= 0;
+    s.capturing = capturing_;
+    s.step = std::max(step_, 0);
+    s.steps = static_cast<int>(layout_.groups.size()) + 1;
+    if (step_ >= 1) {
+        s.group = layout_.groups[step_ - 1].name;
+        for (const BlendshapeDef& b : layout_.blendshapes) {
+            if (b.group == step_ - 1) s.blendshapes.push_back(b.name);
+        }
+    }
+    s.instruction = instruction();
+    s.captured_frames = capturing_ ? accumulator_.frames() : 0;
+    s.last_error = last_error_;
+    return s;
+}
+
+}  // namespace facebox
