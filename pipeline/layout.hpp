@@ -66,6 +66,12 @@ struct TrackingParams {
     // Re-acquisition of lost markers: search this many times the marker's window around where
     // the calibrated model (or, without a profile, the region's tracked neighbours) put it.
     float reacquire_scale = 3.0F;
+    // Windows sized to the dot and the prediction's own recent error (up to the configured
+    // size, which they grow back to when a dot is missed or lost), with the final centre of
+    // mass always taken in a dot-sized window: fewer bytes read, and a neighbour's dot near
+    // the window's edge no longer pulls the centre (docs/ARCHITECTURE.md). false: every pass
+    // in the configured window, as the thesis.
+    bool adaptive_windows = true;
 };
 
 enum class SmoothingFilter { None, MovingAverage, OneEuro };

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace facebox {
@@ -20,6 +21,10 @@ namespace {
 constexpr float kBlobThreshold = 0.25F;  // keyed weight that makes a pixel part of a blob
 constexpr float kRecentre = 0.5F;        // px: a smaller shift needs no second pass
 constexpr float kMerge2 = 4.0F;          // px^2: same-colour markers this close share a dot
+// Adaptive windows: px around the dot's radius in its dot-sized window, and how fast the
+// remembered prediction error decays per frame (a fast move keeps windows wide for a while).
+constexpr float kFineMargin = 2.5F;
+constexpr float kErrDecay = 0.85F;
 // Re-acquisition keys its window in bands of this many rows: the kernel is most efficient on
 // whole rows, and a dot (about 10 px) then makes only 2 or 3 bands worth keying. (callgrind:
 // 40 % fewer instructions than 16x16-px tiles, whose many small kernel calls cost more than
@@ -169,11 +174,7 @@ void Tracker::track(const FrameView& frame, std::span<MarkerObservation> out) {
 
 void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
     bytes_read_ = 0;
-    const MomentsKernel moments = kernels_->moments;
     const std::size_t n = markers_.size();
-    const auto windowAt = [&](Vec2 c, const MarkerDef& m) {
-        return centredWindow(c, m.window_w, m.window_h, frame.width, frame.height);
-    };
     // Pass 1: every marker that was tracked last frame follows its prediction.
     for (std::size_t i = 0; i < n; ++i) {
         State& s = state_[i];
@@ -184,29 +185,63 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
             out[i] = MarkerObservation{s.p0, 0.0F, true};
             continue;
         }
-        const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
-        Vec2 c = predict(s);
-        motion_[i] = c;
+        const Vec2 p = predict(s);
+        motion_[i] = p;
+        Vec2 c = p;
         float mass = 0.0F;
         bool found = false;
-        Rect r = windowAt(c, m);
-        for (int it = 0; it < params_.iterations; ++it) {
-            if (r.empty()) break;
-            const WindowMoments wm = moments(frame, r, key);
-            bytes_read_ += windowBytes(r);
-            if (wm.mass < params_.min_mass) break;
-            const Vec2 next{static_cast<float>(wm.sum_x / wm.mass),
-                            static_cast<float>(wm.sum_y / wm.mass)};
-            const float shift2 = dist2(next, c);
-            c = next;
-            mass = static_cast<float>(wm.mass);
-            found = true;
-            // Centroid near the window centre: the dot was not cut, another pass changes nothing.
-            if (shift2 < kRecentre * kRecentre) break;
-            // Nor does it if the re-centred window is the same rectangle.
-            const Rect again = windowAt(c, m);
-            if (sameRect(again, r)) break;
-            r = again;
+        const bool adaptive = params_.adaptive_windows && s.dot_mass > 0.0F && s.err_x >= 0.0F;
+        bool small = false;  // found in a window not much larger than the dot's own
+        if (adaptive) {
+            // A window the dot fits in with room for the prediction's recent error; a dot cut
+            // by it (or missed) is looked for again in the configured window.
+            const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>);
+            const int w = std::min(m.window_w, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_x)));
+            const int h = std::min(m.window_h, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_y)));
+            found = centreOfMass(frame, m, p, w, h, params_.iterations, c, mass);
+            if (found && mass < 0.5F * s.dot_mass && (w < m.window_w || h < m.window_h)) {
+                found = false;
+            }
+            small = found && w <= fineWidth(i) + 2 && h <= fineHeight(i) + 2;
+        }
+        if (!found) {
+            c = p;
+            found = centreOfMass(frame, m, p, m.window_w, m.window_h, params_.iterations, c, mass);
+        }
+        if (found && params_.adaptive_windows) {
+            if (s.dot_ref <= 0.0F) {
+                // First sight: the dot's own mass, shrinking the window from the configured
+                // one's (which may hold a neighbour's dot too) to the dot's size, from where
+                // the marker was expected (the configured window's centre of mass may lie
+                // between its dot and the neighbour's).
+                s.dot_mass = mass;
+                Vec2 from = p;
+                for (int k = 0; k < 3; ++k) {
+                    Vec2 at = from;
+                    float m0 = 0.0F;
+                    if (!centreOfMass(frame, m, from, fineWidth(i), fineHeight(i), 2, at, m0)) break;
+                    from = c = at;
+                    s.dot_mass = mass = m0;
+                }
+                s.dot_ref = s.dot_mass;
+                small = true;
+            }
+            // The final centre in a dot-sized window: another dot near the edge of a larger
+            // window would pull the centre of mass toward itself.
+            if (!small) {
+                Vec2 fine = c;
+                float fine_mass = 0.0F;
+                if (centreOfMass(frame, m, c, fineWidth(i), fineHeight(i), 2, fine, fine_mass)) {
+                    c = fine;
+                    mass = fine_mass;
+                }
+            }
+            s.dot_mass = std::clamp(s.dot_mass + 0.1F * (mass - s.dot_mass), 0.3F * s.dot_ref,
+                                    1.25F * s.dot_ref);
+            const float ex = std::abs(c.x - p.x);
+            const float ey = std::abs(c.y - p.y);
+            s.err_x = s.err_x < 0.0F ? ex : std::max(ex, kErrDecay * s.err_x);
+            s.err_y = s.err_y < 0.0F ? ey : std::max(ey, kErrDecay * s.err_y);
         }
         if (found) {
             s.p2 = s.p1;
@@ -219,10 +254,55 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
             s.tracked = false;
             s.history = 1;
             s.lost_frames = 1;
+            s.err_x = s.err_y = -1.0F;
             out[i] = MarkerObservation{s.p0, mass, true};
         }
     }
     dropMergedMarkers(out);
+}
+
+bool Tracker::centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 start, int w, int h,
+                           int passes, Vec2& c, float& mass) {
+    const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
+    const auto windowAt = [&](Vec2 at) {
+        return centredWindow(at, w, h, frame.width, frame.height);
+    };
+    bool found = false;
+    c = start;
+    Rect r = windowAt(c);
+    for (int it = 0; it < passes; ++it) {
+        if (r.empty()) break;
+        const WindowMoments wm = kernels_->moments(frame, r, key);
+        bytes_read_ += windowBytes(r);
+        if (wm.mass < params_.min_mass) break;
+        const Vec2 next{static_cast<float>(wm.sum_x / wm.mass),
+                        static_cast<float>(wm.sum_y / wm.mass)};
+        const float shift2 = dist2(next, c);
+        c = next;
+        mass = static_cast<float>(wm.mass);
+        found = true;
+        // Centroid near the window centre: the dot was not cut, another pass changes nothing.
+        if (shift2 < kRecentre * kRecentre) break;
+        // Nor does it if the re-centred window is the same rectangle.
+        const Rect again = windowAt(c);
+        if (sameRect(again, r)) break;
+        r = again;
+    }
+    return found;
+}
+
+int Tracker::fineWidth(std::size_t i) const {
+    const State& s = state_[i];
+    if (!params_.adaptive_windows || s.dot_mass <= 0.0F) return markers_[i].window_w;
+    const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>);
+    return std::min(markers_[i].window_w, 2 * static_cast<int>(std::ceil(r + kFineMargin)));
+}
+
+int Tracker::fineHeight(std::size_t i) const {
+    const State& s = state_[i];
+    if (!params_.adaptive_windows || s.dot_mass <= 0.0F) return markers_[i].window_h;
+    const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>);
+    return std::min(markers_[i].window_h, 2 * static_cast<int>(std::ceil(r + kFineMargin)));
 }
 
 bool Tracker::trusted(std::size_t i, const MarkerObservation& o) const {
@@ -615,17 +695,20 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         }
         Vec2 best = candidates_[static_cast<std::size_t>(c)].pos;
         if (!out[i].lost && dist2(best, out[i].pos) < kSameBlob2) continue;  // kept its dot
-        // Refine with the ordinary window so the position matches normal tracking.
-        const MarkerDef& m = markers_[i];
-        const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
-        const Rect fine = centredWindow(best, m.window_w, m.window_h, frame.width, frame.height);
-        const WindowMoments wm = kernels_->moments(frame, fine, key);
-        bytes_read_ += windowBytes(fine);
-        if (wm.mass >= params_.min_mass) {
-            best = Vec2{static_cast<float>(wm.sum_x / wm.mass), static_cast<float>(wm.sum_y / wm.mass)};
+        // Refine with the window of normal tracking (the dot-sized one once the dot is known)
+        // so the position matches it.
+        Vec2 refined = best;
+        float mass = candidates_[static_cast<std::size_t>(c)].mass;
+        const int passes = params_.adaptive_windows ? 2 : 1;
+        if (centreOfMass(frame, markers_[i], best, fineWidth(i), fineHeight(i), passes, refined,
+                         mass)) {
+            best = refined;
         }
+        const State old = state_[i];  // the dot's size did not change
         state_[i] = State{best, best, best, 1, 0, true};
-        out[i] = MarkerObservation{best, static_cast<float>(wm.mass), false};
+        state_[i].dot_mass = old.dot_mass;
+        state_[i].dot_ref = old.dot_ref;
+        out[i] = MarkerObservation{best, mass, false};
     }
 }
 

@@ -89,7 +89,24 @@ private:
         int history = 0;   // how many of p0..p2 are valid
         int lost_frames = 0;
         bool tracked = false;
+        // Adaptive windows: the dot's keyed mass in its own dot-sized window (a slow average;
+        // 0 = not known yet) and the motion prediction's recent error per axis (px; peak-hold
+        // with a slow decay; negative = not known: use the configured window).
+        float dot_mass = 0.0F;
+        // The dot's mass when first found after a reset (the rest pose: dots apart), which
+        // bounds dot_mass: two dots that merged in one window must not make it grow to both.
+        float dot_ref = 0.0F;
+        float err_x = -1.0F;
+        float err_y = -1.0F;
     };
+    // The centre of mass of one marker's dot from `start`, passes in a w x h window: whether
+    // mass was found, and where (c) with how much (mass).
+    bool centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 start, int w, int h,
+                      int passes, Vec2& c, float& mass);
+    // The side of marker m's dot-sized window (adaptive windows), or its configured window's
+    // when the dot is not known yet.
+    [[nodiscard]] int fineWidth(std::size_t m) const;
+    [[nodiscard]] int fineHeight(std::size_t m) const;
 
     // A blob of one colour that may be a lost marker's dot.
     struct Candidate {

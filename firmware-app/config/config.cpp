@@ -89,7 +89,7 @@ void parseCamera(const TableReader& r, CameraConfig& camera) {
 
 void parseTracking(const TableReader& r, TrackingParams& t) {
     r.allowOnly({"threshold_low", "threshold_high", "prediction", "min_mass", "iterations",
-                 "reacquire_scale"});
+                 "reacquire_scale", "adaptive_windows"});
     // Chroma distances 2B-R-G and 2G-R-B span [-2, 2].
     if (auto v = r.numberIn("threshold_low", -2.0, 2.0)) t.threshold_low = static_cast<float>(*v);
     if (auto v = r.numberIn("threshold_high", -2.0, 2.0)) {
@@ -111,6 +111,7 @@ void parseTracking(const TableReader& r, TrackingParams& t) {
     if (auto v = r.numberIn("reacquire_scale", 1.0, 20.0)) {
         t.reacquire_scale = static_cast<float>(*v);
     }
+    if (auto v = r.boolean("adaptive_windows")) t.adaptive_windows = *v;
 }
 
 void parseSmoothing(const TableReader& r, SmoothingParams& s) {

@@ -429,6 +429,7 @@ struct Figures {
     std::vector<int> captured_per_marker;
     std::vector<int> lost_per_marker;
     std::vector<int> longest_run;
+    int longest_visible_run = 0;  // the longest a marker stayed lost with its dot in view
 };
 
 // Calibrates with the real command and replays with the daemon's pipeline (the same code as
@@ -460,6 +461,17 @@ Figures calibrateAndReplay(const fs::path& dir) {
     fig.captured_per_marker.assign(nm, 0);
     fig.longest_run.assign(nm, 0);
     std::vector<int> run(nm, 0);
+    std::vector<int> visible_run(nm, 0);
+    // FACEBOX_RIG_DUMP=FILE: per performance frame and marker, where the tracker put it
+    // (columns <marker>_state: 0 tracked on its dot, 1 tracked > 5 px off, 2 lost with the dot
+    // in view, 3 lost and hidden; <marker>_err: px from the truth, tracked only).
+    std::ofstream dump;
+    if (const char* d = std::getenv("FACEBOX_RIG_DUMP")) {
+        dump.open(d);
+        dump << "frame";
+        for (const auto& m : config.layout.markers) dump << ',' << m.name << "_state," << m.name << "_err";
+        dump << '\n';
+    }
     const auto profile =
         std::make_shared<const Profile>(loadProfile((s / "profile.json").string()));
     Pipeline pipeline(config.layout, config.pipeline);
@@ -489,15 +501,21 @@ Figures calibrateAndReplay(const fs::path& dir) {
         bool any = false;
         bool any_visible = false;
         bool any_captured = false;
+        if (dump.is_open()) dump << f;
         for (std::size_t i = 0; i < nm; ++i) {
             if (result.markers[i].lost) {
                 any = true;
-                any_visible = any_visible || visible.rows[row][2 + i] == 1.0;
+                const bool in_view = visible.rows[row][2 + i] == 1.0;
+                any_visible = any_visible || in_view;
                 ++fig.lost_per_marker[i];
                 fig.longest_run[i] = std::max(fig.longest_run[i], ++run[i]);
+                visible_run[i] = in_view ? visible_run[i] + 1 : 0;
+                fig.longest_visible_run = std::max(fig.longest_visible_run, visible_run[i]);
+                if (dump.is_open()) dump << ',' << (in_view ? 2 : 3) << ",0";
                 continue;
             }
             run[i] = 0;
+            visible_run[i] = 0;
             const double dx = result.markers[i].pos.x - truth_m.rows[row][2 + 2 * i];
             const double dy = result.markers[i].pos.y - truth_m.rows[row][3 + 2 * i];
             se_m += dx * dx + dy * dy;
@@ -506,7 +524,12 @@ Figures calibrateAndReplay(const fs::path& dir) {
                 any_captured = true;
                 ++fig.captured_per_marker[i];
             }
+            if (dump.is_open()) {
+                dump << ',' << (dx * dx + dy * dy > 25.0 ? 1 : 0) << ',' << std::sqrt(dx * dx + dy * dy)
+                     << ';' << result.markers[i].pos.x << ';' << result.markers[i].pos.y;
+            }
         }
+        if (dump.is_open()) dump << '\n';
         fig.captured_frames += any_captured ? 1 : 0;
         for (std::size_t i = 0; i < nm; ++i) {
             true_pos[i] = {static_cast<float>(truth_m.rows[row][2 + 2 * i]),
@@ -536,7 +559,8 @@ Figures calibrateAndReplay(const fs::path& dir) {
     fig.weight_rmse_perfect = rms(se_p, n_l + n_o);
     std::cout << "rig clip: " << fig.frames << " performance frames, " << fig.lost_frames
               << " with a lost marker (" << fig.lost_visible << " with a visible dot lost), "
-              << fig.captured_frames << " with a marker tracked > 5 px off its dot; marker RMSE "
+              << fig.captured_frames << " with a marker tracked > 5 px off its dot; longest "
+              << "loss of a visible dot " << fig.longest_visible_run << " frames; marker RMSE "
               << fig.marker_rmse << " px; weight RMSE " << fig.weight_rmse
               << " (frames with a lost marker " << fig.weight_rmse_lost << ", others "
               << fig.weight_rmse_other << "); worst error " << fig.worst
@@ -555,7 +579,10 @@ Figures calibrateAndReplay(const fs::path& dir) {
 TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
     REQUIRE_RIG();
     const bool full = std::getenv("FACEBOX_RIG_FULL") != nullptr;
-    const fs::path dir = freshDir("test_rig_clip");
+    // FACEBOX_RIG_SESSION=DIR: render into DIR once and keep it; later runs with the same DIR
+    // replay the kept footage (iterating on the tracker without re-rendering).
+    const char* keep = std::getenv("FACEBOX_RIG_SESSION");
+    const fs::path dir = keep != nullptr ? fs::path(keep) : freshDir("test_rig_clip");
     std::vector<std::string> args = {"synth", "--rig", rigDir(), "--out", (dir / "s").string(),
                                      "-q"};
     if (!full) {
@@ -570,12 +597,14 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
         std::string a;
         while (in >> a) args.push_back(a);
     }
-    ASSERT_EQ(runCli(args), 0);
+    if (keep == nullptr || !fs::exists(dir / "s" / "frames.yuyv")) {
+        ASSERT_EQ(runCli(args), 0);
+    }
     const Figures fig = calibrateAndReplay(dir);
     EXPECT_GT(fig.frames, 0);
     EXPECT_TRUE(std::isfinite(fig.weight_rmse));
     EXPECT_LT(fig.weight_rmse, 0.5);  // a working calibration, not a target: see docs/SYNTH.md
-    fs::remove_all(dir);
+    if (keep == nullptr) fs::remove_all(dir);
 }
 
 TEST(RigSynthCommand, CheckerboardCornersAreWhereTheTruthSays) {

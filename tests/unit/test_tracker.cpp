@@ -83,6 +83,7 @@ TEST(Tracker, SecondPassRemovesWindowCutBias) {
         TrackingParams tp;
         tp.prediction = Prediction::None;
         tp.iterations = iterations;
+        tp.adaptive_windows = false;  // its dot-sized last pass would remove the bias too
         Tracker t(l, tp);
         TestFrame f(100, 80);
         f.draw({{46.0F, 40.0F}, 4.0, testing::kGreenPaint});
@@ -246,6 +247,72 @@ TEST(Tracker, MassBelowMinimumIsLost) {
     std::vector<MarkerObservation> out(1);
     t.track(f.view(), out);
     EXPECT_TRUE(out[0].lost);
+}
+
+// Another dot of the same colour inside a tall window (a lower-lip dot curling down toward the
+// chin dot below it): the configured window's centre of mass lies between the two, the
+// adaptive window's last, dot-sized pass finds the marker's own dot.
+TEST(Tracker, AdaptiveWindowIsNotPulledByANeighbourDot) {
+    for (bool adaptive : {false, true}) {
+        const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Green}}, 44);
+        TrackingParams tp;
+        tp.adaptive_windows = adaptive;
+        Tracker t(l, tp);
+        TestFrame f(100, 100);
+        f.draw({{40.3F, 40.2F}, 5.0, testing::kGreenPaint});
+        f.draw({{40.0F, 54.5F}, 5.0, testing::kGreenPaint});  // 14 px below: inside the window
+        std::vector<MarkerObservation> out(1);
+        for (int i = 0; i < 5; ++i) t.track(f.view(i), out);
+        ASSERT_FALSE(out[0].lost);
+        if (adaptive) {
+            EXPECT_NEAR(out[0].pos.x, 40.3F, 0.1F);
+            EXPECT_NEAR(out[0].pos.y, 40.2F, 0.1F);
+        } else {
+            EXPECT_GT(out[0].pos.y, 45.0F) << "the configured window averages both dots";
+        }
+    }
+}
+
+// Steady tracking reads far less than the configured windows, with the same accuracy.
+TEST(Tracker, AdaptiveWindowsReadLessWhenSteady) {
+    std::vector<std::pair<Vec2, MarkerColor>> at;
+    for (int k = 0; k < 4; ++k) at.push_back({{30.0F + 40.0F * k, 40.0F}, MarkerColor::Blue});
+    const Layout l = layoutOf(at, 32);
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 80);
+    std::vector<MarkerObservation> out(4);
+    const std::uint64_t configured = 4ULL * 32 * 32 * 2;  // YUYV bytes of the four windows
+    for (int i = 0; i < 20; ++i) {
+        f.clear();
+        const float dx = 0.3F * static_cast<float>(i);
+        for (int k = 0; k < 4; ++k) f.draw({{30.0F + 40.0F * k + dx, 40.0F}, 5.0, testing::kBluePaint});
+        t.track(f.view(i), out);
+        for (int k = 0; k < 4; ++k) {
+            ASSERT_FALSE(out[k].lost);
+            EXPECT_NEAR(out[k].pos.x, 30.0F + 40.0F * k + dx, 0.1F) << "frame " << i;
+        }
+        if (i >= 5) EXPECT_LT(t.bytesRead(), configured / 2) << "frame " << i;
+    }
+}
+
+// A dot at rest for a while (windows shrunk to it) that suddenly jumps by more than the
+// shrunk window but less than the configured one: found again in the configured window.
+TEST(Tracker, AdaptiveWindowGrowsBackForASuddenJump) {
+    const Layout l = layoutOf({{{40.0F, 40.0F}, MarkerColor::Blue}}, 32);
+    TrackingParams tp;
+    tp.reacquire_scale = 1.0F;  // no help from re-acquisition here
+    Tracker t(l, tp);
+    TestFrame f(100, 80);
+    std::vector<MarkerObservation> out(1);
+    for (int i = 0; i < 11; ++i) {
+        const Vec2 truth = i < 10 ? Vec2{40.0F, 40.0F} : Vec2{51.0F, 45.0F};
+        f.clear();
+        f.draw({truth, 5.0, testing::kBluePaint});
+        t.track(f.view(i), out);
+        ASSERT_FALSE(out[0].lost) << "frame " << i;
+        EXPECT_NEAR(out[0].pos.x, truth.x, 0.1F) << "frame " << i;
+        EXPECT_NEAR(out[0].pos.y, truth.y, 0.1F) << "frame " << i;
+    }
 }
 
 }  // namespace
