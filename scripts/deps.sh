@@ -21,6 +21,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git ccache
   libeigen3-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-videoio-dev
+  libopencv-calib3d-dev
   libtomlplusplus-dev nlohmann-json3-dev libspdlog-dev libcli11-dev
   libturbojpeg0-dev
   libgpiod-dev libcamera-dev
