@@ -28,6 +28,15 @@ add_library(facebox_hal_core STATIC
 target_include_directories(facebox_hal_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal_core PUBLIC facebox_pipeline)
 
+# The lens: [camera.lens]'s correction (pipeline/lens.hpp's interface, OpenCV calib3d's
+# undistortPoints). Alone, so that the allocation test links it without the rest of hal/.
+add_library(facebox_hal_lens STATIC
+  lens.cpp
+)
+target_include_directories(facebox_hal_lens PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_hal_lens PUBLIC facebox_pipeline facebox::opencv_core
+  PRIVATE facebox::opencv_calib3d)
+
 add_library(facebox_hal STATIC
   frame_source.cpp
   opencv_source.cpp
@@ -56,7 +65,7 @@ add_library(facebox_hal STATIC
   device_list.cpp
 )
 target_include_directories(facebox_hal PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(facebox_hal PUBLIC facebox_hal_formats facebox_hal_core facebox_pipeline PRIVATE nlohmann_json::nlohmann_json facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
+target_link_libraries(facebox_hal PUBLIC facebox_hal_formats facebox_hal_core facebox_hal_lens facebox_pipeline PRIVATE nlohmann_json::nlohmann_json facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
 # Buttons and LED: libgpiod 1.6 (Debian 12), used by gpio_panel.cpp only.
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::GPIOD)

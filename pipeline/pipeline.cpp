@@ -1,6 +1,7 @@
 // The per-frame pipeline: tracking -> smoothing -> solve (see pipeline.hpp).
 #include "pipeline/pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -22,22 +23,26 @@ std::int64_t nowNs() {
 
 }  // namespace
 
-Pipeline::Pipeline(const Layout& layout, const PipelineParams& params)
+Pipeline::Pipeline(const Layout& layout, const PipelineParams& params, Lens* lens)
     : layout_(layout),
       params_(params),
       tracker_(layout_, params.tracking),
+      lens_(lens),
       smoother_(params.smoothing, layout.markers.size()),
       positions_(layout.markers.size()),
       predicted_(layout.markers.size()),
+      scratch_(layout.markers.size()),
       trusted_(layout.markers.size()),
       rigid_use_(layout.markers.size()),
       stabilised_(layout.markers.size()) {
     for (const MarkerDef& m : layout_.markers) has_rigid_ = has_rigid_ || m.rigid;
+    if (lens_ != nullptr) lens_->reserve(layout_.markers.size());
 }
 
 FrameResult makeFrameResult(const Layout& layout) {
     FrameResult r;
     r.markers.resize(layout.markers.size());
+    r.undistorted.resize(layout.markers.size());
     r.smoothed.resize(layout.markers.size());
     r.weights.assign(layout.blendshapes.size(), 0.0F);
     r.residuals.assign(layout.regions.size(), 0.0F);
@@ -54,9 +59,23 @@ void Pipeline::setProfile(std::shared_ptr<const Profile> profile, bool reseed) {
 }
 
 void Pipeline::reset() {
-    tracker_.reset(profile_ ? std::span<const Vec2>(profile_->rest)
-                            : std::span<const Vec2>(nominalPositions(layout_)));
+    if (profile_ && lens_ != nullptr) {
+        // The profile's rest pose is undistorted; the tracker starts where the dots are in
+        // the picture.
+        std::vector<Vec2> start(profile_->rest.size());
+        lens_->distort(profile_->rest, start);
+        tracker_.reset(start);
+    } else {
+        tracker_.reset(profile_ ? std::span<const Vec2>(profile_->rest)
+                                : std::span<const Vec2>(nominalPositions(layout_)));
+    }
     smoother_.reset();
+}
+
+void Pipeline::toProfileSpace() {
+    if (lens_ == nullptr) return;
+    lens_->undistort(positions_, scratch_);
+    std::copy(scratch_.begin(), scratch_.end(), positions_.begin());
 }
 
 void Pipeline::process(const FrameView& frame, FrameResult& out) {
@@ -73,9 +92,11 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
             trusted_[i] = out.markers[i];
             trusted_[i].lost = !tracker_.trusted(i, out.markers[i]);
         }
+        toProfileSpace();
         solver_->predict(positions_, trusted_, predicted_);
         // A trusted marker the model puts half a window or more from where it was found is
         // on another dot (or the model is being pulled by one that is): solved again without.
+        // (With a lens both are undistorted; the window is the picture's, a few per cent off.)
         bool outliers = false;
         for (std::size_t i = 0; i < out.markers.size(); ++i) {
             if (trusted_[i].lost) continue;
@@ -88,7 +109,13 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
             }
         }
         if (outliers) solver_->predict(positions_, trusted_, predicted_);
-        tracker_.recover(frame, predicted_, out.markers);
+        if (lens_ != nullptr) {
+            // The model predicts in profile space; the search windows are in the picture.
+            lens_->distort(predicted_, scratch_);
+            tracker_.recover(frame, scratch_, out.markers);
+        } else {
+            tracker_.recover(frame, predicted_, out.markers);
+        }
     } else {
         tracker_.recover(frame, {}, out.markers);
     }
@@ -99,6 +126,11 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
         lost += out.markers[i].lost ? 1 : 0;
     }
     out.lost = lost;
+    toProfileSpace();
+    for (std::size_t i = 0; i < out.markers.size(); ++i) {
+        out.undistorted[i] = out.markers[i];
+        out.undistorted[i].pos = positions_[i];
+    }
     smoother_.apply(positions_, frame.timestamp_ns, out.smoothed);
     const std::int64_t t2 = nowNs();
     out.slip = Similarity{};

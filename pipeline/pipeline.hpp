@@ -1,6 +1,9 @@
 // The per-frame pipeline in SPEC order: chroma key + tracking -> smoothing -> solve.
 // One instance per camera; process() is the hot path: it allocates nothing and touches only
 // the pixels inside the search windows. Without a profile it tracks and smooths only.
+// With a lens (pipeline/lens.hpp) the tracker works in image space and its centres are
+// undistorted right after tracking: smoothing, slip, calibration and the solve see undistorted
+// points, and the model's predictions are distorted back before they place search windows.
 #pragma once
 
 #include <cstdint>
@@ -10,6 +13,7 @@
 #include <vector>
 
 #include "pipeline/layout.hpp"
+#include "pipeline/lens.hpp"
 #include "pipeline/profile.hpp"
 #include "pipeline/slip.hpp"
 #include "pipeline/smoothing.hpp"
@@ -28,8 +32,11 @@ struct PipelineParams {
 struct FrameResult {
     std::uint64_t frame = 0;              // source sequence number
     std::int64_t timestamp_ns = 0;        // capture timestamp
-    std::vector<MarkerObservation> markers;  // tracked, unsmoothed
-    std::vector<Vec2> smoothed;
+    std::vector<MarkerObservation> markers;  // tracked, unsmoothed, image space (the picture's)
+    // The same observations undistorted (profile space: what calibration averages and the
+    // smoother takes); a copy of `markers` without a lens.
+    std::vector<MarkerObservation> undistorted;
+    std::vector<Vec2> smoothed;           // undistorted
     std::vector<float> weights;           // [0, 1], layout order; zeros without a profile
     std::vector<float> residuals;         // per region, RMS px; zeros without a profile
     int lost = 0;                         // markers lost this frame
@@ -47,7 +54,9 @@ FrameResult makeFrameResult(const Layout& layout);
 
 class Pipeline {
 public:
-    Pipeline(const Layout& layout, const PipelineParams& params);
+    // `lens`: the camera's lens correction, or nullptr for none; not owned, it must outlive
+    // the pipeline (the caller owns it, one per camera like the pipeline).
+    Pipeline(const Layout& layout, const PipelineParams& params, Lens* lens = nullptr);
 
     [[nodiscard]] FrameResult makeResult() const;
 
@@ -63,16 +72,22 @@ public:
 
     [[nodiscard]] const Layout& layout() const { return layout_; }
     [[nodiscard]] Tracker& tracker() { return tracker_; }
+    [[nodiscard]] const Lens* lens() const { return lens_; }
 
 private:
+    // positions_ (image space) -> positions_ in profile space: undistorted with a lens.
+    void toProfileSpace();
+
     Layout layout_;
     PipelineParams params_;
     Tracker tracker_;
+    Lens* lens_ = nullptr;
     Smoother smoother_;
     std::shared_ptr<const Profile> profile_;
     std::optional<BlendshapeSolver> solver_;
     std::vector<Vec2> positions_;  // tracked positions, scratch for the smoother
     std::vector<Vec2> predicted_;  // the model's marker positions this frame (recovery)
+    std::vector<Vec2> scratch_;    // lens scratch: undistorted positions, distorted predictions
     std::vector<MarkerObservation> trusted_;  // the markers the prediction is solved with
     std::vector<char> rigid_use_;             // rigid and tracked this frame
     std::vector<Vec2> stabilised_;            // smoothed positions with the slip removed

@@ -56,6 +56,11 @@ endif()
 
 # Own binary: it interposes the allocator to count allocations on the hot path.
 facebox_test(alloc_tests LABELS unit SOURCES unit/test_no_alloc.cpp LIBS facebox_pipeline)
+if(NOT FACEBOX_PIPELINE_ONLY)
+  # ... and with hal/'s OpenCV lens in the pipeline (the cross build has no hal/).
+  target_link_libraries(alloc_tests PRIVATE facebox_hal_lens)
+  target_compile_definitions(alloc_tests PRIVATE FACEBOX_WITH_HAL_LENS=1)
+endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)
   # Every tool and module the tests use comes from a package scripts/deps.sh --test installs

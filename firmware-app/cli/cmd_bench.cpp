@@ -31,6 +31,7 @@
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/cli/offline.hpp"
 #include "firmware-app/storage/profile_io.hpp"
+#include "hal/lens.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/chroma_key.hpp"
 #include "pipeline/error.hpp"
@@ -186,7 +187,8 @@ int runBench(const BenchArgs& a) {
     if (frames.empty()) throw Error(a.input + ": no frames");
     for (std::size_t i = 0; i < frames.size(); ++i) frames[i].plane[0] = store[i].data();
 
-    Pipeline pipeline(config.layout, config.pipeline);
+    const auto lens = makeLens(config.camera);
+    Pipeline pipeline(config.layout, config.pipeline, lens.get());
     pipeline.setProfile(profile, true);
     FrameResult result = pipeline.makeResult();
     for (const FrameView& f : frames) pipeline.process(f, result);  // warm-up

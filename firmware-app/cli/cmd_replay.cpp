@@ -7,6 +7,7 @@
 #include "firmware-app/storage/csv.hpp"
 #include "firmware-app/cli/offline.hpp"
 #include "firmware-app/storage/profile_io.hpp"
+#include "hal/lens.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
 
@@ -29,7 +30,8 @@ int runReplay(const ReplayArgs& a) {
                         config.camera.height);
     auto source = openOfflineInput(config, a.input);
 
-    Pipeline pipeline(config.layout, config.pipeline);
+    const auto lens = makeLens(config.camera);
+    Pipeline pipeline(config.layout, config.pipeline, lens.get());
     pipeline.setProfile(profile, true);
     FrameResult result = pipeline.makeResult();
 

@@ -10,11 +10,13 @@
 #include <cmath>
 #include <cstring>
 #include <sstream>
+#include <tuple>
 
 #include "firmware-app/cli/commands.hpp"
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/config/default_config.hpp"
 #include "firmware-app/cli/synth_cli.hpp"
+#include "hal/lens.hpp"
 #include "hal/synth/checkerboard.hpp"
 
 namespace facebox::synth_cli {
@@ -97,9 +99,31 @@ std::string layoutToml(const RigSession& session) {
     return t;
 }
 
+// With --lens, the camera's [camera.lens] (its true intrinsics and distortion, as `facebox
+// lens` would measure them), so that calibrate and replay undistort; commented out with
+// --lens-uncorrected (to measure what the lens costs uncorrected). Empty without --lens.
+std::string lensBlock(const RigSession& session, bool commented) {
+    const RigSynthOptions& o = session.options();
+    if (std::all_of(o.lens.begin(), o.lens.end(), [](double k) { return k == 0.0; })) return "";
+    const auto k = session.intrinsics();
+    LensConfig lens;
+    lens.fx = lens.fy = k[0];
+    lens.cx = k[1];
+    lens.cy = k[2];
+    std::tie(lens.k1, lens.k2, lens.p1, lens.p2, lens.k3) =
+        std::tie(o.lens[0], o.lens[1], o.lens[2], o.lens[3], o.lens[4]);
+    std::string t = std::string("\n# The rig synth's lens (--lens)") +
+                    (commented ? ", left uncorrected (--lens-uncorrected)" : "") + "\n";
+    std::istringstream in(lensToml(lens));
+    std::string l;
+    while (std::getline(in, l)) t += (commented ? "# " : "") + l + "\n";
+    return t + "\n";
+}
+
 // The default config's settings (everything before its dot layout), the camera set to the
 // rig synth's size and rate, then the rig layout.
-std::string rigConfigText(const std::string& base, const RigSession& session) {
+std::string rigConfigText(const std::string& base, const RigSession& session,
+                          bool lens_uncorrected) {
     const std::size_t banner = base.find("# THE DOT LAYOUT");
     std::string head = base;
     if (banner != std::string::npos) {
@@ -110,7 +134,7 @@ std::string rigConfigText(const std::string& base, const RigSession& session) {
     head = withCameraKey(head, "width", std::to_string(o.width));
     head = withCameraKey(head, "height", std::to_string(o.height));
     head = withCameraKey(head, "fps", fmt(o.fps));
-    return head + layoutToml(session);
+    return head + lensBlock(session, lens_uncorrected) + layoutToml(session);
 }
 
 std::array<double, 5> parseLens(const std::string& text) {
@@ -293,7 +317,8 @@ int rigSynth(const SynthArgs& a) {
     prepareDir(dir);
     const std::string size = std::to_string(options.width) + "x" + std::to_string(options.height);
     const std::string written =
-        withCameraSource(rigConfigText(base, session), "yuyv:frames.yuyv@" + size);
+        withCameraSource(rigConfigText(base, session, a.lens_uncorrected),
+                         "yuyv:frames.yuyv@" + size);
     (void)parseConfig(written, (dir / "facebox.toml").string());  // must be valid
     writeFile(dir / "facebox.toml", written);
     writeFile(dir / "calibration.txt", calibrationArgs(session, session.layout()));

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "hal/lens.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
@@ -85,7 +86,8 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
     int last = rest.last;
     for (const FrameRange& r : group_ranges) last = std::max(last, r.last);
 
-    Pipeline pipeline(layout, config.pipeline);
+    const auto lens = makeLens(config.camera);
+    Pipeline pipeline(layout, config.pipeline, lens.get());
     FrameResult result = pipeline.makeResult();
     PoseAccumulator rest_acc(layout.markers.size());
     std::vector<PoseAccumulator> group_acc(layout.groups.size(),
@@ -104,9 +106,10 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
         }
         if (st == ReadStatus::End) break;
         pipeline.process(frame, result);
-        if (inRange(i, rest)) rest_acc.add(result.markers);
+        // The profile is in undistorted space (the same as the markers without a lens).
+        if (inRange(i, rest)) rest_acc.add(result.undistorted);
         for (std::size_t g = 0; g < group_ranges.size(); ++g) {
-            if (inRange(i, group_ranges[g])) group_acc[g].add(result.markers);
+            if (inRange(i, group_ranges[g])) group_acc[g].add(result.undistorted);
         }
         if (progress != nullptr) progress->update(i + 1);
     }

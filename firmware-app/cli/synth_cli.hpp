@@ -44,6 +44,7 @@ struct SynthArgs {
     std::string drift = "0";
     std::string white_balance = "0";
     std::string lens;
+    bool lens_uncorrected = false;  // --lens without [camera.lens] in the written config
     std::string slip_px = "0";
     std::string slip_deg = "0";
     std::string seconds = "0";

@@ -59,8 +59,57 @@ void parseControls(const std::string& file, const toml::table& table, CameraConf
     }
 }
 
+// [camera.lens]: OpenCV's pinhole (k1, k2, p1, p2, k3) or fisheye (k1..k4) model, as
+// `facebox lens` prints it. After width and height: the principal point must be in the frame.
+LensConfig parseLens(const TableReader& r, const CameraConfig& camera) {
+    LensConfig lens;
+    if (auto m = r.choice<LensConfig::Model>(
+            "model", {{"pinhole", LensConfig::Model::Pinhole},
+                      {"fisheye", LensConfig::Model::Fisheye}})) {
+        lens.model = *m;
+    }
+    const bool fisheye = lens.model == LensConfig::Model::Fisheye;
+    if (fisheye) {
+        for (const char* key : {"p1", "p2"}) {
+            if (r.has(key)) {
+                r.failKey(key, "the fisheye model has no tangential distortion (it takes k1, "
+                               "k2, k3, k4)");
+            }
+        }
+        r.allowOnly({"model", "fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"});
+    } else {
+        if (r.has("k4")) {
+            r.failKey("k4", "the pinhole model takes k1, k2, p1, p2, k3 (k4 is the fisheye "
+                            "model's: model = \"fisheye\")");
+        }
+        r.allowOnly({"model", "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"});
+    }
+    auto need = [&](const char* key) {
+        if (!r.has(key)) r.missing(key);
+    };
+    for (const char* key : {"fx", "fy", "cx", "cy"}) need(key);
+    lens.fx = *r.numberIn("fx", 0.0, 1e6, true);
+    lens.fy = *r.numberIn("fy", 0.0, 1e6, true);
+    // A lens measured at another resolution has its centre elsewhere: caught here.
+    lens.cx = *r.numberIn("cx", 0.0, static_cast<double>(camera.width - 1));
+    lens.cy = *r.numberIn("cy", 0.0, static_cast<double>(camera.height - 1));
+    auto coefficient = [&](const char* key, double& value) {
+        if (auto v = r.number(key)) value = *v;  // any finite number (number() checks)
+    };
+    coefficient("k1", lens.k1);
+    coefficient("k2", lens.k2);
+    coefficient("k3", lens.k3);
+    if (fisheye) {
+        coefficient("k4", lens.k4);
+    } else {
+        coefficient("p1", lens.p1);
+        coefficient("p2", lens.p2);
+    }
+    return lens;
+}
+
 void parseCamera(const TableReader& r, CameraConfig& camera) {
-    r.allowOnly({"source", "width", "height", "fps", "pixel_format", "controls"});
+    r.allowOnly({"source", "width", "height", "fps", "pixel_format", "controls", "lens"});
     if (auto v = r.text("source")) {
         std::string error;
         const auto source = CameraSource::parse(*v, error);
@@ -84,6 +133,14 @@ void parseCamera(const TableReader& r, CameraConfig& camera) {
                                       config_detail::typeName(*node));
         }
         parseControls(r.file(), *table, camera);
+    }
+    if (const toml::node* node = r.find("lens")) {
+        const auto* table = node->as_table();
+        if (table == nullptr) {
+            r.failKey("lens", "expected a table ([camera.lens]), got " +
+                                  config_detail::typeName(*node));
+        }
+        camera.lens = parseLens(TableReader(r.file(), *table, "[camera.lens]"), camera);
     }
 }
 
@@ -402,6 +459,19 @@ std::string configSummary(const Config& config) {
            std::to_string(cam.height) + " @ " + config_detail::formatNumber(cam.fps) + " fps, " +
            cam.pixel_format;
     if (!cam.controls.empty()) out += ", " + plural(cam.controls.size(), "control");
+    if (cam.lens) {
+        const LensConfig& l = *cam.lens;
+        const auto n = [](double v) { return config_detail::formatNumber(v); };
+        out += "\nlens: " + std::string(l.model == LensConfig::Model::Fisheye ? "fisheye" : "pinhole") +
+               ", fx " + n(l.fx) + ", fy " + n(l.fy) + ", centre " + n(l.cx) + ", " + n(l.cy) +
+               ", k1 " + n(l.k1) + ", k2 " + n(l.k2) +
+               (l.model == LensConfig::Model::Fisheye
+                    ? ", k3 " + n(l.k3) + ", k4 " + n(l.k4)
+                    : ", p1 " + n(l.p1) + ", p2 " + n(l.p2) + ", k3 " + n(l.k3)) +
+               " (marker centres undistorted; profiles in undistorted pixels)";
+    } else {
+        out += "\nlens: none (marker centres as the picture gives them)";
+    }
     out += "\nlayout: " + plural(layout.markers.size(), "marker") + " in " +
            plural(layout.regions.size(), "region") + ", " + plural(layout.groups.size(), "group") +
            ", " + plural(layout.blendshapes.size(), "blendshape") + "\n";

@@ -69,7 +69,7 @@ float CalibrationController::animationLevel(double t) {
 bool CalibrationController::onFrame(FrameResult& result) {
     if (step_ < 0) return false;
     if (capturing_) {
-        accumulator_.add(result.markers);
+        accumulator_.add(result.undistorted);  // profile space (undistorted with a lens)
         if (accumulator_.frames() >= capture_frames_) finishCapture();
     }
     if (step_ < 0) return false;  // the last capture finished the calibration

@@ -7,6 +7,7 @@
 
 #include "firmware-app/storage/profile_store.hpp"
 #include "hal/clock.hpp"
+#include "hal/lens.hpp"
 
 namespace facebox {
 namespace {
@@ -100,7 +101,8 @@ void PipelineLoop::apply(Command& command, Pipeline& pipeline, CalibrationContro
 
 void PipelineLoop::loop(bool watchdog, std::int64_t max_frames) {
     const Config& config = config_;
-    Pipeline pipeline(config.layout, config.pipeline);
+    const auto lens = makeLens(config.camera);  // [camera.lens], or none
+    Pipeline pipeline(config.layout, config.pipeline, lens.get());
     pipeline.setProfile(profiles_.profile(), true);
     CalibrationController calibration(config.layout, config.calibration.capture_frames);
     FrameResult result = pipeline.makeResult();

@@ -331,6 +331,80 @@ void expectErrors(const std::vector<ErrorCase>& cases) {
     }
 }
 
+// [camera.lens] (issue 12 item 3): both models land in LensConfig, every mistake names its line.
+TEST(Config, LensPinholeAndFisheye) {
+    const Config none = parseConfig(withLayout("[camera]\nwidth = 640\nheight = 480\n"), "t.toml");
+    EXPECT_FALSE(none.camera.lens.has_value());
+    const Config c = parseConfig(withLayout(R"([camera]
+width = 640
+height = 480
+[camera.lens]
+fx = 500.5
+fy = 501
+cx = 319.5
+cy = 239.5
+k1 = -0.25
+k2 = 0.08
+p1 = 0.001
+p2 = -0.001
+)"),
+                                 "t.toml");
+    ASSERT_TRUE(c.camera.lens.has_value());
+    const LensConfig& l = *c.camera.lens;
+    EXPECT_EQ(l.model, LensConfig::Model::Pinhole);
+    EXPECT_EQ(l.fx, 500.5);
+    EXPECT_EQ(l.fy, 501.0);
+    EXPECT_EQ(l.cx, 319.5);
+    EXPECT_EQ(l.cy, 239.5);
+    EXPECT_EQ(l.k1, -0.25);
+    EXPECT_EQ(l.k2, 0.08);
+    EXPECT_EQ(l.p1, 0.001);
+    EXPECT_EQ(l.p2, -0.001);
+    EXPECT_EQ(l.k3, 0.0);  // absent: 0
+    const std::string summary = configSummary(c);
+    EXPECT_NE(summary.find("lens: pinhole, fx 500.5, fy 501, centre 319.5, 239.5, k1 -0.25"),
+              std::string::npos)
+        << summary;
+    const Config f = parseConfig(withLayout("[camera.lens]\nmodel = \"fisheye\"\nfx = 600\n"
+                                            "fy = 600\ncx = 640\ncy = 360\nk1 = 0.05\nk4 = -0.01\n"),
+                                 "t.toml");
+    ASSERT_TRUE(f.camera.lens.has_value());
+    EXPECT_EQ(f.camera.lens->model, LensConfig::Model::Fisheye);
+    EXPECT_EQ(f.camera.lens->k1, 0.05);
+    EXPECT_EQ(f.camera.lens->k4, -0.01);
+}
+
+TEST(ConfigErrors, Lens) {
+    const std::string head = "[camera]\nwidth = 640\nheight = 480\n[camera.lens]\n";
+    const std::string ok = "fx = 500\nfy = 500\ncx = 320\ncy = 240\n";
+    expectErrors({
+        {"unknown key", withLayout(head + ok + "k5 = 0.1\n"),
+         "t.toml:9: [camera.lens]: unknown key \"k5\""},
+        {"not a table", withLayout("[camera]\nlens = 3\n"),
+         "t.toml:2: [camera] lens: expected a table ([camera.lens]), got integer"},
+        {"model", withLayout(head + "model = \"fish\"\n" + ok),
+         "t.toml:5: [camera.lens] model: "},
+        {"missing fx", withLayout(head + "fy = 500\ncx = 320\ncy = 240\n"),
+         "t.toml:4: [camera.lens]: missing key \"fx\""},
+        {"fx zero", withLayout(head + "fx = 0\nfy = 500\ncx = 320\ncy = 240\n"),
+         "t.toml:5: [camera.lens] fx: must be greater than 0, got 0"},
+        {"fy negative", withLayout(head + "fx = 500\nfy = -2\ncx = 320\ncy = 240\n"),
+         "t.toml:6: [camera.lens] fy: must be greater than 0, got -2"},
+        {"not finite", withLayout(head + ok + "k1 = nan\n"),
+         "t.toml:9: [camera.lens] k1: expected a finite number"},
+        {"infinite", withLayout(head + "fx = inf\nfy = 500\ncx = 320\ncy = 240\n"),
+         "t.toml:5: [camera.lens] fx: expected a finite number"},
+        {"not a number", withLayout(head + ok + "k2 = \"0.1\"\n"),
+         "t.toml:9: [camera.lens] k2: expected a number, got string"},
+        {"centre outside the frame", withLayout(head + "fx = 500\nfy = 500\ncx = 959.5\ncy = 240\n"),
+         "t.toml:7: [camera.lens] cx: must be at most 639, got 959.5"},
+        {"fisheye has no p1", withLayout(head + "model = \"fisheye\"\n" + ok + "p1 = 0.01\n"),
+         "t.toml:10: [camera.lens] p1: the fisheye model has no tangential distortion"},
+        {"pinhole has no k4", withLayout(head + ok + "k4 = 0.01\n"),
+         "t.toml:9: [camera.lens] k4: the pinhole model takes k1, k2, p1, p2, k3"},
+    });
+}
+
 TEST(ConfigErrors, TomlSyntaxErrorHasFileAndLine) {
     const std::string message = errorOf("[camera]\nwidth = 640\nheight =\n");
     EXPECT_EQ(message.rfind("t.toml:3: ", 0), 0U) << message;

@@ -14,6 +14,9 @@
 #include "pipeline/calibration.hpp"
 #include "pipeline/pipeline.hpp"
 #include "test_frames.hpp"
+#ifdef FACEBOX_WITH_HAL_LENS
+#include "hal/lens.hpp"
+#endif
 
 #if defined(__SANITIZE_ADDRESS__)
 #define FACEBOX_ASAN 1
@@ -105,10 +108,8 @@ Vec2 displacement(int group, int marker) {
                 static_cast<float>((group * 5 + marker * 11) % 13) - 6.0F};
 }
 
-TEST(HotPath, NoAllocationPerFrame) {
-#ifdef FACEBOX_ASAN
-    GTEST_SKIP() << "AddressSanitizer owns the allocator";
-#endif
+// 1000 frames after warm-up with each smoothing filter; `lens` (may be null) undistorts.
+void expectNoAllocation(Lens* lens) {
     const Layout layout = testLayout();
     std::vector<Vec2> rest;
     for (const MarkerDef& m : layout.markers) rest.push_back(m.at);
@@ -124,7 +125,7 @@ TEST(HotPath, NoAllocationPerFrame) {
          {SmoothingFilter::MovingAverage, SmoothingFilter::OneEuro, SmoothingFilter::None}) {
         PipelineParams params;
         params.smoothing.filter = filter;
-        Pipeline pipeline(layout, params);
+        Pipeline pipeline(layout, params, lens);
         pipeline.setProfile(profile, true);
         FrameResult result = pipeline.makeResult();
 
@@ -171,6 +172,41 @@ TEST(HotPath, NoAllocationPerFrame) {
         EXPECT_GE(lost_frames, 100) << "the lost/re-acquire path must be exercised";
         EXPECT_TRUE(result.solved);
     }
+}
+
+TEST(HotPath, NoAllocationPerFrame) {
+#ifdef FACEBOX_ASAN
+    GTEST_SKIP() << "AddressSanitizer owns the allocator";
+#endif
+    expectNoAllocation(nullptr);
+}
+
+// The lens stage (cv::undistortPoints / cv::fisheye::undistortPoints into buffers reserved at
+// construction, the hand-written forward model for the predictions) allocates nothing either.
+TEST(HotPath, NoAllocationPerFrameWithALens) {
+#ifdef FACEBOX_ASAN
+    GTEST_SKIP() << "AddressSanitizer owns the allocator";
+#endif
+#ifndef FACEBOX_WITH_HAL_LENS
+    GTEST_SKIP() << "built without hal/ (the pipeline-only cross build)";
+#else
+    // Mild, so that the test frames (drawn without a lens) still track and re-acquire.
+    LensConfig pinhole;
+    pinhole.fx = pinhole.fy = 900.0;
+    pinhole.cx = 479.5;
+    pinhole.cy = 319.5;
+    pinhole.k1 = -0.02;
+    pinhole.p1 = 0.0005;
+    LensConfig fisheye = pinhole;
+    fisheye.model = LensConfig::Model::Fisheye;
+    fisheye.p1 = 0.0;
+    fisheye.k1 = 0.01;
+    for (const LensConfig& config : {pinhole, fisheye}) {
+        OpenCvLens lens(config);
+        SCOPED_TRACE(lensModelName(config.model));
+        expectNoAllocation(&lens);
+    }
+#endif
 }
 
 // The counter itself works (so a 0 above means something).

@@ -26,6 +26,7 @@
 #include "firmware-app/config/default_config.hpp"
 #include "firmware-app/cli/offline.hpp"
 #include "firmware-app/storage/profile_io.hpp"
+#include "hal/lens.hpp"
 #include "hal/synth/rig.hpp"
 #include "hal/synth/rig_render.hpp"
 #include "hal/synth/rig_session.hpp"
@@ -462,7 +463,10 @@ Figures calibrateAndReplay(const fs::path& dir) {
     std::vector<int> run(nm, 0);
     const auto profile =
         std::make_shared<const Profile>(loadProfile((s / "profile.json").string()));
-    Pipeline pipeline(config.layout, config.pipeline);
+    // With [camera.lens] (synth --lens writes it), as replay: the profile is undistorted, so
+    // the perfect tracker's true centres are undistorted too.
+    const auto lens = makeLens(config.camera);
+    Pipeline pipeline(config.layout, config.pipeline, lens.get());
     pipeline.setProfile(profile, true);
     BlendshapeSolver perfect(config.layout, config.pipeline.solver, *profile);
     std::vector<MarkerObservation> all_tracked(nm);
@@ -512,6 +516,7 @@ Figures calibrateAndReplay(const fs::path& dir) {
             true_pos[i] = {static_cast<float>(truth_m.rows[row][2 + 2 * i]),
                            static_cast<float>(truth_m.rows[row][3 + 2 * i])};
         }
+        if (lens) lens->undistort(true_pos, true_pos);  // in place: it copies in first
         perfect.solve(true_pos, all_tracked, perfect_w, residuals);
         for (std::size_t j = 0; j < perfect_w.size(); ++j) {
             const double e = perfect_w[j] - truth_w.rows[row][2 + j];
