@@ -69,6 +69,7 @@ add_library(facebox_app STATIC
   cli/cmd_run.cpp
   cli/cmd_bench.cpp
   cli/cmd_devices.cpp
+  cli/cmd_lens.cpp
   cli/offline.cpp
   storage/profile_store.cpp
   daemon/calibration_controller.cpp

@@ -29,13 +29,15 @@ target_include_directories(facebox_hal_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal_core PUBLIC facebox_pipeline)
 
 # The lens: [camera.lens]'s correction (pipeline/lens.hpp's interface, OpenCV calib3d's
-# undistortPoints). Alone, so that the allocation test links it without the rest of hal/.
+# undistortPoints) and the checkerboard calibration of `facebox lens`. Alone, so that the
+# allocation test links it without the rest of hal/.
 add_library(facebox_hal_lens STATIC
   lens.cpp
+  lens_calibration.cpp
 )
 target_include_directories(facebox_hal_lens PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal_lens PUBLIC facebox_pipeline facebox::opencv_core
-  PRIVATE facebox::opencv_calib3d)
+  PRIVATE facebox::opencv_imgproc facebox::opencv_calib3d)
 
 add_library(facebox_hal STATIC
   frame_source.cpp

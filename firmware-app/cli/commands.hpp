@@ -19,5 +19,6 @@ void addSynthCommand(CLI::App& app, int& exit_code);
 void addRunCommand(CLI::App& app, int& exit_code);
 void addBenchCommand(CLI::App& app, int& exit_code);
 void addDevicesCommand(CLI::App& app, int& exit_code);
+void addLensCommand(CLI::App& app, int& exit_code);
 
 }  // namespace facebox

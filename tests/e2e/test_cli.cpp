@@ -106,7 +106,7 @@ TEST(Cli, NoCommandIsAUsageError) {
 TEST(Cli, HelpOnEveryCommand) {
     const CommandResult top = testing::facebox("--help");
     EXPECT_EQ(top.exit_code, 0);
-    for (const char* cmd : {"run", "calibrate", "replay", "check-config", "synth"}) {
+    for (const char* cmd : {"run", "calibrate", "replay", "check-config", "synth", "lens"}) {
         EXPECT_NE(top.out.find(cmd), std::string::npos) << cmd;
         const CommandResult r = testing::facebox(std::string(cmd) + " --help");
         EXPECT_EQ(r.exit_code, 0) << cmd;
@@ -259,6 +259,26 @@ TEST(Cli, RunDemoPrintsWeightsAndStopsOnSigterm) {
 }
 
 // The build machines have no cameras and no GPIO: every section says so, and that is exit 0.
+// `facebox lens`: the block goes to stdout, errors are one line and exit 1 (the measurement
+// itself: tests/unit/test_lens.cpp).
+TEST(Cli, LensOnFootageWithoutABoardSaysSo) {
+    TempDir dir("lens");
+    writeMiniSession(dir);
+    const CommandResult help = testing::facebox("lens --help");
+    EXPECT_EQ(help.exit_code, 0);
+    EXPECT_NE(help.out.find("[camera.lens]"), std::string::npos) << help.out;
+    EXPECT_NE(help.out.find("--square"), std::string::npos) << help.out;
+    const CommandResult r = testing::facebox("lens --input yuyv:" + (dir / "frames.yuyv") +
+                                             "@64x48 --board 9x6 --square 20 --every 1 -q");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_NE(r.err.find("facebox: no 9x6 board found in any of the 30 frames checked"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+    EXPECT_EQ(testing::facebox("lens --input x.yuyv").exit_code, 2);  // --square is required
+}
+
 TEST(Cli, DevicesWithNoneFound) {
     if (std::filesystem::exists("/dev/video0")) GTEST_SKIP() << "this machine has a camera";
     const CommandResult r = testing::facebox("devices");
