@@ -13,9 +13,10 @@ namespace facebox {
 namespace {
 
 // undistortPoints iterates a fixed point; its default (5 iterations) leaves a few tenths of
-// a pixel at the corners of a k1 = -0.25 lens. Converged to far below the tracker's
-// sub-pixel noise instead; 40 points, a few microseconds.
-const cv::TermCriteria kCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-6);
+// a pixel at the corners of a k1 = -0.25 lens. Until the reprojection is within a thousandth
+// of a pixel instead: 40 points spread to the frame's corners take ~16 us on the (busy)
+// development machine, against ~26 us for 1e-6 px, which nothing needs.
+const cv::TermCriteria kCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-3);
 
 }  // namespace
 
