@@ -159,6 +159,8 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
     cmd->add_option("--drift", args->drift, "slow brightness drift amplitude, 0.2 = +-20 % (default 0)");
     cmd->add_option("--white-balance", args->white_balance,
                     "slow white-balance shift amplitude: R x (1 + s), B x (1 - s) (default 0)");
+    cmd->add_option("--gain", args->gain,
+                    "constant exposure gain under the drift, 0.6 = a darker picture (default 1)");
     cmd->add_option("--lens", args->lens, "lens distortion k1,k2,p1,p2,k3 (OpenCV pinhole; default none)");
     cmd->add_option("--slip-px", args->slip_px, "slow helmet slip, translation amplitude in px (default 0)");
     cmd->add_option("--slip-deg", args->slip_deg, "slow helmet slip, rotation amplitude in degrees (default 0)");
@@ -178,7 +180,7 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
         if (args->rig.empty() && args->checkerboard.empty()) {
             for (const char* o : {"--performance", "--speed", "--seconds", "--distance", "--tilt",
                                   "--fov", "--dot-mm", "--exposure", "--blur-samples", "--drift",
-                                  "--white-balance", "--lens", "--slip-px", "--slip-deg",
+                                  "--white-balance", "--gain", "--lens", "--slip-px", "--slip-deg",
                                   "--all-targets", "--rest-frames", "--ramp-frames",
                                   "--hold-frames"}) {
                 if (cmd->count(o) > 0) {

@@ -153,6 +153,7 @@ RigSynthOptions rigOptions(const SynthArgs& a) {
     o.blur_samples = static_cast<int>(parseWhole(a.blur_samples, "--blur-samples", 1, 64));
     o.drift = parseNumber(a.drift, "--drift", 0.0, 0.9);
     o.white_balance = parseNumber(a.white_balance, "--white-balance", 0.0, 0.5);
+    o.gain = parseNumber(a.gain, "--gain", 0.1, 2.0);
     o.lens = parseLens(a.lens);
     o.slip_px = parseNumber(a.slip_px, "--slip-px", 0.0, 200.0);
     o.slip_deg = parseNumber(a.slip_deg, "--slip-deg", 0.0, 45.0);
@@ -222,6 +223,7 @@ nlohmann::json rigSessionJson(const RigSession& s) {
           {"blur_samples", o.blur_samples},
           {"drift", o.drift},
           {"white_balance", o.white_balance},
+          {"gain", o.gain},
           {"slip_px", o.slip_px},
           {"slip_deg", o.slip_deg},
           {"all_targets", o.all_targets},

@@ -43,6 +43,7 @@ struct SynthArgs {
     std::string blur_samples = "5";
     std::string drift = "0";
     std::string white_balance = "0";
+    std::string gain = "1";
     std::string lens;
     std::string slip_px = "0";
     std::string slip_deg = "0";

@@ -50,6 +50,7 @@ void validate(const RigSynthOptions& o) {
     check(o.drift >= 0.0 && o.drift <= 0.9, "brightness drift must be from 0 to 0.9");
     check(o.white_balance >= 0.0 && o.white_balance <= 0.5,
           "white balance shift must be from 0 to 0.5");
+    check(o.gain >= 0.1 && o.gain <= 2.0, "exposure gain must be from 0.1 to 2");
     check(o.slip_px >= 0.0 && o.slip_deg >= 0.0, "slip must be >= 0");
     for (const double k : o.lens)
         check(std::isfinite(k) && std::abs(k) < 10.0, "lens coefficients must be finite, |k| < 10");
@@ -484,7 +485,7 @@ void RigSession::render(int frame, std::span<std::uint8_t> dst, std::span<std::u
     }
     const double t = frame / m.o.fps;
     const auto gain =
-        static_cast<float>(1.0 + m.o.drift * std::sin(kTwoPi * t / 9.0 + m.phases[3]));
+        static_cast<float>(m.o.gain * (1.0 + m.o.drift * std::sin(kTwoPi * t / 9.0 + m.phases[3])));
     const auto wb =
         static_cast<float>(m.o.white_balance * std::sin(kTwoPi * t / 13.0 + m.phases[4]));
     m.renderer->toYuyv(m.rgb, gain, wb, static_cast<std::uint64_t>(frame), dst);

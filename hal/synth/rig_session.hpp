@@ -60,6 +60,7 @@ struct RigSynthOptions {
     int blur_samples = 5;          // renders averaged over the exposure
     double drift = 0.0;            // brightness drift amplitude (0.2 = +-20 %), slow
     double white_balance = 0.0;    // R/B gain shift amplitude (0.1: R +-10 %, B -+10 %), slow
+    double gain = 1.0;             // constant exposure gain (0.6: a darker picture), under the drift
     std::array<double, 5> lens{};  // k1, k2, p1, p2, k3 (OpenCV pinhole), applied to projections
     double slip_px = 0.0;          // helmet slip amplitude: translation (px) ...
     double slip_deg = 0.0;         // ... and rotation (degrees), slow
