@@ -1,6 +1,7 @@
 // Chroma key coefficients and the scalar reference kernels (see chroma_key.hpp).
 #include "pipeline/chroma_key.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstdlib>
 #include <stdexcept>
@@ -82,6 +83,54 @@ ChromaKey makeChromaKey(MarkerColor color, float threshold_low, float threshold_
     k.b = static_cast<float>(kv * s);
     k.c = static_cast<float>((-128.0 * (ku + kv) / 255.0 - threshold_low) / span);
     return k;
+}
+
+ChromaKey scaleKey(const ChromaKey& key, float s) {
+    // a*U + b*V + c = (a*(U - 128) + b*(V - 128)) + (c + 128 (a + b)): scale the first part.
+    const float offset = key.c + 128.0F * (key.a + key.b);
+    return ChromaKey{key.a * s, key.b * s, offset - 128.0F * (key.a + key.b) * s};
+}
+
+float windowSkinLuma(const FrameView& frame, const Rect& window) {
+    if (window.empty()) return 0.0F;
+    // Y of pixel (x, y): YUYV interleaves it at every other byte, the planar formats have a plane.
+    const int step = frame.format == PixelFormat::Yuyv ? 2 : 1;
+    const auto luma = [&](int x, int y) {
+        return frame.plane[0][static_cast<std::ptrdiff_t>(y) * frame.stride[0] + step * x];
+    };
+    // Walk the border clockwise from the top-left pixel, kLumaSamples points evenly spaced.
+    const int w = window.width() - 1;
+    const int h = window.height() - 1;
+    const int perimeter = w + h > 0 ? 2 * (w + h) : 1;
+    std::array<std::uint8_t, kLumaSamples> y{};
+    for (int i = 0; i < kLumaSamples; ++i) {
+        int t = i * perimeter / kLumaSamples;
+        int px = 0;
+        int py = 0;
+        if (t < w) {
+            px = t;
+        } else if ((t -= w) < h) {
+            px = w;
+            py = t;
+        } else if ((t -= h) < w) {
+            px = w - t;
+            py = h;
+        } else {
+            t -= w;
+            py = h - t;
+        }
+        y[static_cast<std::size_t>(i)] = luma(window.x0 + px, window.y0 + py);
+    }
+    auto q = y.begin() + (3 * kLumaSamples) / 4;
+    std::nth_element(y.begin(), q, y.end());
+    return (static_cast<float>(*q) - 16.0F) / 219.0F;
+}
+
+ChromaKey windowLumaKey(const ChromaKey& key, float luma, float reference) {
+    const float lo = reference / kMaxKeyGain;
+    const float hi = reference * kMaxKeyGain;
+    const float l = luma < lo ? lo : (luma > hi ? hi : luma);
+    return scaleKey(key, reference / l);
 }
 
 WindowMoments windowMomentsScalar(const FrameView& frame, const Rect& window,

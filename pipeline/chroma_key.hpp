@@ -16,6 +16,27 @@
 // interpolation is done on the unclamped weight. 4:2:0 rows use the sample row covering
 // them (no vertical interpolation).
 //
+// Light (issue 12 item 5). Under a brightness gain g the chroma offsets (U - 128, V - 128), and
+// so the distances, scale by g: a dot in a darker picture (or on a shaded cheek) keys weaker,
+// its mass falls towards min_mass and it is lost; white balance moves skin and dot along
+// (U, V). `[tracking] key = "window-luma"` (TrackingParams::key) scales each window's key by
+// key_reference_luma / the luma of the skin around that window (windowSkinLuma: 32 luma
+// bytes from the window's border, their upper quartile), so the distance is the one the
+// pixel would have under skin of the reference luma: a gain that darkens the dot darkens its
+// skin by as much and cancels. Chosen over the alternatives by measurement on the rig synth
+// (docs/SYNTH.md, "Lighting"):
+// - per-pixel luma normalisation (d / Y): divides the dot's chroma by the dot's own, dark,
+//   luma and every dark pixel's noise by a small number; a dark neutral background's sensor
+//   noise then keys as mass, and every kernel would read and divide by Y (the 4:2:0 kernels
+//   could no longer key a pair of rows once). The window's skin is brighter and its luma is
+//   measured once per window, so the key stays linear in (U, V) and every kernel runs as is;
+// - thresholds relative to the window's background chroma (a per-window white-balance
+//   reference): on this synth a +-10 % (even +-20 %) white-balance shift leaves skin at least
+//   0.1 below threshold_low and the dots far above threshold_high, so nothing was lost to it;
+//   left until footage shows skin or clothes crossing the threshold.
+// The gain is limited to kMaxKeyGain (noise); the thesis' key (`chroma`) is the default, and
+// with it the thresholds, the kernels and every figure are as before.
+//
 // Kernels compute the moments of the keyed weight image inside a window: sum w, sum w*x,
 // sum w*y, in absolute pixel coordinates. The scalar kernel is the reference; the vectorised
 // kernels (chroma_kernels.hpp, chroma_key_{sse41,avx2,neon}.cpp) slot in beside it through
@@ -37,6 +58,28 @@ struct ChromaKey {
 };
 
 ChromaKey makeChromaKey(MarkerColor color, float threshold_low, float threshold_high);
+
+// The key with its chroma distance multiplied by s (thresholds unchanged): under a brightness
+// gain g the offsets (U - 128, V - 128) scale by g, so scaleKey(key, 1 / g) keys that picture
+// as `key` keys the original. Still of the form clamp(a*U + b*V + c): every kernel takes it.
+ChromaKey scaleKey(const ChromaKey& key, float s);
+
+// Luma of the skin around a window, Y' in [0, 1] ((Y - 16) / 219): the upper quartile of
+// kLumaSamples luma samples spread evenly around the window's border. The border, because
+// the dot sits near the window's centre; the upper quartile, because what else a window holds
+// (the dot, a neighbour's dot, the dark background past the face's edge, an open mouth) is
+// darker than skin. Reads kLumaSamples bytes, on rows the kernel reads anyway.
+constexpr int kLumaSamples = 32;
+float windowSkinLuma(const FrameView& frame, const Rect& window);
+
+// Window-luma keying: at most this much gain. A dark window's chroma noise is scaled up with
+// its signal; beyond about 2.5 the noise of a dark neutral background (sensor noise of 3
+// levels) starts to key as mass. (Measured on the rig synth: docs/SYNTH.md, "Lighting".)
+constexpr float kMaxKeyGain = 2.5F;
+
+// The key for a window whose skin luma is `luma`: scaleKey(key, reference / luma), the gain
+// limited to [1 / kMaxKeyGain, kMaxKeyGain].
+ChromaKey windowLumaKey(const ChromaKey& key, float luma, float reference);
 
 inline float keyWeight(const ChromaKey& k, std::uint8_t u, std::uint8_t v) {
     const float w = k.a * static_cast<float>(u) + k.b * static_cast<float>(v) + k.c;

@@ -52,9 +52,19 @@ struct Layout {
 
 enum class Prediction { None, Velocity, Acceleration };
 
+// How a pixel's chroma distance is measured (pipeline/chroma_key.hpp). Chroma: the thesis'
+// distance as it is. WindowLuma: scaled, per window, by key_reference_luma over the luma of
+// the skin around the window, so that a brighter or darker picture keys the same.
+enum class KeyMode { Chroma, WindowLuma };
+
 struct TrackingParams {
     float threshold_low = 0.10F;   // chroma distance mapped to weight 0
     float threshold_high = 0.50F;  // chroma distance mapped to weight 1
+    KeyMode key = KeyMode::Chroma;
+    // WindowLuma: the skin luma (0..1, BT.601 Y' of limited range) at which the distance is
+    // the thesis' one; a window whose skin is darker has its distances scaled up (at most
+    // kMaxKeyGain times, chroma_key.hpp), a brighter one down.
+    float key_reference_luma = 0.5F;
     Prediction prediction = Prediction::Acceleration;
     // A window whose keyed mass (sum of weights, in fully-keyed-pixel units) is below this is
     // empty: the marker keeps its last position and is flagged lost.

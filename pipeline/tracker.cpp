@@ -75,6 +75,9 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
     if (params_.threshold_high <= params_.threshold_low) {
         throw std::invalid_argument("tracking: threshold_high must exceed threshold_low");
     }
+    if (!(params_.key_reference_luma > 0.0F && params_.key_reference_luma <= 1.0F)) {
+        throw std::invalid_argument("tracking: key_reference_luma must be in (0, 1]");
+    }
     params_.iterations = std::max(1, params_.iterations);
     std::size_t scratch = 0;
     for (const MarkerDef& m : markers_) {
@@ -184,7 +187,6 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
             out[i] = MarkerObservation{s.p0, 0.0F, true};
             continue;
         }
-        const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
         Vec2 c = predict(s);
         motion_[i] = c;
         float mass = 0.0F;
@@ -192,7 +194,7 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         Rect r = windowAt(c, m);
         for (int it = 0; it < params_.iterations; ++it) {
             if (r.empty()) break;
-            const WindowMoments wm = moments(frame, r, key);
+            const WindowMoments wm = moments(frame, r, keyFor(frame, m.color, r));
             bytes_read_ += windowBytes(r);
             if (wm.mass < params_.min_mass) break;
             const Vec2 next{static_cast<float>(wm.sum_x / wm.mass),
@@ -223,6 +225,12 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         }
     }
     dropMergedMarkers(out);
+}
+
+ChromaKey Tracker::keyFor(const FrameView& frame, MarkerColor color, const Rect& window) const {
+    const ChromaKey& key = keys_[color == MarkerColor::Blue ? 0 : 1];
+    if (params_.key == KeyMode::Chroma) return key;
+    return windowLumaKey(key, windowSkinLuma(frame, window), params_.key_reference_luma);
 }
 
 bool Tracker::trusted(std::size_t i, const MarkerObservation& o) const {
@@ -358,12 +366,12 @@ bool Tracker::findCandidates(const FrameView& frame, std::size_t mi, int row, Ve
     const MarkerDef& m = markers_[mi];
     const int ww = static_cast<int>(std::ceil(m.window_w * params_.reacquire_scale));
     const int wh = static_cast<int>(std::ceil(m.window_h * params_.reacquire_scale));
-    const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
     const Vec2 expected = expected_[static_cast<std::size_t>(row)];
     float* const weights = scratch_weights_.data();
     int* const labels = scratch_labels_.data();
     const Rect r = centredWindow(anchor, ww, wh, frame.width, frame.height);
     if (r.empty()) return false;
+    const ChromaKey key = keyFor(frame, m.color, r);
     const int rw = r.width();
     const int rh = r.height();
     // Key the window band by band, and only the bands where the (vectorised) kernel finds
@@ -617,9 +625,8 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         if (!out[i].lost && dist2(best, out[i].pos) < kSameBlob2) continue;  // kept its dot
         // Refine with the ordinary window so the position matches normal tracking.
         const MarkerDef& m = markers_[i];
-        const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
         const Rect fine = centredWindow(best, m.window_w, m.window_h, frame.width, frame.height);
-        const WindowMoments wm = kernels_->moments(frame, fine, key);
+        const WindowMoments wm = kernels_->moments(frame, fine, keyFor(frame, m.color, fine));
         bytes_read_ += windowBytes(fine);
         if (wm.mass >= params_.min_mass) {
             best = Vec2{static_cast<float>(wm.sum_x / wm.mass), static_cast<float>(wm.sum_y / wm.mass)};

@@ -105,6 +105,10 @@ private:
     };
 
     [[nodiscard]] Vec2 predict(const State& s) const;
+    // The key of a colour for one window: the thesis' key, or in WindowLuma mode that key
+    // scaled by the window's skin luma (chroma_key.hpp).
+    [[nodiscard]] ChromaKey keyFor(const FrameView& frame, MarkerColor color,
+                                   const Rect& window) const;
     void dropMergedMarkers(std::span<MarkerObservation> out);
     void dropMarker(std::size_t m, std::span<MarkerObservation> out);
     // Where a marker should be without a model: its reference plus the offset of the nearest

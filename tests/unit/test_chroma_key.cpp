@@ -2,7 +2,10 @@
 // moments kernel agrees across pixel formats and finds dot centres.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
+#include <vector>
 
 #include "pipeline/chroma_key.hpp"
 #include "test_frames.hpp"
@@ -146,6 +149,93 @@ TEST(KeyWindow, MatchesMoments) {
     const WindowMoments m = windowMomentsScalar(v, r, g);
     EXPECT_NEAR(mass, m.mass, 1e-9);
     EXPECT_NEAR(sx, m.sum_x, 1e-5 * m.sum_x);
+}
+
+// scaleKey multiplies the chroma distance and leaves the thresholds alone.
+TEST(ScaleKey, MultipliesTheDistance) {
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<int> byte(16, 240);
+    for (MarkerColor c : {MarkerColor::Blue, MarkerColor::Green}) {
+        const ChromaKey k = makeChromaKey(c, 0.1F, 0.5F);
+        for (float s : {0.4F, 1.0F, 1.7F, 2.5F}) {
+            const ChromaKey ks = scaleKey(k, s);
+            for (int i = 0; i < 2000; ++i) {
+                const int y = byte(rng), u = byte(rng), v = byte(rng);
+                // The thesis' distance d from its weight with thresholds 0 and 1 (unclamped
+                // there for |d| < 1: pick those), then scaled.
+                const double d = thesisWeight(c, y, u, v, -1.0, 1.0) * 2.0 - 1.0;
+                if (std::abs(d) > 0.99) continue;
+                const double want = std::clamp((s * d - 0.1) / 0.4, 0.0, 1.0);
+                EXPECT_NEAR(keyWeight(ks, static_cast<std::uint8_t>(u),
+                                      static_cast<std::uint8_t>(v)),
+                            want, 1e-4)
+                    << "s=" << s << " u=" << u << " v=" << v;
+            }
+        }
+        const ChromaKey same = scaleKey(k, 1.0F);
+        EXPECT_FLOAT_EQ(same.a, k.a);
+        EXPECT_FLOAT_EQ(same.b, k.b);
+        EXPECT_NEAR(same.c, k.c, 1e-5);
+    }
+}
+
+testing::Rgb scaled(testing::Rgb c, double g) { return {c.r * g, c.g * g, c.b * g}; }
+
+// The skin's luma around a window: a dot in the middle and a dark band over a quarter of
+// the border (the background past the face's edge) do not pull it down; every format agrees.
+TEST(WindowSkinLuma, IsTheSkinsLuma) {
+    testing::TestFrame f(64, 48);
+    const testing::Rgb skin = testing::kSkin;
+    const double want = (65.481 * skin.r + 128.553 * skin.g + 24.966 * skin.b) / 255.0 / 219.0;
+    f.clear();
+    f.draw({{32.0F, 24.0F}, 5.0, testing::kBluePaint});
+    const Rect r{20, 12, 44, 36};
+    EXPECT_NEAR(windowSkinLuma(f.view(), r), want, 1.0 / 219.0);
+    f.draw({{-40.0F, 24.0F}, 62.5, {30, 28, 26}});  // dark up to x = 21..22 of the window
+    EXPECT_NEAR(windowSkinLuma(f.view(), r), want, 1.0 / 219.0);
+    f.clear(scaled(skin, 0.5));
+    EXPECT_NEAR(windowSkinLuma(f.view(), r), 0.5 * want, 1.0 / 219.0);
+    // Planar formats: the same luma plane.
+    const FrameView yuyv = f.view();
+    std::vector<std::uint8_t> y(64 * 48);
+    for (int i = 0; i < 64 * 48; ++i) y[i] = yuyv.plane[0][2 * i];
+    std::vector<std::uint8_t> chroma(64 * 48, 128);
+    const FrameView planar{PixelFormat::Yuv422p, 64, 48, {y.data(), chroma.data(), chroma.data()},
+                           {64, 32, 32}};
+    EXPECT_EQ(windowSkinLuma(planar, r), windowSkinLuma(yuyv, r));
+    EXPECT_EQ(windowSkinLuma(yuyv, Rect{5, 5, 5, 9}), 0.0F);     // empty
+    EXPECT_GT(windowSkinLuma(yuyv, Rect{5, 5, 6, 6}), 0.0F);     // one pixel
+}
+
+// Window-luma keying: a dot on skin keys the same at 40 %, 60 % and 140 % of the light (the
+// thesis' key loses mass in the dark); the gain is limited to kMaxKeyGain.
+TEST(WindowLumaKey, SameDotUnderADarkerOrBrighterLight) {
+    testing::TestFrame f(64, 48);
+    const Rect r{20, 12, 44, 36};
+    const ChromaKey green = makeChromaKey(MarkerColor::Green, 0.1F, 0.5F);
+    auto moments = [&](double gain, bool normalise) {
+        f.clear(scaled(testing::kSkin, gain));
+        f.draw({{31.6F, 24.3F}, 4.5, scaled(testing::kGreenPaint, gain)});
+        const FrameView v = f.view();
+        const ChromaKey k = normalise ? windowLumaKey(green, windowSkinLuma(v, r), 0.5F) : green;
+        return windowMomentsScalar(v, r, k);
+    };
+    const WindowMoments ref = moments(1.0, true);
+    ASSERT_GT(ref.mass, 30.0);
+    for (double g : {0.4, 0.6, 1.4}) {
+        const WindowMoments m = moments(g, true);
+        EXPECT_NEAR(m.mass, ref.mass, 0.03 * ref.mass) << g;
+        EXPECT_NEAR(m.sum_x / m.mass, 31.6, 0.1) << g;
+        EXPECT_NEAR(m.sum_y / m.mass, 24.3, 0.1) << g;
+    }
+    EXPECT_LT(moments(0.4, false).mass, 0.8 * moments(1.0, false).mass);
+    // Limits: reference / luma is clamped to [1 / kMaxKeyGain, kMaxKeyGain].
+    const ChromaKey dark = windowLumaKey(green, 0.01F, 0.5F);
+    EXPECT_FLOAT_EQ(dark.a, green.a * kMaxKeyGain);
+    const ChromaKey bright = windowLumaKey(green, 1.0F, 0.2F);
+    EXPECT_FLOAT_EQ(bright.a, green.a / kMaxKeyGain);
+    const ChromaKey at = windowLumaKey(green, 0.25F, 0.5F);
+    EXPECT_FLOAT_EQ(at.b, green.b * 2.0F);
 }
 
 }  // namespace

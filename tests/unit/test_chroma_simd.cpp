@@ -38,12 +38,15 @@ const char* formatName(PixelFormat f) {
     return "?";
 }
 
-// Keys that leave many pixels between 0 and 1 on random bytes, and the tracker's own.
+// Keys that leave many pixels between 0 and 1 on random bytes, the tracker's own, and its
+// window-luma keys at both gain limits (scaled coefficients, the same kernels).
 std::vector<ChromaKey> testKeys() {
     return {makeChromaKey(MarkerColor::Blue, 0.1F, 0.5F),
             makeChromaKey(MarkerColor::Green, 0.1F, 0.5F),
             makeChromaKey(MarkerColor::Green, -0.3F, 0.3F),
-            makeChromaKey(MarkerColor::Blue, -1.0F, 1.5F)};
+            makeChromaKey(MarkerColor::Blue, -1.0F, 1.5F),
+            windowLumaKey(makeChromaKey(MarkerColor::Blue, 0.1F, 0.5F), 0.05F, 0.5F),
+            windowLumaKey(makeChromaKey(MarkerColor::Green, 0.1F, 0.5F), 0.93F, 0.3F)};
 }
 
 // The vectorised kernels (everything available but the scalar reference itself).

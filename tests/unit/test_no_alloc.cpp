@@ -124,6 +124,8 @@ TEST(HotPath, NoAllocationPerFrame) {
          {SmoothingFilter::MovingAverage, SmoothingFilter::OneEuro, SmoothingFilter::None}) {
         PipelineParams params;
         params.smoothing.filter = filter;
+        // The window-luma key too (its luma samples live on the stack).
+        if (filter == SmoothingFilter::OneEuro) params.tracking.key = KeyMode::WindowLuma;
         Pipeline pipeline(layout, params);
         pipeline.setProfile(profile, true);
         FrameResult result = pipeline.makeResult();
