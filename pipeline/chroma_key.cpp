@@ -95,35 +95,35 @@ float windowSkinLuma(const FrameView& frame, const Rect& window) {
     if (window.empty()) return 0.0F;
     // Y of pixel (x, y): YUYV interleaves it at every other byte, the planar formats have a plane.
     const int step = frame.format == PixelFormat::Yuyv ? 2 : 1;
-    const auto luma = [&](int x, int y) {
-        return frame.plane[0][static_cast<std::ptrdiff_t>(y) * frame.stride[0] + step * x];
-    };
-    // Walk the border clockwise from the top-left pixel, kLumaSamples points evenly spaced.
+    const auto row = [&](int y) { return frame.plane[0] + static_cast<std::ptrdiff_t>(y) * frame.stride[0]; };
+    const std::uint8_t* const top = row(window.y0);
+    const std::uint8_t* const bottom = row(window.y1 - 1);
     const int w = window.width() - 1;
     const int h = window.height() - 1;
-    const int perimeter = w + h > 0 ? 2 * (w + h) : 1;
-    std::array<std::uint8_t, kLumaSamples> y{};
-    for (int i = 0; i < kLumaSamples; ++i) {
-        int t = i * perimeter / kLumaSamples;
-        int px = 0;
-        int py = 0;
-        if (t < w) {
-            px = t;
-        } else if ((t -= w) < h) {
-            px = w;
-            py = t;
-        } else if ((t -= h) < w) {
-            px = w - t;
-            py = h;
-        } else {
-            t -= w;
-            py = h - t;
-        }
-        y[static_cast<std::size_t>(i)] = luma(window.x0 + px, window.y0 + py);
+    // kSide samples evenly spaced along each side (corners included): no sort, no division
+    // by a variable, so it costs a small part of keying the window (docs/PERFORMANCE.md).
+    constexpr int kSide = kLumaSamples / 4;
+    std::array<int, kLumaSamples> y{};
+    int sum = 0;
+    for (int j = 0; j < kSide; ++j) {
+        const int x = window.x0 + j * w / (kSide - 1);
+        const int r = window.y0 + j * h / (kSide - 1);
+        y[4 * j + 0] = top[step * x];
+        y[4 * j + 1] = bottom[step * x];
+        y[4 * j + 2] = row(r)[step * window.x0];
+        y[4 * j + 3] = row(r)[step * (window.x1 - 1)];
+        sum += y[4 * j] + y[4 * j + 1] + y[4 * j + 2] + y[4 * j + 3];
     }
-    auto q = y.begin() + (3 * kLumaSamples) / 4;
-    std::nth_element(y.begin(), q, y.end());
-    return (static_cast<float>(*q) - 16.0F) / 219.0F;
+    // The mean of the samples at or above the mean: the skin, whatever darker things (the dot,
+    // a neighbour's dot, the background past the face's edge) cover less than half the border.
+    int upper = 0;
+    int n = 0;
+    for (const int v : y) {
+        const bool above = v * kLumaSamples >= sum;
+        upper += above ? v : 0;
+        n += above ? 1 : 0;
+    }
+    return (static_cast<float>(upper) / static_cast<float>(n) - 16.0F) / 219.0F;
 }
 
 ChromaKey windowLumaKey(const ChromaKey& key, float luma, float reference) {

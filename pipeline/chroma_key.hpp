@@ -21,7 +21,7 @@
 // its mass falls towards min_mass and it is lost; white balance moves skin and dot along
 // (U, V). `[tracking] key = "window-luma"` (TrackingParams::key) scales each window's key by
 // key_reference_luma / the luma of the skin around that window (windowSkinLuma: 32 luma
-// bytes from the window's border, their upper quartile), so the distance is the one the
+// bytes from the window's border, the mean of their upper half), so the distance is the one the
 // pixel would have under skin of the reference luma: a gain that darkens the dot darkens its
 // skin by as much and cancels. Chosen over the alternatives by measurement on the rig synth
 // (docs/SYNTH.md, "Lighting"):
@@ -64,11 +64,12 @@ ChromaKey makeChromaKey(MarkerColor color, float threshold_low, float threshold_
 // as `key` keys the original. Still of the form clamp(a*U + b*V + c): every kernel takes it.
 ChromaKey scaleKey(const ChromaKey& key, float s);
 
-// Luma of the skin around a window, Y' in [0, 1] ((Y - 16) / 219): the upper quartile of
-// kLumaSamples luma samples spread evenly around the window's border. The border, because
-// the dot sits near the window's centre; the upper quartile, because what else a window holds
-// (the dot, a neighbour's dot, the dark background past the face's edge, an open mouth) is
-// darker than skin. Reads kLumaSamples bytes, on rows the kernel reads anyway.
+// Luma of the skin around a window, Y' in [0, 1] ((Y - 16) / 219): of kLumaSamples luma
+// samples spread evenly along the window's four sides, the mean of those at or above their
+// mean. The border, because the dot sits near the window's centre; the upper half, because
+// what else a window holds (the dot, a neighbour's dot, the dark background past the face's
+// edge, an open mouth) is darker than skin. Reads kLumaSamples bytes, on rows the kernel reads
+// anyway.
 constexpr int kLumaSamples = 32;
 float windowSkinLuma(const FrameView& frame, const Rect& window);
 

@@ -88,8 +88,8 @@ void parseCamera(const TableReader& r, CameraConfig& camera) {
 }
 
 void parseTracking(const TableReader& r, TrackingParams& t) {
-    r.allowOnly({"threshold_low", "threshold_high", "prediction", "min_mass", "iterations",
-                 "reacquire_scale"});
+    r.allowOnly({"threshold_low", "threshold_high", "key", "key_reference_luma", "prediction",
+                 "min_mass", "iterations", "reacquire_scale"});
     // Chroma distances 2B-R-G and 2G-R-B span [-2, 2].
     if (auto v = r.numberIn("threshold_low", -2.0, 2.0)) t.threshold_low = static_cast<float>(*v);
     if (auto v = r.numberIn("threshold_high", -2.0, 2.0)) {
@@ -100,6 +100,13 @@ void parseTracking(const TableReader& r, TrackingParams& t) {
         r.failKey(key, "threshold_low (" + config_detail::formatNumber(t.threshold_low) +
                            ") must be below threshold_high (" +
                            config_detail::formatNumber(t.threshold_high) + ")");
+    }
+    if (auto v = r.choice<KeyMode>("key", {{"chroma", KeyMode::Chroma},
+                                           {"window-luma", KeyMode::WindowLuma}})) {
+        t.key = *v;
+    }
+    if (auto v = r.numberIn("key_reference_luma", 0.05, 1.0)) {
+        t.key_reference_luma = static_cast<float>(*v);
     }
     if (auto v = r.choice<Prediction>("prediction", {{"none", Prediction::None},
                                                      {"velocity", Prediction::Velocity},

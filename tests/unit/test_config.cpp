@@ -32,6 +32,8 @@ exposure_time_absolute = 150
 [tracking]
 threshold_low = 0.2
 threshold_high = 0.6
+key = "window-luma"
+key_reference_luma = 0.45
 prediction = "velocity"
 min_mass = 5.5
 iterations = 3
@@ -177,6 +179,8 @@ TEST(FullConfig, CameraAndStages) {
     const TrackingParams& t = c.pipeline.tracking;
     EXPECT_FLOAT_EQ(t.threshold_low, 0.2F);
     EXPECT_FLOAT_EQ(t.threshold_high, 0.6F);
+    EXPECT_EQ(t.key, KeyMode::WindowLuma);
+    EXPECT_FLOAT_EQ(t.key_reference_luma, 0.45F);
     EXPECT_EQ(t.prediction, Prediction::Velocity);
     EXPECT_FLOAT_EQ(t.min_mass, 5.5F);
     EXPECT_EQ(t.iterations, 3);
@@ -265,6 +269,8 @@ TEST(Config, DefaultsWhenTablesAreAbsent) {
     EXPECT_FLOAT_EQ(c.pipeline.tracking.threshold_low, 0.10F);
     EXPECT_FLOAT_EQ(c.pipeline.tracking.threshold_high, 0.50F);
     EXPECT_EQ(c.pipeline.tracking.prediction, Prediction::Acceleration);
+    EXPECT_EQ(c.pipeline.tracking.key, KeyMode::Chroma);
+    EXPECT_FLOAT_EQ(c.pipeline.tracking.key_reference_luma, 0.5F);
     EXPECT_EQ(c.pipeline.smoothing.filter, SmoothingFilter::MovingAverage);
     EXPECT_EQ(c.pipeline.smoothing.samples, 4);
     EXPECT_EQ(c.calibration.capture_frames, 15);
@@ -540,6 +546,10 @@ TEST(ConfigErrors, ValuesAndRanges) {
         {"prediction", withLayout("[tracking]\nprediction = \"accel\"\n"),
          "t.toml:2: [tracking] prediction: expected \"none\", \"velocity\" or \"acceleration\", "
          "got \"accel\""},
+        {"key", withLayout("[tracking]\nkey = \"luma\"\n"),
+         "t.toml:2: [tracking] key: expected \"chroma\" or \"window-luma\", got \"luma\""},
+        {"key reference luma", withLayout("[tracking]\nkey_reference_luma = 0\n"),
+         "t.toml:2: [tracking] key_reference_luma: must be at least 0.05, got 0"},
         {"filter", withLayout("[smoothing]\nfilter = \"kalman\"\n"),
          "t.toml:2: [smoothing] filter: expected \"none\", \"moving_average\" or \"one_euro\", got "
          "\"kalman\""},

@@ -5,7 +5,8 @@
 // through `facebox calibrate` and `facebox replay` and the figures the issue measures are
 // printed. The rig folder is FACEBOX_RIG_DIR, else ../shared/data/facecap beside the source
 // tree; tests skip when it is missing. FACEBOX_RIG_FULL=1 runs the clip at full length (the
-// whole recorded performance: minutes, for the baseline in docs/SYNTH.md).
+// whole recorded performance: minutes, for the baseline in docs/SYNTH.md); FACEBOX_RIG_ARGS adds
+// synth options, FACEBOX_RIG_TRACKING lines to the config's [tracking].
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -571,6 +572,15 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
         while (in >> a) args.push_back(a);
     }
     ASSERT_EQ(runCli(args), 0);
+    // e.g. FACEBOX_RIG_TRACKING='key = "window-luma"': lines added to the config's [tracking].
+    if (const char* tracking = std::getenv("FACEBOX_RIG_TRACKING")) {
+        const fs::path toml = dir / "s" / "facebox.toml";
+        std::string text = slurp(toml);
+        const auto at = text.find("[tracking]\n");
+        ASSERT_NE(at, std::string::npos);
+        text.insert(at + 11, std::string(tracking) + "\n");
+        std::ofstream(toml) << text;
+    }
     const Figures fig = calibrateAndReplay(dir);
     EXPECT_GT(fig.frames, 0);
     EXPECT_TRUE(std::isfinite(fig.weight_rmse));
