@@ -23,8 +23,10 @@
 // key_reference_luma / the luma of the skin around that window (windowSkinLuma: 32 luma
 // bytes from the window's border, the mean of their upper half), so the distance is the one the
 // pixel would have under skin of the reference luma: a gain that darkens the dot darkens its
-// skin by as much and cancels. Chosen over the alternatives by measurement on the rig synth
-// (docs/SYNTH.md, "Lighting"):
+// skin by as much and cancels. Measured on the rig synth (docs/SYNTH.md, "Lighting"): the
+// thesis' key loses nothing to a +-20 or +-35 % drift with +-10 % white balance, but loses dots
+// (and cannot calibrate) at half the light; this key holds the keyed mass at any light and
+// loses none. The alternatives, set aside by reasoning rather than measured:
 // - per-pixel luma normalisation (d / Y): divides the dot's chroma by the dot's own, dark,
 //   luma and every dark pixel's noise by a small number; a dark neutral background's sensor
 //   noise then keys as mass, and every kernel would read and divide by Y (the 4:2:0 kernels
@@ -74,8 +76,9 @@ constexpr int kLumaSamples = 32;
 float windowSkinLuma(const FrameView& frame, const Rect& window);
 
 // Window-luma keying: at most this much gain. A dark window's chroma noise is scaled up with
-// its signal; beyond about 2.5 the noise of a dark neutral background (sensor noise of 3
-// levels) starts to key as mass. (Measured on the rig synth: docs/SYNTH.md, "Lighting".)
+// its signal: with sensor noise of 3 levels, a dark neutral background's distance noise is
+// ~0.05, and at a gain of 2.5 (0.13) its tail starts to cross threshold_low. Estimated, not
+// tuned; at gain 0.4 on the rig synth the noise already costs 0.04 px (docs/SYNTH.md).
 constexpr float kMaxKeyGain = 2.5F;
 
 // The key for a window whose skin luma is `luma`: scaleKey(key, reference / luma), the gain
