@@ -1,6 +1,7 @@
 // Chroma key coefficients and the scalar reference kernels (see chroma_key.hpp).
 #include "pipeline/chroma_key.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstdlib>
 #include <stdexcept>
@@ -82,6 +83,54 @@ ChromaKey makeChromaKey(MarkerColor color, float threshold_low, float threshold_
     k.b = static_cast<float>(kv * s);
     k.c = static_cast<float>((-128.0 * (ku + kv) / 255.0 - threshold_low) / span);
     return k;
+}
+
+ChromaKey scaleKey(const ChromaKey& key, float s) {
+    // a*U + b*V + c = (a*(U - 128) + b*(V - 128)) + (c + 128 (a + b)): scale the first part.
+    const float offset = key.c + 128.0F * (key.a + key.b);
+    return ChromaKey{key.a * s, key.b * s, offset - 128.0F * (key.a + key.b) * s};
+}
+
+float windowSkinLuma(const FrameView& frame, const Rect& window) {
+    if (window.empty()) return 0.0F;
+    // Y of pixel (x, y): YUYV interleaves it at every other byte, the planar formats have a plane.
+    const int step = frame.format == PixelFormat::Yuyv ? 2 : 1;
+    const auto row = [&](int y) { return frame.plane[0] + static_cast<std::ptrdiff_t>(y) * frame.stride[0]; };
+    const std::uint8_t* const top = row(window.y0);
+    const std::uint8_t* const bottom = row(window.y1 - 1);
+    const int w = window.width() - 1;
+    const int h = window.height() - 1;
+    // kSide samples evenly spaced along each side (corners included): no sort, no division
+    // by a variable, so it costs a small part of keying the window (docs/PERFORMANCE.md).
+    constexpr int kSide = kLumaSamples / 4;
+    std::array<int, kLumaSamples> y{};
+    int sum = 0;
+    for (int j = 0; j < kSide; ++j) {
+        const int x = window.x0 + j * w / (kSide - 1);
+        const int r = window.y0 + j * h / (kSide - 1);
+        y[4 * j + 0] = top[step * x];
+        y[4 * j + 1] = bottom[step * x];
+        y[4 * j + 2] = row(r)[step * window.x0];
+        y[4 * j + 3] = row(r)[step * (window.x1 - 1)];
+        sum += y[4 * j] + y[4 * j + 1] + y[4 * j + 2] + y[4 * j + 3];
+    }
+    // The mean of the samples at or above the mean: the skin, whatever darker things (the dot,
+    // a neighbour's dot, the background past the face's edge) cover less than half the border.
+    int upper = 0;
+    int n = 0;
+    for (const int v : y) {
+        const bool above = v * kLumaSamples >= sum;
+        upper += above ? v : 0;
+        n += above ? 1 : 0;
+    }
+    return (static_cast<float>(upper) / static_cast<float>(n) - 16.0F) / 219.0F;
+}
+
+ChromaKey windowLumaKey(const ChromaKey& key, float luma, float reference) {
+    const float lo = reference / kMaxKeyGain;
+    const float hi = reference * kMaxKeyGain;
+    const float l = luma < lo ? lo : (luma > hi ? hi : luma);
+    return scaleKey(key, reference / l);
 }
 
 WindowMoments windowMomentsScalar(const FrameView& frame, const Rect& window,

@@ -80,6 +80,9 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
     if (params_.threshold_high <= params_.threshold_low) {
         throw std::invalid_argument("tracking: threshold_high must exceed threshold_low");
     }
+    if (!(params_.key_reference_luma > 0.0F && params_.key_reference_luma <= 1.0F)) {
+        throw std::invalid_argument("tracking: key_reference_luma must be in (0, 1]");
+    }
     params_.iterations = std::max(1, params_.iterations);
     std::size_t scratch = 0;
     for (const MarkerDef& m : markers_) {
@@ -263,7 +266,6 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
 
 bool Tracker::centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 start, int w, int h,
                            int passes, Vec2& c, float& mass) {
-    const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
     const auto windowAt = [&](Vec2 at) {
         return centredWindow(at, w, h, frame.width, frame.height);
     };
@@ -272,7 +274,7 @@ bool Tracker::centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 star
     Rect r = windowAt(c);
     for (int it = 0; it < passes; ++it) {
         if (r.empty()) break;
-        const WindowMoments wm = kernels_->moments(frame, r, key);
+        const WindowMoments wm = kernels_->moments(frame, r, keyFor(frame, m.color, r));
         bytes_read_ += windowBytes(r);
         if (wm.mass < params_.min_mass) break;
         const Vec2 next{static_cast<float>(wm.sum_x / wm.mass),
@@ -303,6 +305,12 @@ int Tracker::fineHeight(std::size_t i) const {
     if (!params_.adaptive_windows || s.dot_mass <= 0.0F) return markers_[i].window_h;
     const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>);
     return std::min(markers_[i].window_h, 2 * static_cast<int>(std::ceil(r + kFineMargin)));
+}
+
+ChromaKey Tracker::keyFor(const FrameView& frame, MarkerColor color, const Rect& window) const {
+    const ChromaKey& key = keys_[color == MarkerColor::Blue ? 0 : 1];
+    if (params_.key == KeyMode::Chroma) return key;
+    return windowLumaKey(key, windowSkinLuma(frame, window), params_.key_reference_luma);
 }
 
 bool Tracker::trusted(std::size_t i, const MarkerObservation& o) const {
@@ -438,12 +446,12 @@ bool Tracker::findCandidates(const FrameView& frame, std::size_t mi, int row, Ve
     const MarkerDef& m = markers_[mi];
     const int ww = static_cast<int>(std::ceil(m.window_w * params_.reacquire_scale));
     const int wh = static_cast<int>(std::ceil(m.window_h * params_.reacquire_scale));
-    const ChromaKey& key = keys_[m.color == MarkerColor::Blue ? 0 : 1];
     const Vec2 expected = expected_[static_cast<std::size_t>(row)];
     float* const weights = scratch_weights_.data();
     int* const labels = scratch_labels_.data();
     const Rect r = centredWindow(anchor, ww, wh, frame.width, frame.height);
     if (r.empty()) return false;
+    const ChromaKey key = keyFor(frame, m.color, r);
     const int rw = r.width();
     const int rh = r.height();
     // Key the window band by band, and only the bands where the (vectorised) kernel finds

@@ -43,6 +43,7 @@ struct SynthArgs {
     std::string blur_samples = "5";
     std::string drift = "0";
     std::string white_balance = "0";
+    std::string gain = "1";
     std::string lens;
     bool lens_uncorrected = false;  // --lens without [camera.lens] in the written config
     std::string slip_px = "0";
