@@ -28,6 +28,7 @@ class Feeder {
 public:
     explicit Feeder(const Layout& l) : result_{} {
         result_.markers.resize(l.markers.size());
+        result_.undistorted.resize(l.markers.size());
         result_.weights.resize(l.blendshapes.size());
     }
     // One frame with every marker at `at` + offset (lost ones flagged).
@@ -36,6 +37,7 @@ public:
             result_.markers[m].pos = Vec2{100.0F * static_cast<float>(m), 50.0F} + offset;
             result_.markers[m].lost = m < lost.size() && lost[m];
         }
+        result_.undistorted = result_.markers;  // no lens: the same (calibration reads these)
         result_.timestamp_ns = t_ns_;
         t_ns_ += 33'333'333;
         std::fill(result_.weights.begin(), result_.weights.end(), 0.7F);

@@ -239,7 +239,7 @@ TEST(FullConfig, NetworkButtonsRecording) {
     EXPECT_EQ(c.outputs[0].type, OutputType::Vmc);
     EXPECT_EQ(c.outputs[0].target, "192.168.1.20:39539");
     EXPECT_EQ(c.outputs[0].names, NameStyle::Pascal);
-    EXPECT_EQ(c.outputs[0].line, 80);
+    EXPECT_EQ(c.outputs[0].line, 82);
     EXPECT_EQ(c.outputs[1].type, OutputType::Osc);
     EXPECT_EQ(c.outputs[1].names, NameStyle::Underscore);
     EXPECT_EQ(c.outputs[1].prefix, "/face");
