@@ -25,6 +25,17 @@ constexpr float kMerge2 = 4.0F;          // px^2: same-colour markers this close
 // remembered prediction error decays per frame (a fast move keeps windows wide for a while).
 constexpr float kFineMargin = 2.5F;
 constexpr float kErrDecay = 0.85F;
+// Touching dots (Tracker::splitPair): a window holding more than kCrowded dots' mass may hold a
+// neighbour's dot too; at least kTwoDots dots' mass between two touching markers is two dots
+// (two 9-px dots 5 px apart, overlapping, key to 1.67 dots). 2-means iterations at most.
+constexpr float kCrowded = 1.3F;
+constexpr float kTwoDots = 1.3F;
+constexpr int kSplitIterations = 8;
+constexpr float kOneDotSpread = 0.95F;
+// Order: same-colour neighbours within this many windows at rest are checked for a swap; one
+// whose order along its rest direction has reversed by more than kFlipMargin px is swapped.
+constexpr float kOrderReach = 2.0F;
+constexpr float kFlipMargin = 2.0F;  // x radius: one disc's halves are 0.85 radius apart
 // Re-acquisition keys its window in bands of this many rows: the kernel is most efficient on
 // whole rows, and a dot (about 10 px) then makes only 2 or 3 bands worth keying. (callgrind:
 // 40 % fewer instructions than 16x16-px tiles, whose many small kernel calls cost more than
@@ -102,6 +113,8 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
     by_x_.resize(markers_.size());
     for (std::size_t i = 0; i < by_x_.size(); ++i) by_x_[i] = static_cast<int>(i);
     merge_pairs_.resize(markers_.size());
+    order_pairs_.resize(markers_.size() * kNeighbours);
+    order_dirs_.resize(markers_.size() * kNeighbours);
     const std::size_t n = markers_.size();
     motion_.resize(n);
     neighbours_.resize(n);
@@ -157,6 +170,28 @@ void Tracker::reset(std::span<const Vec2> start) {
             }
             d2[k] = d;
             nb[k] = static_cast<int>(j);
+        }
+    }
+    // Order pairs: each marker with its same-colour neighbours (of its region) within
+    // kOrderReach windows at rest.
+    n_order_pairs_ = 0;
+    for (std::size_t i = 0; i < markers_.size(); ++i) {
+        const MarkerDef& m = markers_[i];
+        const float reach = kOrderReach * static_cast<float>(std::max(m.window_w, m.window_h));
+        for (const int j : neighbours_[i]) {
+            if (j < 0) break;
+            const auto uj = static_cast<std::size_t>(j);
+            if (markers_[uj].color != m.color) continue;
+            // Each pair once: from the lower index, or from the higher if the lower's list
+            // does not hold it.
+            const auto& back = neighbours_[uj];
+            if (uj < i && std::find(back.begin(), back.end(), static_cast<int>(i)) != back.end()) {
+                continue;
+            }
+            const float d = std::sqrt(dist2(reference_[i], reference_[uj]));
+            if (d > reach || d < 1e-3F || n_order_pairs_ == order_pairs_.size()) continue;
+            order_pairs_[n_order_pairs_] = {static_cast<int>(i), j};
+            order_dirs_[n_order_pairs_++] = (1.0F / d) * (reference_[uj] - reference_[i]);
         }
     }
 }
@@ -261,6 +296,8 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
             out[i] = MarkerObservation{s.p0, mass, true};
         }
     }
+    resolveTouching(frame, out);
+    restoreOrder(out);
     dropMergedMarkers(out);
 }
 
@@ -335,10 +372,10 @@ void Tracker::dropMarker(std::size_t k, std::span<MarkerObservation> out) {
 // taken in the same (i, j) order, so the outcome is the same, but found by sweeping the
 // markers in x order: only markers less than 2.5 px apart in x are compared, not all n^2 / 2
 // pairs.
-void Tracker::dropMergedMarkers(std::span<MarkerObservation> out) {
+bool Tracker::sortByX(std::span<const MarkerObservation> out) {
     const std::size_t n = markers_.size();
     // A non-finite position (a centroid of zero mass, possible only with min_mass = 0) has no
-    // place in an order, and the plain loop below treats it as close to everything.
+    // place in an order.
     bool finite = true;
     for (std::size_t i = 0; i < n; ++i) {
         finite = finite && std::isfinite(out[i].pos.x) && std::isfinite(out[i].pos.y);
@@ -351,6 +388,13 @@ void Tracker::dropMergedMarkers(std::span<MarkerObservation> out) {
         for (; b > 0 && out[by_x_[b - 1]].pos.x > x; --b) by_x_[b] = by_x_[b - 1];
         by_x_[b] = v;
     }
+    return finite;
+}
+
+void Tracker::dropMergedMarkers(std::span<MarkerObservation> out) {
+    const std::size_t n = markers_.size();
+    // The plain loop below (taken for non-finite positions) treats them as close to everything.
+    const bool finite = sortByX(out);
     std::size_t pairs = 0;
     bool overflow = false;
     for (std::size_t a = 0; a < n && finite && !overflow; ++a) {
@@ -393,6 +437,211 @@ void Tracker::dropMergedMarkers(std::span<MarkerObservation> out) {
     }
 }
 
+float Tracker::dotRadius(std::size_t m) const {
+    return std::sqrt(std::max(state_[m].dot_ref, 0.0F) / std::numbers::pi_v<float>);
+}
+
+// Two dots of one colour that touch or overlap (the lower lip's rolled onto the chin's, lips
+// pressed together) are one blob to a centre of mass: each marker's window holds part of the
+// other's dot, both centres are pulled toward the middle, and a lost one finds its dot
+// "claimed". Both centres come instead from a weighted 2-means over the blob's keyed pixels
+// (each pixel to the nearer centre; pixels farther than a dot radius + kFineMargin from both
+// are a third dot's and left out), started from a and b. Hand-written: two clusters over a
+// few hundred weights in preallocated memory (cv::kmeans allocates and takes no weights).
+// On two overlapping discs the halves' centroids lean outward by a little (0.5 px at 5 px
+// apart, 9 px dots; none once they only touch). Returns false if the pixels hold one dot: less
+// mass than kTwoDots dots, or halves as close as one disc's own halves (0.85 radius).
+bool Tracker::splitPair(const FrameView& frame, std::size_t i, std::size_t j, Rect window,
+                        Vec2& a, Vec2& b, float& mass_a, float& mass_b) {
+    mass_a = mass_b = 0.0F;
+    const Rect r{std::max(window.x0, 0), std::max(window.y0, 0), std::min(window.x1, frame.width),
+                 std::min(window.y1, frame.height)};
+    if (r.empty() ||
+        static_cast<std::size_t>(r.width()) * static_cast<std::size_t>(r.height()) >
+            scratch_weights_.size()) {
+        return false;
+    }
+    float* const weights = scratch_weights_.data();
+    const int rw = r.width();
+    keyWindow(frame, r, keyFor(frame, markers_[i].color, r), weights, rw);
+    bytes_read_ += windowBytes(r);
+    const float ri = dotRadius(i);
+    const float rj = dotRadius(j);
+    const float reach_a2 = (ri + kFineMargin) * (ri + kFineMargin);
+    const float reach_b2 = (rj + kFineMargin) * (rj + kFineMargin);
+    for (int it = 0; it < kSplitIterations; ++it) {
+        double sa = 0.0, sax = 0.0, say = 0.0, sb = 0.0, sbx = 0.0, sby = 0.0;
+        for (int py = 0; py < r.height(); ++py) {
+            const float* const line = weights + static_cast<std::ptrdiff_t>(py) * rw;
+            const auto y = static_cast<float>(r.y0 + py);
+            for (int px = 0; px < rw; ++px) {
+                const float v = line[px];
+                if (v <= 0.0F) continue;
+                const Vec2 p{static_cast<float>(r.x0 + px), y};
+                const float da = dist2(p, a);
+                const float db = dist2(p, b);
+                if (da <= db) {
+                    if (da > reach_a2) continue;
+                    sa += v;
+                    sax += v * p.x;
+                    say += v * p.y;
+                } else {
+                    if (db > reach_b2) continue;
+                    sb += v;
+                    sbx += v * p.x;
+                    sby += v * p.y;
+                }
+            }
+        }
+        mass_a = static_cast<float>(sa);
+        mass_b = static_cast<float>(sb);
+        if (sa < params_.min_mass || sb < params_.min_mass) return false;
+        const Vec2 na{static_cast<float>(sax / sa), static_cast<float>(say / sa)};
+        const Vec2 nb{static_cast<float>(sbx / sb), static_cast<float>(sby / sb)};
+        const float moved = std::max(dist2(na, a), dist2(nb, b));
+        a = na;
+        b = nb;
+        if (moved < 0.01F) break;  // 0.1 px
+    }
+    // Two dots hold more than one dot's mass (either's: their sizes differ with the angle
+    // they are seen at) and lie farther apart than the halves of one disc of their total
+    // mass (4r/3pi either side of its centre: 0.85 r apart).
+    const float mass = mass_a + mass_b;
+    return mass >= kTwoDots * std::min(state_[i].dot_ref, state_[j].dot_ref) &&
+           dist2(a, b) >= kOneDotSpread * kOneDotSpread * mass / std::numbers::pi_v<float>;
+}
+
+// Which half is whose: neighbouring dots on skin keep their order (a fast jaw drop can carry
+// the lower lip's dot past its prediction onto the chin's, swapping the two, but the lip's dot
+// stays above the chin's): the halves are given so that b - a points the way the markers' rest
+// positions do.
+void Tracker::keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
+                            float& mass_b) const {
+    const Vec2 rest = reference_[j] - reference_[i];
+    const Vec2 now = b - a;
+    if (now.x * rest.x + now.y * rest.y < 0.0F) {
+        std::swap(a, b);
+        std::swap(mass_a, mass_b);
+    }
+}
+
+void Tracker::restoreOrder(std::span<MarkerObservation> out) {
+    for (std::size_t q = 0; q < n_order_pairs_; ++q) {
+        const auto i = static_cast<std::size_t>(order_pairs_[q].first);
+        const auto j = static_cast<std::size_t>(order_pairs_[q].second);
+        if (out[i].lost || out[j].lost) continue;
+        const Vec2 d = out[j].pos - out[i].pos;
+        const Vec2 u = order_dirs_[q];
+        if (d.x * u.x + d.y * u.y >= -kFlipMargin) continue;
+        // The track (positions, prediction error) goes with the dot; the dot's size stays
+        // with its marker.
+        State& a = state_[i];
+        State& b = state_[j];
+        std::swap(a.p0, b.p0);
+        std::swap(a.p1, b.p1);
+        std::swap(a.p2, b.p2);
+        std::swap(a.history, b.history);
+        std::swap(a.err_x, b.err_x);
+        std::swap(a.err_y, b.err_y);
+        std::swap(motion_[i], motion_[j]);
+        std::swap(out[i], out[j]);
+    }
+}
+
+void Tracker::resolveTouching(const FrameView& frame, std::span<MarkerObservation> out) {
+    if (!params_.adaptive_windows) return;
+    const std::size_t n = markers_.size();
+    float r_max = 0.0F;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!out[i].lost) r_max = std::max(r_max, dotRadius(i));
+    }
+    if (r_max <= 0.0F || !sortByX(out)) return;
+    const float reach = 2.0F * r_max + kFineMargin;
+    const auto place = [&](std::size_t m, Vec2 c, float mass) {
+        out[m].pos = c;
+        out[m].mass = mass;
+        state_[m].p0 = c;
+    };
+    for (std::size_t a = 0; a < n; ++a) {
+        const auto i = static_cast<std::size_t>(by_x_[a]);
+        for (std::size_t b = a + 1; b < n; ++b) {
+            if (out[i].lost || state_[i].dot_ref <= 0.0F) break;
+            const auto j = static_cast<std::size_t>(by_x_[b]);
+            if (out[j].pos.x - out[i].pos.x > reach) break;
+            if (out[j].lost || state_[j].dot_ref <= 0.0F || markers_[j].color != markers_[i].color) {
+                continue;
+            }
+            const float ri = dotRadius(i);
+            const float rj = dotRadius(j);
+            const float touch = ri + rj + kFineMargin;
+            if (dist2(out[i].pos, out[j].pos) >= touch * touch) continue;
+            Vec2 ci = out[i].pos;
+            Vec2 cj = out[j].pos;
+            const float ext = std::max(ri, rj) + kFineMargin + 1.0F;
+            const Rect box{static_cast<int>(std::floor(std::min(ci.x, cj.x) - ext)),
+                           static_cast<int>(std::floor(std::min(ci.y, cj.y) - ext)),
+                           static_cast<int>(std::ceil(std::max(ci.x, cj.x) + ext)) + 1,
+                           static_cast<int>(std::ceil(std::max(ci.y, cj.y) + ext)) + 1};
+            float mi = 0.0F;
+            float mj = 0.0F;
+            if (splitPair(frame, i, j, box, ci, cj, mi, mj)) {
+                keepRestOrder(i, j, ci, cj, mi, mj);
+                place(i, ci, mi);
+                place(j, cj, mj);
+                continue;
+            }
+            // One dot (the other hidden behind it, or off the frame): it stays with the marker
+            // whose motion predicted it better.
+            const Vec2 c = out[i].pos;
+            const bool drop_i = dist2(c, motion_[i]) > dist2(out[j].pos, motion_[j]);
+            dropMarker(drop_i ? i : j, out);
+        }
+    }
+}
+
+bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row,
+                                 std::span<MarkerObservation> out) {
+    if (!params_.adaptive_windows || state_[mi].dot_ref <= 0.0F) return false;
+    const Vec2 expected = expected_[static_cast<std::size_t>(row)];
+    const float ri = dotRadius(mi);
+    for (std::size_t j = 0; j < markers_.size(); ++j) {
+        if (j == mi || out[j].lost || searched_[j] != 0 || markers_[j].color != markers_[mi].color ||
+            state_[j].dot_ref <= 0.0F) {
+            continue;
+        }
+        // A window holding one dot's mass holds no second dot (the smaller dot's: their sizes
+        // differ with the angle they are seen at).
+        if (out[j].mass < kCrowded * std::min(state_[j].dot_ref, state_[mi].dot_ref)) continue;
+        const float rj = dotRadius(j);
+        const float gate = 2.0F * (ri + rj) + kFineMargin;
+        const Vec2 pj = out[j].pos;
+        const float d2 = dist2(pj, expected);
+        if (d2 >= gate * gate) continue;
+        // j's centre lies between the two dots: start the halves on either side of it, toward
+        // where this marker is expected.
+        const float d = std::sqrt(d2);
+        const Vec2 u = d > 1e-3F ? (1.0F / d) * (expected - pj) : Vec2{0.0F, 1.0F};
+        const float s = 0.25F * (ri + rj);
+        Vec2 ca = pj + s * u;
+        Vec2 cb = pj - s * u;
+        const auto ext = static_cast<int>(std::ceil(ri + rj + std::max(ri, rj) + kFineMargin));
+        const Rect box = centredWindow(pj, 2 * ext + 1, 2 * ext + 1, frame.width, frame.height);
+        float ma = 0.0F;
+        float mb = 0.0F;
+        if (!splitPair(frame, mi, j, box, ca, cb, ma, mb)) continue;
+        keepRestOrder(mi, j, ca, cb, ma, mb);
+        out[j].pos = cb;
+        out[j].mass = mb;
+        state_[j].p0 = cb;
+        const int cand = addCandidate(ca, ma, markers_[mi].color);
+        if (cand < 0) return false;
+        candidates_[static_cast<std::size_t>(cand)].split = true;
+        addPair(row, cand, dist2(ca, expected));
+        return true;
+    }
+    return false;
+}
+
 Vec2 Tracker::neighbourExpectation(std::size_t m, std::span<const MarkerObservation> out,
                                    Vec2 shift) const {
     // The mean offset of up to three tracked neighbours, nearest first.
@@ -415,7 +664,7 @@ int Tracker::addCandidate(Vec2 pos, float mass, MarkerColor color) {
         }
     }
     if (n_candidates_ == candidates_.size()) return -1;  // pathological: a window of noise
-    candidates_[n_candidates_] = Candidate{pos, mass, color};
+    candidates_[n_candidates_] = Candidate{pos, mass, color, false};
     return static_cast<int>(n_candidates_++);
 }
 
@@ -685,7 +934,8 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         const auto i = static_cast<std::size_t>(search_[r]);
         const int row = static_cast<int>(r);
         assigned_[r] = -1;
-        const bool found = findCandidates(frame, i, row, expected_[r], out);
+        const bool split = splitFromNeighbour(frame, i, row, out);
+        const bool found = findCandidates(frame, i, row, expected_[r], out) || split;
         const MarkerDef& m = markers_[i];
         const float ww = std::ceil(static_cast<float>(m.window_w) * params_.reacquire_scale);
         const Vec2 here = out[i].lost ? state_[i].p0 : out[i].pos;
@@ -701,15 +951,16 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
             if (!out[i].lost) dropMarker(i, out);  // its dot went to a better claim
             continue;
         }
-        Vec2 best = candidates_[static_cast<std::size_t>(c)].pos;
+        const Candidate& cand = candidates_[static_cast<std::size_t>(c)];
+        Vec2 best = cand.pos;
         if (!out[i].lost && dist2(best, out[i].pos) < kSameBlob2) continue;  // kept its dot
         // Refine with the window of normal tracking (the dot-sized one once the dot is known)
-        // so the position matches it.
+        // so the position matches it; not half of two touching dots (the window holds both).
         Vec2 refined = best;
-        float mass = candidates_[static_cast<std::size_t>(c)].mass;
+        float mass = cand.mass;
         const int passes = params_.adaptive_windows ? 2 : 1;
-        if (centreOfMass(frame, markers_[i], best, fineWidth(i), fineHeight(i), passes, refined,
-                         mass)) {
+        if (!cand.split && centreOfMass(frame, markers_[i], best, fineWidth(i), fineHeight(i),
+                                        passes, refined, mass)) {
             best = refined;
         }
         const State old = state_[i];  // the dot's size did not change
@@ -718,6 +969,7 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         state_[i].dot_ref = old.dot_ref;
         out[i] = MarkerObservation{best, mass, false};
     }
+    restoreOrder(out);
 }
 
 }  // namespace facebox

@@ -113,6 +113,7 @@ private:
         Vec2 pos;
         float mass = 0.0F;
         MarkerColor color = MarkerColor::Blue;
+        bool split = false;  // one of two touching dots, already resolved: not refined again
     };
     // Marker `row` (an index into search_) may take candidate `cand` at squared distance cost.
     struct Pair {
@@ -127,6 +128,22 @@ private:
     [[nodiscard]] ChromaKey keyFor(const FrameView& frame, MarkerColor color,
                                    const Rect& window) const;
     void dropMergedMarkers(std::span<MarkerObservation> out);
+    // by_x_ in the order of the markers' x (insertion sort); false if a position is not finite.
+    bool sortByX(std::span<const MarkerObservation> out);
+    // Touching dots of one colour: both centres from one 2-means over their keyed pixels.
+    [[nodiscard]] float dotRadius(std::size_t m) const;
+    bool splitPair(const FrameView& frame, std::size_t i, std::size_t j, Rect window, Vec2& a,
+                   Vec2& b, float& mass_a, float& mass_b);
+    void keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
+                       float& mass_b) const;
+    void resolveTouching(const FrameView& frame, std::span<MarkerObservation> out);
+    // Two tracked neighbours of one colour whose order has flipped against the rest pose have
+    // swapped dots: their tracks are swapped back.
+    void restoreOrder(std::span<MarkerObservation> out);
+    // Before a searching marker looks for candidates: is its dot merged into the blob of a
+    // tracked neighbour (whose window holds more than one dot's mass)? Adds the split half.
+    bool splitFromNeighbour(const FrameView& frame, std::size_t m, int row,
+                            std::span<MarkerObservation> out);
     void dropMarker(std::size_t m, std::span<MarkerObservation> out);
     // Where a marker should be without a model: its reference plus the offset of the nearest
     // tracked markers of its region, or plus `shift` (median of all) when none is tracked.
@@ -181,6 +198,11 @@ private:
     // The merge check: marker indices ordered by x (kept between frames, so re-sorting is
     // nearly free) and the candidate pairs it finds.
     std::vector<int> by_x_;
+    // restoreOrder's pairs (i < j, same colour and region, near at rest) and their rest
+    // directions (unit vectors from i to j).
+    std::vector<std::pair<int, int>> order_pairs_;
+    std::vector<Vec2> order_dirs_;
+    std::size_t n_order_pairs_ = 0;
     std::vector<std::pair<int, int>> merge_pairs_;
 };
 
