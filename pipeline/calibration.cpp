@@ -1,6 +1,8 @@
 // Calibration basis, quality report, fingerprint and pose averaging (see calibration.hpp).
 #include "pipeline/calibration.hpp"
 
+#include "pipeline/slip.hpp"
+
 #include <Eigen/SVD>
 #include <algorithm>
 #include <charconv>
@@ -9,6 +11,7 @@
 #include <limits>
 
 #include "pipeline/error.hpp"
+#include "pipeline/slip.hpp"
 
 namespace facebox {
 namespace {
@@ -316,7 +319,8 @@ Profile makeProfile(const Layout& layout, std::vector<Vec2> rest,
 }
 
 PoseAccumulator::PoseAccumulator(std::size_t markers)
-    : sx_(markers, 0.0), sy_(markers, 0.0), counts_(markers, 0) {}
+    : sx_(markers, 0.0), sy_(markers, 0.0), counts_(markers, 0), stabilised_(markers),
+      use_(markers, 0), scratch_(markers) {}
 
 void PoseAccumulator::reset() {
     frames_ = 0;
@@ -334,6 +338,29 @@ void PoseAccumulator::add(std::span<const MarkerObservation> frame) {
         sy_[m] += frame[m].pos.y;
         ++counts_[m];
     }
+}
+
+void PoseAccumulator::addWithoutSlip(std::span<const MarkerObservation> frame,
+                                     std::span<const Vec2> rest, std::span<const char> rigid) {
+    const std::size_t n = std::min({frame.size(), stabilised_.size(), rest.size(), rigid.size()});
+    std::vector<Vec2>& to = scratch_;
+    for (std::size_t m = 0; m < n; ++m) {
+        use_[m] = rigid[m] != 0 && !frame[m].lost && std::isfinite(rest[m].x) ? 1 : 0;
+        to[m] = frame[m].pos;
+    }
+    const Similarity slip = estimateSimilarity(rest.first(n), std::span<const Vec2>(to).first(n),
+                                               std::span<const char>(use_).first(n));
+    for (std::size_t m = 0; m < n; ++m) {
+        stabilised_[m] = frame[m];
+        stabilised_[m].pos = slip.undo(frame[m].pos);
+    }
+    add(std::span<const MarkerObservation>(stabilised_).first(n));
+}
+
+std::vector<char> rigidMarkers(const Layout& layout) {
+    std::vector<char> r(layout.markers.size(), 0);
+    for (std::size_t m = 0; m < r.size(); ++m) r[m] = layout.markers[m].rigid ? 1 : 0;
+    return r;
 }
 
 std::vector<Vec2> PoseAccumulator::mean() const {

@@ -44,6 +44,13 @@ public:
     explicit PoseAccumulator(std::size_t markers);
     void reset();
     void add(std::span<const MarkerObservation> frame);
+    // add() once the helmet's slip against `rest` is removed: the similarity from the rest
+    // positions of the markers with rigid[m] != 0 to where they are tracked in this frame
+    // (pipeline/slip.hpp), undone on every marker; with no rigid marker tracked, as add().
+    // Calibration captures poses this way, so a helmet that moved after the rest pose does
+    // not read as part of the expression. No allocation.
+    void addWithoutSlip(std::span<const MarkerObservation> frame, std::span<const Vec2> rest,
+                        std::span<const char> rigid);
     [[nodiscard]] int frames() const { return frames_; }
     // Number of frames in which marker m was tracked.
     [[nodiscard]] int tracked(std::size_t m) const { return counts_[m]; }
@@ -54,6 +61,12 @@ private:
     int frames_ = 0;
     std::vector<double> sx_, sy_;
     std::vector<int> counts_;
+    std::vector<MarkerObservation> stabilised_;
+    std::vector<char> use_;
+    std::vector<Vec2> scratch_;
 };
+
+// rigid[m] = 1 for the layout's rigid markers (`rigid = true`), for addWithoutSlip.
+std::vector<char> rigidMarkers(const Layout& layout);
 
 }  // namespace facebox

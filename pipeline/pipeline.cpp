@@ -70,6 +70,7 @@ void Pipeline::reset() {
                                 : std::span<const Vec2>(nominalPositions(layout_)));
     }
     smoother_.reset();
+    last_slip_ = Similarity{};
 }
 
 void Pipeline::toProfileSpace() {
@@ -93,6 +94,11 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
             trusted_[i].lost = !tracker_.trusted(i, out.markers[i]);
         }
         toProfileSpace();
+        // The model knows the face without the helmet's slip: predicted from the positions
+        // with last frame's slip removed, and put back where the slipped camera sees them.
+        if (has_rigid_) {
+            for (Vec2& p : positions_) p = last_slip_.undo(p);
+        }
         solver_->predict(positions_, trusted_, predicted_);
         // A trusted marker the model puts half a window or more from where it was found is
         // on another dot (or the model is being pulled by one that is): solved again without.
@@ -109,6 +115,9 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
             }
         }
         if (outliers) solver_->predict(positions_, trusted_, predicted_);
+        if (has_rigid_) {
+            for (Vec2& p : predicted_) p = last_slip_.apply(p);
+        }
         if (lens_ != nullptr) {
             // The model predicts in profile space; the search windows are in the picture.
             lens_->distort(predicted_, scratch_);
@@ -146,6 +155,7 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
         }
         solver_->solve(stabilised_, out.markers, out.weights, out.residuals);
         out.solved = true;
+        last_slip_ = out.slip;
     } else if (solver_) {
         solver_->solve(out.smoothed, out.markers, out.weights, out.residuals);
         out.solved = true;

@@ -92,6 +92,7 @@ private:
     std::vector<char> rigid_use_;             // rigid and tracked this frame
     std::vector<Vec2> stabilised_;            // smoothed positions with the slip removed
     bool has_rigid_ = false;
+    Similarity last_slip_{};  // the previous frame's, for the model's predictions
 };
 
 }  // namespace facebox

@@ -51,7 +51,12 @@ Similarity estimateSimilarity(std::span<const Vec2> from, std::span<const Vec2> 
         }
         if (norm > 0) {
             t.angle = static_cast<float>(std::atan2(cross, dot));
-            t.scale = static_cast<float>(std::sqrt(dot * dot + cross * cross) / norm);
+            // Scale only from three or more: two rigid dots (forehead, nose bridge: one above
+            // the other) give it from their distance alone, and a brow that lifts the
+            // forehead dot by a pixel reads as the camera coming closer (on the rig synth,
+            // weight RMSE 0.084 -> 0.094 without any slip). A helmet slides and tilts far
+            // more than it changes its distance.
+            if (n >= 3) t.scale = static_cast<float>(std::sqrt(dot * dot + cross * cross) / norm);
         }
     }
     t.moved = Vec2{static_cast<float>(tx - fx), static_cast<float>(ty - fy)};

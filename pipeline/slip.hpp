@@ -26,7 +26,8 @@ struct Similarity {
 
 // Least-squares similarity from `from` to `to` over the indices i with use[i] != 0 (Umeyama's
 // estimate, in its 2-D closed form: rotation and scale from the summed dot and cross products
-// of the centred points). One point gives a pure shift; none, the identity.
+// of the centred points). Three or more points give the full similarity, two a shift and a
+// rotation (scale 1), one a pure shift; none, the identity.
 Similarity estimateSimilarity(std::span<const Vec2> from, std::span<const Vec2> to,
                               std::span<const char> use);
 

@@ -575,13 +575,28 @@ void Tracker::resolveTouching(const FrameView& frame, std::span<MarkerObservatio
             const float rj = dotRadius(j);
             const float touch = ri + rj + kFineMargin;
             if (dist2(out[i].pos, out[j].pos) >= touch * touch) continue;
-            Vec2 ci = out[i].pos;
-            Vec2 cj = out[j].pos;
+            // Started from the motion predictions (each window's own centre of mass leans
+            // toward the other dot, or both already sit on the middle of the pair), spread
+            // along the rest direction if those coincide.
+            Vec2 ci = motion_[i];
+            Vec2 cj = motion_[j];
+            if (dist2(ci, cj) < 0.25F * (ri + rj) * (ri + rj)) {
+                const Vec2 mid = 0.5F * (ci + cj);
+                const Vec2 rest = reference_[j] - reference_[i];
+                const float len = std::sqrt(rest.x * rest.x + rest.y * rest.y);
+                const Vec2 u = len > 1e-3F ? (1.0F / len) * rest : Vec2{0.0F, 1.0F};
+                ci = mid - (0.25F * (ri + rj)) * u;
+                cj = mid + (0.25F * (ri + rj)) * u;
+            }
             const float ext = std::max(ri, rj) + kFineMargin + 1.0F;
-            const Rect box{static_cast<int>(std::floor(std::min(ci.x, cj.x) - ext)),
-                           static_cast<int>(std::floor(std::min(ci.y, cj.y) - ext)),
-                           static_cast<int>(std::ceil(std::max(ci.x, cj.x) + ext)) + 1,
-                           static_cast<int>(std::ceil(std::max(ci.y, cj.y) + ext)) + 1};
+            // Around where the windows found them and where they were expected.
+            const float x0 = std::min({ci.x, cj.x, out[i].pos.x, out[j].pos.x});
+            const float y0 = std::min({ci.y, cj.y, out[i].pos.y, out[j].pos.y});
+            const float x1 = std::max({ci.x, cj.x, out[i].pos.x, out[j].pos.x});
+            const float y1 = std::max({ci.y, cj.y, out[i].pos.y, out[j].pos.y});
+            const Rect box{static_cast<int>(std::floor(x0 - ext)), static_cast<int>(std::floor(y0 - ext)),
+                           static_cast<int>(std::ceil(x1 + ext)) + 1,
+                           static_cast<int>(std::ceil(y1 + ext)) + 1};
             float mi = 0.0F;
             float mj = 0.0F;
             if (splitPair(frame, i, j, box, ci, cj, mi, mj)) {
@@ -592,8 +607,7 @@ void Tracker::resolveTouching(const FrameView& frame, std::span<MarkerObservatio
             }
             // One dot (the other hidden behind it, or off the frame): it stays with the marker
             // whose motion predicted it better.
-            const Vec2 c = out[i].pos;
-            const bool drop_i = dist2(c, motion_[i]) > dist2(out[j].pos, motion_[j]);
+            const bool drop_i = dist2(out[i].pos, motion_[i]) > dist2(out[j].pos, motion_[j]);
             dropMarker(drop_i ? i : j, out);
         }
     }

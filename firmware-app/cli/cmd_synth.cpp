@@ -168,6 +168,9 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
                   "with --lens: the [camera.lens] block commented out (the lens uncorrected)");
     cmd->add_option("--slip-px", args->slip_px, "slow helmet slip, translation amplitude in px (default 0)");
     cmd->add_option("--slip-deg", args->slip_deg, "slow helmet slip, rotation amplitude in degrees (default 0)");
+    cmd->add_flag("--rigid", args->rigid,
+                  "mark the rig's two rigid dots (forehead_c, nose_bridge) `rigid = true` in its "
+                  "facebox.toml, so the slip is removed (always with --slip-px / --slip-deg)");
     cmd->add_flag("--all-targets", args->all_targets,
                   "drive all 52 morph targets from the performance, not only the layout's "
                   "blendshapes' (blinks, mouthClose, ...: motion the layout cannot explain)");
@@ -185,7 +188,7 @@ void addSynthCommand(CLI::App& app, int& exit_code) {
             for (const char* o : {"--performance", "--speed", "--seconds", "--distance", "--tilt",
                                   "--fov", "--dot-mm", "--exposure", "--blur-samples", "--drift",
                                   "--white-balance", "--gain", "--lens", "--lens-uncorrected", "--slip-px", "--slip-deg",
-                                  "--all-targets", "--rest-frames", "--ramp-frames",
+                                  "--rigid", "--all-targets", "--rest-frames", "--ramp-frames",
                                   "--hold-frames"}) {
                 if (cmd->count(o) > 0) {
                     throw Error(std::string(o) + " is an option of the rig synth: add --rig DIR");

@@ -56,7 +56,7 @@ std::string withCameraKey(const std::string& text, const std::string& key,
 
 // The layout as TOML: markers at their rig positions, the groups, the blendshapes with the
 // influences the rig session computed (omitted where they are 1 over the whole region).
-std::string layoutToml(const RigSession& session) {
+std::string layoutToml(const RigSession& session, bool rigid) {
     const Layout& l = session.layout();
     std::string t =
         "# "
@@ -80,6 +80,10 @@ std::string layoutToml(const RigSession& session) {
              (d.color == MarkerColor::Blue ? "blue" : "green") + "\"\nat = [" + fmt(d.at.x) + ", " +
              fmt(d.at.y) + "]\nwindow = [" + std::to_string(d.window_w) + ", " +
              std::to_string(d.window_h) + "]\nregion = \"" + l.regions[d.region] + "\"\n";
+        if (!rigid) continue;
+        for (const synth::RigDot& dot : synth::rigDots()) {
+            if (dot.rigid && d.name == dot.marker) t += "rigid = true\n";
+        }
     }
     for (const GroupDef& g : l.groups) {
         t += "\n[[group]]\nname = \"" + g.name + "\"\nregion = \"" + l.regions[g.region] + "\"\n";
@@ -123,7 +127,7 @@ std::string lensBlock(const RigSession& session, bool commented) {
 // The default config's settings (everything before its dot layout), the camera set to the
 // rig synth's size and rate, then the rig layout.
 std::string rigConfigText(const std::string& base, const RigSession& session,
-                          bool lens_uncorrected) {
+                          bool lens_uncorrected, bool rigid) {
     const std::size_t banner = base.find("# THE DOT LAYOUT");
     std::string head = base;
     if (banner != std::string::npos) {
@@ -134,7 +138,7 @@ std::string rigConfigText(const std::string& base, const RigSession& session,
     head = withCameraKey(head, "width", std::to_string(o.width));
     head = withCameraKey(head, "height", std::to_string(o.height));
     head = withCameraKey(head, "fps", fmt(o.fps));
-    return head + lensBlock(session, lens_uncorrected) + layoutToml(session);
+    return head + lensBlock(session, lens_uncorrected) + layoutToml(session, rigid);
 }
 
 std::array<double, 5> parseLens(const std::string& text) {
@@ -319,7 +323,8 @@ int rigSynth(const SynthArgs& a) {
     prepareDir(dir);
     const std::string size = std::to_string(options.width) + "x" + std::to_string(options.height);
     const std::string written =
-        withCameraSource(rigConfigText(base, session, a.lens_uncorrected),
+        withCameraSource(rigConfigText(base, session, a.lens_uncorrected,
+                                       a.rigid || options.slip_px > 0.0 || options.slip_deg > 0.0),
                          "yuyv:frames.yuyv@" + size);
     (void)parseConfig(written, (dir / "facebox.toml").string());  // must be valid
     writeFile(dir / "facebox.toml", written);

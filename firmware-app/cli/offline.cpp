@@ -92,6 +92,12 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
     PoseAccumulator rest_acc(layout.markers.size());
     std::vector<PoseAccumulator> group_acc(layout.groups.size(),
                                            PoseAccumulator(layout.markers.size()));
+    // With rigid markers, poses are captured without the helmet's slip against the rest pose
+    // (PoseAccumulator::addWithoutSlip), which needs the rest pose first: their frames are
+    // kept until the input has been read (a few hundred frames of marker positions).
+    const std::vector<char> rigid = rigidMarkers(layout);
+    const bool deslip = std::find(rigid.begin(), rigid.end(), 1) != rigid.end();
+    std::vector<std::pair<std::size_t, std::vector<MarkerObservation>>> kept;
     FrameView frame;
     int i = 0;
     for (; i <= last; ++i) {
@@ -109,7 +115,12 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
         // The profile is in undistorted space (the same as the markers without a lens).
         if (inRange(i, rest)) rest_acc.add(result.undistorted);
         for (std::size_t g = 0; g < group_ranges.size(); ++g) {
-            if (inRange(i, group_ranges[g])) group_acc[g].add(result.undistorted);
+            if (!inRange(i, group_ranges[g])) continue;
+            if (deslip) {
+                kept.emplace_back(g, result.undistorted);
+            } else {
+                group_acc[g].add(result.undistorted);
+            }
         }
         if (progress != nullptr) progress->update(i + 1);
     }
@@ -127,12 +138,14 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
         }
     };
     check(rest_acc, rest, "--rest");
+    const std::vector<Vec2> rest_pose = rest_acc.mean();
+    for (const auto& [g, markers] : kept) group_acc[g].addWithoutSlip(markers, rest_pose, rigid);
     std::vector<std::vector<Vec2>> poses;
     for (std::size_t g = 0; g < group_ranges.size(); ++g) {
         check(group_acc[g], group_ranges[g], "--pose " + layout.groups[g].name + "=");
         poses.push_back(group_acc[g].mean());
     }
-    return makeProfile(layout, rest_acc.mean(), std::move(poses));
+    return makeProfile(layout, rest_pose, std::move(poses));
 }
 
 std::string qualitySummary(const Profile& profile) {

@@ -48,6 +48,7 @@ struct SynthArgs {
     bool lens_uncorrected = false;  // --lens without [camera.lens] in the written config
     std::string slip_px = "0";
     std::string slip_deg = "0";
+    bool rigid = false;  // mark the rig's rigid dots `rigid = true` (always with a slip)
     std::string seconds = "0";
     std::string rest_frames = "40";
     std::string ramp_frames = "16";

@@ -18,6 +18,7 @@ CalibrationController::CalibrationController(const Layout& layout, int capture_f
     : layout_(layout),
       capture_frames_(std::max(1, capture_frames)),
       accumulator_(layout.markers.size()),
+      rigid_(rigidMarkers(layout)),
       poses_(layout.groups.size()) {}
 
 CommandResult CalibrationController::apply(CalibrationAction action) {
@@ -69,7 +70,13 @@ float CalibrationController::animationLevel(double t) {
 bool CalibrationController::onFrame(FrameResult& result) {
     if (step_ < 0) return false;
     if (capturing_) {
-        accumulator_.add(result.undistorted);  // profile space (undistorted with a lens)
+        // Profile space (undistorted with a lens); a pose without the helmet's slip since
+        // the rest pose, measured on the rigid markers.
+        if (step_ >= 1) {
+            accumulator_.addWithoutSlip(result.undistorted, rest_, rigid_);
+        } else {
+            accumulator_.add(result.undistorted);
+        }
         if (accumulator_.frames() >= capture_frames_) finishCapture();
     }
     if (step_ < 0) return false;  // the last capture finished the calibration

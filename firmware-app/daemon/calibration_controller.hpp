@@ -81,6 +81,7 @@ private:
     bool capturing_ = false;
     PoseAccumulator accumulator_;
     std::vector<Vec2> rest_;
+    std::vector<char> rigid_;  // the layout's rigid markers: poses are captured without slip
     std::vector<std::vector<Vec2>> poses_;
     std::optional<Profile> finished_;
     std::string last_error_;

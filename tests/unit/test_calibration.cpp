@@ -11,6 +11,7 @@
 
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
+#include "pipeline/slip.hpp"
 
 namespace facebox {
 namespace {
@@ -352,6 +353,38 @@ TEST(CalibrationTest, MakeProfileToleratesLostMarkersOutsideTheGroupsRegion) {
     EXPECT_EQ(p.poses[1][0].x, rest[0].x);  // kept finite for the JSON file
     EXPECT_EQ(p.poses[1][0].y, rest[0].y);
     EXPECT_EQ(p.poses[1][1].y, 103.0F);
+}
+
+// Poses are averaged without the helmet's slip: a pose seen through a camera that moved
+// (rotated 2 degrees, shifted) after the rest pose is the same pose once the rigid markers'
+// similarity is undone; a frame with no rigid marker tracked is added as it is.
+TEST(CalibrationTest, PosesAreCapturedWithoutTheSlip) {
+    const std::vector<Vec2> rest = {{100, 20}, {100, 120}, {60, 200}, {140, 210}};
+    const std::vector<char> rigid = {1, 1, 0, 0};
+    const std::vector<Vec2> pose = {{100, 20}, {100, 120}, {62, 230}, {139, 240}};
+    Similarity slip;
+    slip.angle = 0.035F;
+    slip.shift = {6.0F, -3.0F};
+    PoseAccumulator acc(rest.size());
+    for (int k = 0; k < 3; ++k) {
+        std::vector<MarkerObservation> frame(rest.size());
+        for (std::size_t m = 0; m < rest.size(); ++m) {
+            frame[m] = MarkerObservation{slip.apply(pose[m]), 1.0F, false};
+        }
+        acc.addWithoutSlip(frame, rest, rigid);
+    }
+    const std::vector<Vec2> mean = acc.mean();
+    for (std::size_t m = 0; m < rest.size(); ++m) {
+        EXPECT_NEAR(mean[m].x, pose[m].x, 1e-3) << m;
+        EXPECT_NEAR(mean[m].y, pose[m].y, 1e-3) << m;
+    }
+    EXPECT_EQ(acc.frames(), 3);
+    PoseAccumulator plain(rest.size());
+    std::vector<MarkerObservation> frame(rest.size());
+    for (std::size_t m = 0; m < rest.size(); ++m) frame[m] = MarkerObservation{pose[m], 1.0F, m >= 2 ? false : true};
+    plain.addWithoutSlip(frame, rest, rigid);  // both rigid markers lost: nothing removed
+    EXPECT_EQ(plain.tracked(0), 0);
+    EXPECT_NEAR(plain.mean()[2].y, 230.0F, 1e-4);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 // profile. Each scene is one the median-shift search it replaced could not recover.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -191,6 +193,71 @@ TEST(Recovery, TrackedMarkerTheModelDisagreesWithMovesToTheRightDot) {
     EXPECT_FALSE(out[1].lost);
     EXPECT_NEAR(out[0].pos.y, 84.0F, 0.1F);
     EXPECT_NEAR(out[1].pos.y, 124.0F, 0.1F);
+}
+
+// Two lost neighbours whose model predictions are swapped (a model pulled by a wrong marker):
+// the assignment would give each the other's dot; their order against the rest pose (a above
+// b) puts them back.
+TEST(Recovery, NeighboursWhoseOrderFlippedAreSwappedBack) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"a", MarkerColor::Green, {100, 50}, 20, 20, 0});
+    l.markers.push_back(MarkerDef{"b", MarkerColor::Green, {100, 80}, 20, 20, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 160);
+    std::vector<MarkerObservation> out(2);
+    f.draw({{100, 50}, 5.0, testing::kGreenPaint});
+    f.draw({{100, 80}, 5.0, testing::kGreenPaint});
+    t.track(f.view(), out);
+    // Both drop beyond their windows; the model puts a on b's dot and b on a's.
+    f.clear();
+    f.draw({{100, 105}, 5.0, testing::kGreenPaint});
+    f.draw({{100, 135}, 5.0, testing::kGreenPaint});
+    t.follow(f.view(1), out);
+    ASSERT_TRUE(out[0].lost);
+    ASSERT_TRUE(out[1].lost);
+    const std::vector<Vec2> model = {{100, 136}, {100, 104}};
+    t.recover(f.view(1), model, out);
+    ASSERT_FALSE(out[0].lost);
+    ASSERT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[0].pos.y, 105.0F, 0.1F);
+    EXPECT_NEAR(out[1].pos.y, 135.0F, 0.1F);
+    // And they follow their own dots from there.
+    t.track(f.view(2), out);
+    EXPECT_NEAR(out[0].pos.y, 105.0F, 0.1F);
+    EXPECT_NEAR(out[1].pos.y, 135.0F, 0.1F);
+}
+
+// The lower lip's dot rolls onto the chin's (same colour): the two dots touch, then overlap
+// (8 then 7 px apart, 10 px across). A centre of mass per window would put both between them,
+// and then drop one as merged; resolved jointly, each stays on its own dot.
+TEST(Recovery, TouchingDotsOfOneColourAreTrackedApart) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 24, 0});
+    l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {101, 70}, 24, 24, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 120);
+    std::vector<MarkerObservation> out(2);
+    for (int i = 0; i < 40; ++i) {
+        const float lip_y = 40.0F + std::min(static_cast<float>(i), 23.0F);  // to 63: 7 px above
+        f.clear();
+        f.draw({{100.0F, lip_y}, 5.0, testing::kGreenPaint});
+        f.draw({{101.0F, 70.0F}, 5.0, testing::kGreenPaint});
+        t.track(f.view(i), out);
+        ASSERT_FALSE(out[0].lost) << "frame " << i;
+        ASSERT_FALSE(out[1].lost) << "frame " << i;
+        // Overlapping discs' halves lean outward a little (docs in tracker.cpp).
+        EXPECT_NEAR(out[0].pos.x, 100.0F, 0.6F) << "frame " << i;
+        EXPECT_NEAR(out[0].pos.y, lip_y, 0.6F) << "frame " << i;
+        EXPECT_NEAR(out[1].pos.x, 101.0F, 0.6F) << "frame " << i;
+        EXPECT_NEAR(out[1].pos.y, 70.0F, 0.6F) << "frame " << i;
+    }
+    // The lip's dot now covers the chin's: one dot, one marker on it, the other lost.
+    f.clear();
+    f.draw({{101.0F, 69.5F}, 5.0, testing::kGreenPaint});
+    for (int i = 40; i < 43; ++i) t.track(f.view(i), out);
+    EXPECT_NE(out[0].lost, out[1].lost);
 }
 
 // Without a profile a lost marker follows its own region's tracked neighbours, not the median

@@ -33,7 +33,9 @@
 #include "hal/synth/rig_session.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
+#include "pipeline/calibration.hpp"
 #include "pipeline/profile.hpp"
+#include "pipeline/slip.hpp"
 #include "pipeline/solver.hpp"
 
 #include "../support/numeric_csv.hpp"
@@ -482,6 +484,7 @@ Figures calibrateAndReplay(const fs::path& dir) {
     Pipeline pipeline(config.layout, config.pipeline, lens.get());
     pipeline.setProfile(profile, true);
     BlendshapeSolver perfect(config.layout, config.pipeline.solver, *profile);
+    const std::vector<char> rigid = rigidMarkers(config.layout);
     std::vector<MarkerObservation> all_tracked(nm);
     for (MarkerObservation& o : all_tracked) o.lost = false;
     std::vector<Vec2> true_pos(nm);
@@ -541,6 +544,11 @@ Figures calibrateAndReplay(const fs::path& dir) {
                            static_cast<float>(truth_m.rows[row][3 + 2 * i])};
         }
         if (lens) lens->undistort(true_pos, true_pos);  // in place: it copies in first
+        if (std::find(rigid.begin(), rigid.end(), 1) != rigid.end()) {
+            // As the pipeline: the slip the rigid markers show, removed before the solve.
+            const Similarity slip = estimateSimilarity(profile->rest, true_pos, rigid);
+            for (Vec2& p : true_pos) p = slip.undo(p);
+        }
         perfect.solve(true_pos, all_tracked, perfect_w, residuals);
         for (std::size_t j = 0; j < perfect_w.size(); ++j) {
             const double e = perfect_w[j] - truth_w.rows[row][2 + j];

@@ -36,6 +36,19 @@ TEST(Slip, EstimateRecoversAKnownSimilarity) {
         EXPECT_NEAR(back.x, from[i].x, 1e-3);
         EXPECT_NEAR(back.y, from[i].y, 1e-3);
     }
+    // Two markers: the rotation and the shift, not the scale (from two points it is mostly
+    // their tracking noise).
+    Similarity rigid = truth;
+    rigid.scale = 1.0F;
+    std::vector<Vec2> to_rigid;
+    for (Vec2 p : from) to_rigid.push_back(rigid.apply(p));
+    const std::vector<char> two = {1, 0, 1, 0};
+    const Similarity s2 = estimateSimilarity(from, to_rigid, two);
+    EXPECT_EQ(s2.markers, 2);
+    EXPECT_FLOAT_EQ(s2.scale, 1.0F);
+    EXPECT_NEAR(s2.angle, truth.angle, 1e-5);
+    EXPECT_NEAR(s2.shift.x, truth.shift.x, 1e-3);
+    EXPECT_NEAR(s2.shift.y, truth.shift.y, 1e-3);
     // One marker: a shift; none: the identity; unused markers do not count.
     const std::vector<char> one = {0, 1, 0, 0};
     const Similarity s1 = estimateSimilarity(from, to, one);
