@@ -631,6 +631,44 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
     if (keep == nullptr) fs::remove_all(dir);
 }
 
+// Helmet slip (issue 12 item 4): the same short clip with the helmet sliding +-8 px and
+// rotating +-2 degrees, the rig's two rigid dots marked: calibrated and solved without the
+// slip, the weights are as good as without it (within 10 %; the full recorded performance's
+// figures are in docs/SYNTH.md). Without the removal the slip costs several times that.
+TEST(RigSynthCommand, SlipIsRemovedWithRigidMarkers) {
+    REQUIRE_RIG();
+    auto render = [&](const std::string& name, std::vector<std::string> extra) {
+        const fs::path dir = freshDir(name);
+        std::vector<std::string> args = {"synth",   "--rig", rigDir(), "--out", (dir / "s").string(),
+                                         "-q",      "--rest-frames", "8", "--ramp-frames", "5",
+                                         "--hold-frames", "5", "--seconds", "1.2", "--rigid"};
+        args.insert(args.end(), extra.begin(), extra.end());
+        EXPECT_EQ(runCli(args), 0);
+        return dir;
+    };
+    const fs::path still_dir = render("test_rig_still", {});
+    const Figures still = calibrateAndReplay(still_dir);
+    const fs::path slip_dir = render("test_rig_slip", {"--slip-px", "8", "--slip-deg", "2"});
+    const Figures slipping = calibrateAndReplay(slip_dir);
+    ASSERT_GT(slipping.frames, 0);
+    EXPECT_LT(slipping.weight_rmse, 1.1 * still.weight_rmse + 0.002)
+        << "still " << still.weight_rmse << ", slipping " << slipping.weight_rmse;
+    // The same slipping clip with no marker rigid (--rigid wrote the two into its config):
+    // nothing is removed, and the slip reads as expression.
+    const fs::path toml = slip_dir / "s" / "facebox.toml";
+    std::string text = slurp(toml);
+    ASSERT_NE(text.find("rigid = true\n"), std::string::npos);
+    for (std::size_t at; (at = text.find("rigid = true\n")) != std::string::npos;) {
+        text.erase(at, 13);
+    }
+    std::ofstream(toml) << text;
+    const Figures kept = calibrateAndReplay(slip_dir);
+    EXPECT_GT(kept.weight_rmse, 2.0 * slipping.weight_rmse)
+        << "slip not removed " << kept.weight_rmse << ", removed " << slipping.weight_rmse;
+    fs::remove_all(still_dir);
+    fs::remove_all(slip_dir);
+}
+
 TEST(RigSynthCommand, CheckerboardCornersAreWhereTheTruthSays) {
     const fs::path dir = freshDir("test_rig_checkerboard");
     ASSERT_EQ(runCli({"synth", "--checkerboard", "9x6", "--out", (dir / "b").string(), "--frames",
