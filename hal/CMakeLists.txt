@@ -49,6 +49,7 @@ add_library(facebox_hal STATIC
   synth/session.cpp
   synth/face_model.cpp
   synth/render.cpp
+  synth/eyes.cpp
   synth/rig.cpp
   synth/rig_render.cpp
   synth/rig_session.cpp

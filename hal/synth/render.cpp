@@ -31,9 +31,16 @@ const Rgb kSkin{205.0F, 150.0F, 125.0F};
 const Rgb kRoom{48.0F, 40.0F, 36.0F};
 const Rgb kBrowHair{70.0F, 50.0F, 40.0F};
 const Rgb kLip{180.0F, 98.0F, 92.0F};
-const Rgb kSclera{210.0F, 200.0F, 195.0F};
+const Rgb kSclera{235.0F, 228.0F, 222.0F};
 const Rgb kIris{95.0F, 65.0F, 45.0F};
 const Rgb kDark{40.0F, 25.0F, 22.0F};
+const Rgb kPupil{22.0F, 16.0F, 16.0F};
+const Rgb kSpecular{250.0F, 250.0F, 245.0F};
+// An eye's box around its centre, reference px: the lids' reach (wide open, looking up, with
+// the lashes) and the corners, with a margin.
+constexpr float kEyeBoxHalfWidth = 46.0F;
+constexpr float kEyeBoxAbove = 34.0F;
+constexpr float kEyeBoxBelow = 22.0F;
 
 float sq(float v) { return v * v; }
 float smooth01(float v) { return std::clamp(v, 0.0F, 1.0F); }
@@ -99,19 +106,6 @@ float faceLight(float x, float y) {
     return light;
 }
 
-Rgb eyes(Rgb skin, float x, float y, float light) {
-    const float dx = std::abs(x - kCx) - 110.0F;
-    const float e = sq(dx / 40.0F) + sq((y - 295.0F) / 14.0F);
-    if (e >= 1.15F) return skin;
-    Rgb eye = scale(kSclera, light);
-    const float r = std::hypot(dx + 2.0F, y - 295.0F);
-    eye = mix(eye, scale(kIris, light), smooth01(11.5F - r));
-    eye = mix(eye, scale(kDark, light), smooth01(5.5F - r));
-    // Lash line along the upper lid.
-    if (y < 295.0F) eye = mix(eye, scale(kDark, light), smooth01((e - 0.75F) / 0.25F));
-    return mix(skin, eye, smooth01((1.15F - e) / 0.15F));
-}
-
 Rgb brows(Rgb skin, float x, float y, float light) {
     const float dx = std::abs(x - kCx);
     if (dx < 45.0F || dx > 185.0F) return skin;
@@ -162,7 +156,7 @@ Shaded backgroundAt(float x, float y, const Texture& texture) {
     if (a <= 0.0F) return out;
     const float light = faceLight(x, y);
     Rgb face = scale(kSkin, light * texture.at(x, y));
-    face = brows(eyes(face, x, y, light), x, y, light);
+    face = brows(face, x, y, light);  // the eyes go on afterwards (Renderer::eyePixel)
     face = noseAndLips(face, x, y, light);
     out.rgb = mix(out.rgb, face, a);
     out.light = out.light + (light - out.light) * a;
@@ -174,6 +168,9 @@ Shaded backgroundAt(float x, float y, const Texture& texture) {
 Renderer::Renderer(const RenderOptions& options, std::vector<MarkerColor> colors)
     : width_(options.width),
       height_(options.height),
+      sx_(kRefWidth / static_cast<float>(options.width)),
+      sy_(kRefHeight / static_cast<float>(options.height)),
+      eye_highlight_(options.eye_highlight),
       noise_sigma_(options.noise_sigma),
       radius_(static_cast<float>(options.dot_radius)),
       colors_(std::move(colors)) {
@@ -205,6 +202,7 @@ void Renderer::buildBackground(std::uint64_t seed) {
             light_[i] = s.light * vignette;
         }
     }
+    buildEyeBoxes();
     for (std::size_t i = 0; i < pixels; i += 2) {
         const auto rgb = [&](std::size_t k) { return Rgb{bg_rgb_[k * 3], bg_rgb_[k * 3 + 1], bg_rgb_[k * 3 + 2]}; };
         const Rgb a = rgb(i);
@@ -287,9 +285,9 @@ float Renderer::coverage(Vec2 c, int x, int y) const {
 }
 
 Rgb Renderer::pixelAt(int x, int y, std::span<const Vec2> centres,
-                      std::span<const std::size_t> near, std::span<const Rgb> paint) const {
-    const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
-    Rgb px{bg_rgb_[i * 3], bg_rgb_[i * 3 + 1], bg_rgb_[i * 3 + 2]};
+                      std::span<const std::size_t> near, std::span<const Rgb> paint,
+                      const EyePair& eyes) const {
+    Rgb px = baseAt(x, y, eyes);
     for (std::size_t n = 0; n < near.size(); ++n) {
         const float c = coverage(centres[near[n]], x, y);
         if (c > 0.0F) px = mix(px, paint[n], c);
@@ -298,7 +296,7 @@ Rgb Renderer::pixelAt(int x, int y, std::span<const Vec2> centres,
 }
 
 void Renderer::drawDot(std::size_t index, std::span<const Vec2> centres,
-                       std::span<const Box> boxes, std::size_t offset,
+                       std::span<const Box> boxes, const EyePair& eyes, std::size_t offset,
                        std::span<std::uint8_t> dst) const {
     const Box& box = boxes[index];
     // Dots whose boxes overlap this one, composited in layout order, so every pixel comes
@@ -323,10 +321,10 @@ void Renderer::drawDot(std::size_t index, std::span<const Vec2> centres,
     const std::span<const Rgb> paints(paint, count);
     for (int y = box.y0; y < box.y1; ++y) {
         // Chroma sample k sits on pixel 2k: [1 2 1] / 4 over pixels 2k-1, 2k, 2k+1.
-        Rgb left = pixelAt(box.x0 > 0 ? box.x0 - 1 : 0, y, centres, nears, paints);
+        Rgb left = pixelAt(box.x0 > 0 ? box.x0 - 1 : 0, y, centres, nears, paints, eyes);
         for (int x = box.x0; x < box.x1; x += 2) {
-            const Rgb p0 = pixelAt(x, y, centres, nears, paints);
-            const Rgb p1 = pixelAt(x + 1, y, centres, nears, paints);
+            const Rgb p0 = pixelAt(x, y, centres, nears, paints, eyes);
+            const Rgb p1 = pixelAt(x + 1, y, centres, nears, paints, eyes);
             const Rgb c = mix(mix(left, p1, 0.5F), p0, 0.5F);
             const float values[4] = {lumaOf(p0), cbOf(c), lumaOf(p1), crOf(c)};
             const std::size_t at = (static_cast<std::size_t>(y) * width_ + x) * 2;
@@ -342,14 +340,188 @@ void Renderer::drawDot(std::size_t index, std::span<const Vec2> centres,
 
 void Renderer::render(std::span<const Vec2> centres, std::uint64_t noise_key,
                       std::span<std::uint8_t> dst) const {
+    render(centres, EyePair{}, noise_key, dst);
+}
+
+void Renderer::render(std::span<const Vec2> centres, const EyePair& eyes, std::uint64_t noise_key,
+                      std::span<std::uint8_t> dst) const {
     const std::size_t offset = noise_.empty() ? 0 : noiseOffset(noise_key);
     copyWithNoise(offset, dst);
+    // Eyes first: a dot drawn over an eye box (an eyelid dot) composites over the moved eye.
+    for (int side = 0; side < 2; ++side) drawEye(eyes_[side], eyes.eye[side], offset, dst);
     const std::size_t n = std::min(centres.size(), colors_.size());
     std::vector<Box> boxes(n);
     for (std::size_t i = 0; i < n; ++i) boxes[i] = dotBox(centres[i]);
     for (std::size_t i = 0; i < n; ++i) {
-        if (!boxes[i].empty()) drawDot(i, centres.first(n), boxes, offset, dst);
+        if (!boxes[i].empty()) drawDot(i, centres.first(n), boxes, eyes, offset, dst);
     }
+}
+
+void Renderer::buildEyeBoxes() {
+    for (int side = 0; side < 2; ++side) {
+        EyeBox& e = eyes_[side];
+        e.geometry = eyeGeometry(static_cast<EyeSide>(side));
+        const Vec2 c = e.geometry.centre;
+        Box b{static_cast<int>(std::floor((c.x - kEyeBoxHalfWidth) / sx_)),
+              static_cast<int>(std::floor((c.y - kEyeBoxAbove) / sy_)),
+              static_cast<int>(std::ceil((c.x + kEyeBoxHalfWidth) / sx_)) + 1,
+              static_cast<int>(std::ceil((c.y + kEyeBoxBelow) / sy_)) + 1};
+        b.x0 = std::clamp(b.x0 & ~1, 0, width_);
+        b.x1 = std::clamp((b.x1 + 1) & ~1, 0, width_);
+        b.y0 = std::clamp(b.y0, 0, height_);
+        b.y1 = std::clamp(b.y1, 0, height_);
+        if (b.empty()) b = {0, 0, 0, 0};
+        e.box = b;
+        const int w = b.x1 - b.x0;
+        e.skin.resize(static_cast<std::size_t>(w) * (b.y1 - b.y0) * 3);
+        e.profile.resize(static_cast<std::size_t>(w));
+        for (int x = b.x0; x < b.x1; ++x) {
+            e.profile[static_cast<std::size_t>(x - b.x0)] =
+                lidProfile(e.geometry, static_cast<float>(x) * sx_);
+        }
+        for (int y = b.y0; y < b.y1; ++y) {
+            for (int x = b.x0; x < b.x1; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
+                const std::size_t k = (static_cast<std::size_t>(y - b.y0) * w + (x - b.x0)) * 3;
+                for (int ch = 0; ch < 3; ++ch) e.skin[k + ch] = bg_rgb_[i * 3 + ch];
+            }
+        }
+    }
+    // The background shows the eyes open, looking ahead.
+    for (const EyeBox& e : eyes_) {
+        const EyeShape shape = eyeShape(e.geometry, EyeState{});
+        for (int y = e.box.y0; y < e.box.y1; ++y) {
+            for (int x = e.box.x0; x < e.box.x1; ++x) {
+                const Rgb p = eyePixel(e, EyeState{}, shape, x, y);
+                const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
+                bg_rgb_[i * 3 + 0] = p.r;
+                bg_rgb_[i * 3 + 1] = p.g;
+                bg_rgb_[i * 3 + 2] = p.b;
+            }
+        }
+    }
+}
+
+// Everything is in reference pixels and lit by the light at the pixel (light_, vignetted like
+// the skin), so an eye at rest looks like the face around it. Edges are anti-aliased over one
+// reference pixel; the iris and pupil are flat discs on the limbus plane (eyes.hpp), found by
+// intersecting the pixel's (orthographic) ray with that plane.
+Rgb Renderer::eyePixel(const EyeBox& e, const EyeState& s, const EyeShape& shape, int x,
+                       int y) const {
+    const EyeGeometry& g = e.geometry;
+    const int w = e.box.x1 - e.box.x0;
+    const std::size_t k = (static_cast<std::size_t>(y - e.box.y0) * w + (x - e.box.x0)) * 3;
+    const Rgb skin{e.skin[k], e.skin[k + 1], e.skin[k + 2]};
+    const float lv = light_[static_cast<std::size_t>(y) * width_ + x];
+    const float rx = static_cast<float>(x) * sx_;
+    const float ry = static_cast<float>(y) * sy_;
+    const float profile = e.profile[static_cast<std::size_t>(x - e.box.x0)];
+    if (profile <= 0.0F) return skin;
+    const float corner = g.centre.y + g.corner_drop;
+    const float up = corner + (shape.upper_y - corner) * profile;
+    const float lo = corner + (shape.lower_y - corner) * profile;
+    const float dx = rx - g.centre.x;
+    const float dy = ry - g.centre.y;
+    const float u = dx / g.half_width;
+    Rgb c = skin;
+    const float open = std::clamp(std::min({ry - up + 0.5F, lo - ry + 0.5F, lo - up}), 0.0F, 1.0F);
+    if (open > 0.0F) {
+        // Sclera darker toward the corners and in the upper lid's shadow.
+        const float shade = (0.88F + 0.12F * (1.0F - u * u)) *
+                            (1.0F - 0.15F * std::exp(-std::max(0.0F, ry - up) / 1.5F));
+        Rgb ball = scale(kSclera, lv * shade);
+        const float gx = std::sin(s.yaw) * std::cos(s.pitch);
+        const float gy = -std::sin(s.pitch);
+        const float gz = std::cos(s.yaw) * std::cos(s.pitch);
+        const float depth = std::sqrt(g.ball * g.ball - g.iris * g.iris);
+        const float z = (depth - gx * dx - gy * dy) / gz;
+        const float qx = dx - depth * gx;
+        const float qy = dy - depth * gy;
+        const float qz = z - depth * gz;
+        const float rho = std::sqrt(qx * qx + qy * qy + qz * qz);
+        const float ia = smooth01(g.iris - rho + 0.5F);
+        if (ia > 0.0F) {
+            const float limbal = 1.0F - 0.35F * smooth01((rho - 0.78F * g.iris) / (0.22F * g.iris));
+            ball = mix(ball, scale(kIris, lv * shade * limbal), ia);
+            ball = mix(ball, scale(kPupil, lv * shade), smooth01(g.pupil - rho + 0.5F));
+        }
+        if (eye_highlight_) {
+            // The helmet light's reflection on the cornea: it moves half as far as the pupil.
+            const float hx = 0.5F * (shape.pupil.x - g.centre.x) - 2.5F;
+            const float hy = 0.5F * (shape.pupil.y - g.centre.y) - 3.0F;
+            const float ha = 0.95F * smooth01(2.0F - std::hypot(dx - hx, dy - hy) + 0.5F);
+            if (ha > 0.0F) ball = mix(ball, scale(kSpecular, std::min(1.0F, 0.4F + lv)), ha);
+        }
+        c = mix(skin, ball, open);
+    }
+    // Lashes: a dark band on the upper lid just above its edge, thinning toward the corners,
+    // and a faint line under the lower lid.
+    const float fade = std::max(0.0F, 1.0F - u * u * u * u);
+    const float above = up - ry;
+    const float lash = 0.85F * fade * smooth01(above + 0.5F) * smooth01(kLashHeight - above + 0.5F);
+    if (lash > 0.0F) c = mix(c, scale(kDark, lv), lash);
+    const float below = ry - lo;
+    const float lower = 0.25F * fade * smooth01(below + 0.5F) * smooth01(1.0F - below + 0.5F);
+    if (lower > 0.0F) c = mix(c, scale(kDark, lv), lower);
+    return c;
+}
+
+Rgb Renderer::baseAt(int x, int y, const EyePair& eyes) const {
+    for (int side = 0; side < 2; ++side) {
+        const EyeBox& e = eyes_[side];
+        if (x >= e.box.x0 && x < e.box.x1 && y >= e.box.y0 && y < e.box.y1) {
+            const EyeState& st = eyes.eye[side];
+            return eyePixel(e, st, eyeShape(e.geometry, st), x, y);
+        }
+    }
+    const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
+    return {bg_rgb_[i * 3], bg_rgb_[i * 3 + 1], bg_rgb_[i * 3 + 2]};
+}
+
+void Renderer::drawEye(const EyeBox& e, const EyeState& s, std::size_t offset,
+                       std::span<std::uint8_t> dst) const {
+    if (e.box.empty()) return;
+    const EyeShape shape = eyeShape(e.geometry, s);
+    for (int y = e.box.y0; y < e.box.y1; ++y) {
+        // Chroma sample k sits on pixel 2k: [1 2 1] / 4 over pixels 2k-1, 2k, 2k+1. The pixel
+        // left of the box is skin, which no eye state changes.
+        Rgb left;
+        {
+            const int xl = e.box.x0 > 0 ? e.box.x0 - 1 : 0;
+            const std::size_t i = static_cast<std::size_t>(y) * width_ + xl;
+            left = xl < e.box.x0 ? Rgb{bg_rgb_[i * 3], bg_rgb_[i * 3 + 1], bg_rgb_[i * 3 + 2]}
+                                 : eyePixel(e, s, shape, xl, y);
+        }
+        for (int x = e.box.x0; x < e.box.x1; x += 2) {
+            const Rgb p0 = eyePixel(e, s, shape, x, y);
+            const Rgb p1 = eyePixel(e, s, shape, x + 1, y);
+            const Rgb c = mix(mix(left, p1, 0.5F), p0, 0.5F);
+            const float values[4] = {lumaOf(p0), cbOf(c), lumaOf(p1), crOf(c)};
+            const std::size_t at = (static_cast<std::size_t>(y) * width_ + x) * 2;
+            for (int b = 0; b < 4; ++b) {
+                int v = toByte(values[b]);
+                if (!noise_.empty()) v += noise_[(offset + at + b) & (kNoiseSize - 1)];
+                dst[at + b] = static_cast<std::uint8_t>(std::clamp(v, 0, 255));
+            }
+            left = p1;
+        }
+    }
+}
+
+EyeTruth Renderer::eyeTruth(EyeSide side, const EyeState& state) const {
+    const EyeGeometry& g = eyes_[static_cast<int>(side)].geometry;
+    const EyeShape shape = eyeShape(g, state);
+    EyeTruth t;
+    t.pupil = {shape.pupil.x / sx_, shape.pupil.y / sy_};
+    t.upper_lid = upperLidAt(g, shape, shape.pupil.x) / sy_;
+    t.lower_lid = lowerLidAt(g, shape, shape.pupil.x) / sy_;
+    t.upper_lash = t.upper_lid - kLashHeight / sy_;
+    return t;
+}
+
+Rect Renderer::eyeBox(EyeSide side) const {
+    const Box& b = eyes_[static_cast<int>(side)].box;
+    return {b.x0, b.y0, b.x1, b.y1};
 }
 
 }  // namespace facebox::synth

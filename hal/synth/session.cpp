@@ -151,6 +151,7 @@ struct SynthSession::Impl {
     synth::Renderer renderer;
     std::vector<float> weights;  // frame-major, blendshapes per frame
     std::vector<Vec2> markers;   // frame-major, markers per frame
+    synth::EyeTimeline eyes;     // per frame
 
     Impl(const Layout& l, const SynthOptions& o);
     void buildSchedule();
@@ -175,6 +176,7 @@ synth::RenderOptions renderOptions(const SynthOptions& o) {
     r.seed = o.seed;
     r.noise_sigma = o.noise_sigma;
     r.dot_radius = o.dot_radius_px * static_cast<double>(o.width) / 1280.0;
+    r.eye_highlight = o.eye_highlight;
     return r;
 }
 
@@ -195,6 +197,12 @@ SynthSession::Impl::Impl(const Layout& l, const SynthOptions& o)
     calibrationWeights();
     performanceWeights();
     markerTruth();
+    // Its own random stream: the weights and markers do not change with the eyes.
+    if (options.eye_motion) {
+        eyes = synth::generateEyeMotion(schedule.total_frames, options.fps, options.seed);
+    } else {
+        eyes.frames.assign(static_cast<std::size_t>(schedule.total_frames), synth::EyePair{});
+    }
 }
 
 void SynthSession::Impl::buildSchedule() {
@@ -335,15 +343,39 @@ void SynthSession::render(int frame, std::span<std::uint8_t> dst) {
     }
     const std::size_t nm = impl_->layout.markers.size();
     renderMarkers(std::span<const Vec2>(&impl_->markers[static_cast<std::size_t>(frame) * nm], nm),
-                  frame, dst);
+                  impl_->eyes.frames[static_cast<std::size_t>(frame)], frame, dst);
 }
 
 void SynthSession::renderMarkers(std::span<const Vec2> centres, int noise_frame,
                                  std::span<std::uint8_t> dst) {
+    renderMarkers(centres, synth::EyePair{}, noise_frame, dst);
+}
+
+void SynthSession::renderMarkers(std::span<const Vec2> centres, const synth::EyePair& eyes,
+                                 int noise_frame, std::span<std::uint8_t> dst) {
     const std::size_t bytes = static_cast<std::size_t>(impl_->options.width) * impl_->options.height * 2;
     if (dst.size() < bytes) throw Error("synthetic session: frame buffer too small");
-    impl_->renderer.render(centres, static_cast<std::uint64_t>(noise_frame), dst.first(bytes));
+    impl_->renderer.render(centres, eyes, static_cast<std::uint64_t>(noise_frame), dst.first(bytes));
 }
+
+const synth::EyePair& SynthSession::eyes(int frame) const {
+    if (frame < 0 || frame >= frameCount()) {
+        throw Error("synthetic session: eyes(" + std::to_string(frame) + ") out of range");
+    }
+    return impl_->eyes.frames[static_cast<std::size_t>(frame)];
+}
+
+synth::EyeTruth SynthSession::eyeTruth(int frame, synth::EyeSide side) const {
+    return impl_->renderer.eyeTruth(side, eyes(frame)[side]);
+}
+
+synth::EyeTruth SynthSession::eyeTruthOf(synth::EyeSide side, const synth::EyeState& state) const {
+    return impl_->renderer.eyeTruth(side, state);
+}
+
+Rect SynthSession::eyeBox(synth::EyeSide side) const { return impl_->renderer.eyeBox(side); }
+
+const std::vector<synth::BlinkEvent>& SynthSession::blinks() const { return impl_->eyes.blinks; }
 
 FrameRange holdRange(int first, int n) {
     FrameRange r{first, first + n - 1};

@@ -7,6 +7,10 @@
 // layout order: ramp up, hold, ramp down) whose hold ranges are written out, then a
 // performance segment of smooth random blendshape activity with speech-like ~3 Hz jaw motion.
 //
+// The eyes move (hal/synth/eyes.hpp: blinks, saccades, pursuit, fixations, squint and wide)
+// over the whole timeline; their truth (state, ARKit channels, pupil and lids in the image) is
+// apart from the markers', so the face model and the dots are the same with or without them.
+//
 // Ground truth per frame: every blendshape weight and every marker's true centre in the image
 // (shake included). The face model is linear in the weights (marker = rest + sum_j w_j D_j,
 // with D_j = the group's displacement field times the blendshape's influence), so a correct
@@ -19,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "hal/synth/eyes.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/types.hpp"
 
@@ -37,6 +42,8 @@ struct SynthOptions {
     int rest_frames = 30;
     int ramp_frames = 10;
     int hold_frames = 20;
+    bool eye_motion = true;      // false: the eyes stay open, looking ahead
+    bool eye_highlight = true;   // the corneal reflection of the helmet light
 };
 
 struct FrameRange {
@@ -74,11 +81,24 @@ public:
     // and marker centres (layout order), shake included.
     void truth(int frame, std::span<float> weights, std::span<Vec2> markers) const;
 
+    // The eyes of frame i: their state (angles, closure, squint, wide) and where the renderer
+    // put each pupil and lid (frame pixels). The ARKit channels: synth::eyeChannels(eyes(i)).
+    [[nodiscard]] const synth::EyePair& eyes(int frame) const;
+    [[nodiscard]] synth::EyeTruth eyeTruth(int frame, synth::EyeSide side) const;
+    // The same for any state, and the box an eye's pixels lie in (frame pixels).
+    [[nodiscard]] synth::EyeTruth eyeTruthOf(synth::EyeSide side, const synth::EyeState& state) const;
+    [[nodiscard]] Rect eyeBox(synth::EyeSide side) const;
+    // The blinks of the timeline (frames with closure > 0, peak closure), in order.
+    [[nodiscard]] const std::vector<synth::BlinkEvent>& blinks() const;
+
     // Renders frame i as YUYV into dst (width * height * 2 bytes). Deterministic for a seed.
     void render(int frame, std::span<std::uint8_t> dst);
 
     // Renders arbitrary marker centres (for tests that need poses the timeline lacks).
+    // The eyes are open, looking ahead, unless given.
     void renderMarkers(std::span<const Vec2> centres, int noise_frame, std::span<std::uint8_t> dst);
+    void renderMarkers(std::span<const Vec2> centres, const synth::EyePair& eyes, int noise_frame,
+                       std::span<std::uint8_t> dst);
 
 private:
     struct Impl;

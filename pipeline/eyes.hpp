@@ -1,0 +1,124 @@
+// Eye measurement: the pupil/iris centre, the eyelids and a confidence, per eye, per frame,
+// from the luma inside an eye window of the helmet camera's frame.
+//
+// Input: a frame (any PixelFormat: only the Y plane is read) and the eye's window (clipped to
+// the frame; a window larger than the measurer's maximum is measured in its centre part).
+// Output: an EyeObservation in frame pixels, sub-pixel (pipeline/types.hpp convention).
+//
+// How (eyes.cpp has the reasons):
+//  1. The window's luma levels, from a histogram of a 2x2-subsampled copy: the dark level (2nd
+//     percentile: pupil, lashes), the skin level (median: a window is mostly skin) and the
+//     bright level (97th percentile: sclera). The dark threshold is halfway from dark to skin;
+//     the sclera threshold halfway from skin to bright; pixels far above the bright level are
+//     the specular highlight.
+//  2. The iris is found coarsely on the subsampled copy: per column the longest dark run (a
+//     highlight inside it does not cut it), and the run of neighbouring columns whose dark
+//     runs overlap with the largest sum of squared lengths: a disc, not the thin lash line.
+//  3. Around it, at full resolution: the same runs with sub-pixel ends (where the luma crosses
+//     the threshold), plus each row's run through the centre. Their ends that border sclera
+//     are the limbus; ends that border skin or lashes are a lid and are dropped. An
+//     ellipse (a conic, tilted when the gaze is diagonal) is fitted to the limbus points (least squares, one pass of outlier
+//     rejection); its centre is the pupil. So a lid covering the top (or bottom) of the iris
+//     does not pull the centre, and neither does the highlight. Too few limbus points: the
+//     centroid of the dark runs, with less confidence.
+//  4. The lids in the pupil's column (3 columns averaged): from the iris walk up and down
+//     through sclera, iris and lashes until skin; the crossings are the lids.
+//  5. Confidence from the contrast, the iris's visible height in its centre column against its
+//     expected diameter, and the fit. Below kHoldConfidence the pupil is held (the last one
+//     measured with kKeepConfidence or more) and found is false: a closed or unseen eye reports
+//     a blink, never a jump.
+//
+// Caveats: the sclera must be brighter than the skin around the eye (true under a helmet light);
+// the iris's expected radius is learnt from confident frames, starting from a tenth of the
+// first window's width (or EyeMeasurerOptions::iris_radius_px). Allocation-free after
+// construction; one measurer per eye (it holds the pupil and the learnt radius).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "pipeline/types.hpp"
+
+namespace facebox {
+
+struct EyeObservation {
+    Vec2 pupil;               // pupil / iris centre, frame px; the held one when !found
+    float upper_lid = 0.0F;   // the upper lid's y in the pupil's column, frame px: the top of
+                              // its lash line (lashes are part of the lid, and a lid over the
+                              // iris cannot be told from its lashes)
+    float lower_lid = 0.0F;   // the lower lid's y there
+    float aperture = 0.0F;    // lower_lid - upper_lid (>= 0): about the lashes' height when closed
+    float iris_radius = 0.0F; // the fitted iris's horizontal radius this frame (0: not found)
+    float confidence = 0.0F;  // 0..1: 0 closed or unseen, 1 open and clearly seen
+    bool found = false;       // the pupil was measured this frame (not held)
+};
+
+struct EyeMeasurerOptions {
+    int max_width = 256;       // largest window measured whole, px
+    int max_height = 160;
+    float iris_radius_px = 0;  // expected iris radius; 0: a tenth of the first window's width
+};
+
+class EyeMeasurer {
+public:
+    // Below this the pupil is not reported (the held one is); from kKeepConfidence up a
+    // measured pupil becomes the one held.
+    static constexpr float kHoldConfidence = 0.35F;
+    static constexpr float kKeepConfidence = 0.7F;
+
+    explicit EyeMeasurer(const EyeMeasurerOptions& options = {});
+
+    // Measures one frame inside `window`. Allocates nothing.
+    EyeObservation measure(const FrameView& frame, Rect window);
+    // Forgets the held pupil and the learnt iris radius.
+    void reset();
+
+    [[nodiscard]] float expectedIrisRadius() const { return iris_ref_; }
+
+    // One run of dark pixels in a column (or row) of a luma buffer: first/last index
+    // (inclusive) and its sub-pixel ends, where the luma crosses the threshold.
+    struct Run {
+        int first = -1;
+        int last = -1;
+        float lo = 0.0F;
+        float hi = 0.0F;
+        [[nodiscard]] bool valid() const { return first >= 0; }
+        [[nodiscard]] float length() const { return hi - lo; }
+    };
+
+private:
+    struct Levels {
+        float dark = 0, skin = 0, bright = 0;
+        float t_dark = 0, t_sclera = 0, t_spec = 0;
+    };
+    struct Blob {  // a run of columns (buffer coordinates)
+        int c0 = 0, c1 = -1;
+        float cx = 0, cy = 0, max_len = 0;
+    };
+    [[nodiscard]] Levels levels(int count) const;
+    // `unit`: frame pixels per buffer pixel.
+    Blob findBlob(const std::uint8_t* buf, int w, int h, const Levels& lv, float min_run, float unit);
+    bool fitEllipse(int count, Vec2 origin, Vec2& centre, float& ax, float& by);
+    void measureLids(const FrameView& frame, Rect window, Vec2 pupil, const Levels& lv,
+                     EyeObservation& out);
+
+    EyeMeasurerOptions options_;
+    std::vector<std::uint8_t> coarse_;  // subsampled window luma
+    std::vector<std::uint8_t> fine_;    // full-resolution luma around the iris
+    std::vector<Run> runs_;             // per column
+    std::vector<Vec2> points_;          // limbus points
+    std::vector<float> profile_;        // the pupil column's luma
+    std::vector<std::uint8_t> class_;   // and its pixels' classes
+    std::uint32_t hist_[256] = {};
+    Rect highlight_{};  // this frame's specular highlight, grown by 2 px (frame px)
+    float iris_ref_ = 0.0F;
+    Vec2 held_{};
+    bool have_held_ = false;
+};
+
+// The longest run of pixels darker than t_dark along `n` pixels (stride `step`) of `p`; pixels
+// brighter than t_spec (a highlight) inside a run, up to `gap` of them, do not end it.
+EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark, float t_spec,
+                                int gap);
+
+}  // namespace facebox
