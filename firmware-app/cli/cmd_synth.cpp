@@ -10,7 +10,8 @@
 //
 // Files in DIR: frames.yuyv (raw YUYV frames back to back), facebox.toml (the config used,
 // its camera.source pointing at frames.yuyv relative to DIR), calibration.txt (the ranges as
-// calibrate arguments, one per line), truth_weights.csv, truth_markers.csv, session.json.
+// calibrate arguments, one per line), truth_weights.csv, truth_markers.csv, truth_eyes.csv (the
+// eyes' ARKit channels, angles, and pupils and lids in the picture), session.json.
 //
 // `--rig DIR` renders a real face rig instead (hal/synth/rig_session.hpp; the Face Cap head,
 // Face Cap by Bannaflak, https://www.bannaflak.com/face-cap) at 60 fps, and writes the same
@@ -66,6 +67,35 @@ nlohmann::json sessionJson(const SynthSession& session, const Layout& layout,
     };
 }
 
+// truth_eyes.csv: per frame the 14 ARKit eye channels, each eye's yaw and pitch (radians; yaw
+// > 0 toward the picture's +x, the actor's left; pitch > 0 up) and where the renderer put each
+// pupil and lid (frame pixels; the upper lid's edge, below its lashes). Left is the actor's.
+void writeEyeTruth(const SynthSession& session, std::FILE* f) {
+    std::fputs("frame,time_s", f);
+    for (const char* name : synth::kEyeChannelNames) std::fprintf(f, ",%s", name);
+    std::fputs(",leftEyeYaw,leftEyePitch,rightEyeYaw,rightEyePitch", f);
+    for (const char* side : {"left", "right"}) {
+        std::fprintf(f, ",%s_pupil_x,%s_pupil_y,%s_upper_lid,%s_lower_lid", side, side, side, side);
+    }
+    std::fputs("\n", f);
+    const double fps = session.options().fps;
+    for (int i = 0; i < session.frameCount(); ++i) {
+        const synth::EyePair& eyes = session.eyes(i);
+        std::fprintf(f, "%d,%.6f", i, i / fps);
+        for (const float c : synth::eyeChannels(eyes)) std::fprintf(f, ",%.6f", static_cast<double>(c));
+        for (const synth::EyeState& e : eyes.eye) {
+            std::fprintf(f, ",%.6f,%.6f", static_cast<double>(e.yaw), static_cast<double>(e.pitch));
+        }
+        for (const synth::EyeSide side : {synth::EyeSide::Left, synth::EyeSide::Right}) {
+            const synth::EyeTruth t = session.eyeTruth(i, side);
+            std::fprintf(f, ",%.4f,%.4f,%.4f,%.4f", static_cast<double>(t.pupil.x),
+                         static_cast<double>(t.pupil.y), static_cast<double>(t.upper_lid),
+                         static_cast<double>(t.lower_lid));
+        }
+        std::fputs("\n", f);
+    }
+}
+
 int runSynth(const SynthArgs& a) {
     if (!a.checkerboard.empty()) return runCheckerboard(a);
     if (!a.rig.empty()) return runRigSynth(a);
@@ -107,6 +137,14 @@ int runSynth(const SynthArgs& a) {
     out.close(out.frames, "frames.yuyv");
     out.close(out.weights, "truth_weights.csv");
     out.close(out.markers, "truth_markers.csv");
+    std::FILE* eyes = openOut(dir / "truth_eyes.csv");
+    try {
+        writeEyeTruth(session, eyes);
+    } catch (...) {
+        std::fclose(eyes);
+        throw;
+    }
+    out.close(eyes, "truth_eyes.csv");
     const std::string d = dir.string();
     const std::string input = "yuyv:" + (dir / "frames.yuyv").string() + "@" + size;
     std::printf("wrote %d frames (%d calibration, %d performance) to %s\n", session.frameCount(),

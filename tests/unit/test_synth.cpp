@@ -530,6 +530,11 @@ TEST(SynthCommand, WritesASessionWithGroundTruth) {
     const std::string markers = slurp(dir / "out" / "truth_markers.csv");
     EXPECT_EQ(markers.rfind("frame,time_s,a_x,a_y,b_x,b_y\n", 0), 0U);
     EXPECT_NE(slurp(dir / "out" / "session.json").find("\"performance_start\": 110"), std::string::npos);
+    const std::string eyes = slurp(dir / "out" / "truth_eyes.csv");
+    EXPECT_EQ(eyes.rfind("frame,time_s,eyeBlinkLeft,eyeLookDownLeft,eyeLookInLeft,", 0), 0U);
+    EXPECT_NE(eyes.find(",eyeWideRight,leftEyeYaw,leftEyePitch,rightEyeYaw,rightEyePitch,left_pupil_x,"),
+              std::string::npos);
+    EXPECT_EQ(std::count(eyes.begin(), eyes.end(), '\n'), 121);
 
     EXPECT_THROW(runCli({"synth", "--out", out, "--frames", "100", "--config", config}), Error);
     try {
