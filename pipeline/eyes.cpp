@@ -4,9 +4,10 @@
 // call (contours are std::vectors), which the hot path may not, and a generic contour does not
 // know which of its points are limbus and which are lid; here the lid's points are dropped
 // before the fit, which is what keeps a half-covered iris from pulling the centre down. The
-// whole measurement is a few passes over a ~120x60 window (the histogram on a 2x2-subsampled
-// copy), so it stays within the budget without SIMD; it is scalar on purpose, as the
-// reference any later vectorised version would be tested against.
+// whole measurement is a few passes over a ~120x64 window (the histogram and the coarse search
+// on a 3x3-subsampled copy, the fine work in a box of about three iris radii). The column runs,
+// the one hot loop, are written branch-free so the compiler vectorises them (columnDarkRuns),
+// with the scalar walk (longestDarkRun) beside them as the reference the tests compare with.
 //
 // Why percentiles of the window's own luma and not fixed thresholds: exposure, skin tone and
 // the helmet light differ per actor and per take, and the window follows the face, so its own
@@ -35,39 +36,120 @@ int lumaStep(const FrameView& f) { return f.format == PixelFormat::Yuyv ? 2 : 1;
 
 }  // namespace
 
-EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark,
-                                float t_spec, int gap) {
-    EyeMeasurer::Run best;
-    float best_len = -1.0F;
-    int start = -1;
-    int last = -1;
-    const auto close = [&](int s, int e) {
-        const float lo = s > 0 ? crossing(s - 1, p[(s - 1) * step], p[s * step], t_dark)
-                               : static_cast<float>(s) - 0.5F;
-        const float hi = e + 1 < n ? crossing(e, p[e * step], p[(e + 1) * step], t_dark)
-                                   : static_cast<float>(e) + 0.5F;
-        if (hi - lo > best_len) {
-            best_len = hi - lo;
-            best = {s, e, lo, hi};
-        }
-    };
-    for (int i = 0; i < n; ++i) {
-        const float v = p[i * step];
-        if (v < t_dark) {
-            if (start < 0) start = i;
-            last = i;
-        } else if (start >= 0 && v > t_spec && i - last <= gap) {
-            continue;  // a highlight inside the pupil or iris: the run goes on after it
-        } else if (start >= 0) {
-            close(start, last);
-            start = -1;
-        }
-    }
-    if (start >= 0) close(start, last);
-    return best;
+namespace {
+
+// The sub-pixel ends of the dark run [s, e] along p (n pixels, stride step).
+EyeMeasurer::Run runEnds(const std::uint8_t* p, int n, int step, int s, int e, float t_dark) {
+    const float lo = s > 0 ? crossing(s - 1, p[(s - 1) * step], p[s * step], t_dark)
+                           : static_cast<float>(s) - 0.5F;
+    const float hi = e + 1 < n ? crossing(e, p[e * step], p[(e + 1) * step], t_dark)
+                               : static_cast<float>(e) + 0.5F;
+    return {s, e, lo, hi};
 }
 
-EyeMeasurer::EyeMeasurer(const EyeMeasurerOptions& options) : options_(options) {
+// Integer thresholds: v < t_dark and v > t_spec for the integers v.
+int darkBelow(float t_dark) { return static_cast<int>(std::ceil(t_dark)); }
+int specAbove(float t_spec) { return static_cast<int>(std::floor(t_spec)); }
+
+}  // namespace
+
+EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark,
+                                float t_spec, int gap) {
+    int best_first = -1;
+    int best_last = -1;
+    int best_len = 0;
+    int start = -1;
+    int last = -1;
+    const auto close = [&] {
+        if (last - start + 1 > best_len) {
+            best_len = last - start + 1;
+            best_first = start;
+            best_last = last;
+        }
+        start = -1;
+    };
+    const int dark_below = darkBelow(t_dark);
+    const int spec_above = specAbove(t_spec);
+    for (int i = 0; i < n; ++i) {
+        const int v = p[i * step];
+        if (v < dark_below) {
+            if (start < 0) start = i;
+            last = i;
+        } else if (start >= 0 && v > spec_above && i - last <= gap) {
+            continue;  // a highlight inside the pupil or iris: the run goes on after it
+        } else if (start >= 0) {
+            close();
+        }
+    }
+    if (start >= 0) close();
+    return best_first < 0 ? EyeMeasurer::Run{} : runEnds(p, n, step, best_first, best_last, t_dark);
+}
+
+ColumnRunState::ColumnRunState(int max_width) {  // heights up to 32767 (int16 indices)
+    const auto n = static_cast<std::size_t>(std::max(max_width, 1));
+    start.resize(n);
+    last.resize(n);
+    best_first.resize(n);
+    best_last.resize(n);
+    best_len.resize(n);
+}
+
+// longestDarkRun's state machine for every column at once, a row at a time, written without
+// branches so that the compiler vectorises the inner loop (the column-wise scalar walk is
+// strided and mispredicts at every run end; it was 40 % of the measurement's time).
+void columnDarkRuns(const std::uint8_t* buf, int w, int h, float t_dark, float t_spec, int gap,
+                    ColumnRunState& st, EyeMeasurer::Run* out) {
+    std::int16_t* __restrict start = st.start.data();
+    std::int16_t* __restrict last = st.last.data();
+    std::int16_t* __restrict bfirst = st.best_first.data();
+    std::int16_t* __restrict blast = st.best_last.data();
+    std::int16_t* __restrict blen = st.best_len.data();
+    for (int c = 0; c < w; ++c) {
+        start[c] = -1;
+        last[c] = -1;
+        bfirst[c] = -1;
+        blast[c] = -1;
+        blen[c] = 0;
+    }
+    const auto dark_below = static_cast<std::int16_t>(std::clamp(darkBelow(t_dark), -1, 256));
+    const auto spec_above = static_cast<std::int16_t>(std::clamp(specAbove(t_spec), -1, 256));
+    // Masks are 0 or -1 (all bits): pick(m, a, b) = m ? a : b without a branch.
+    const auto pick = [](std::int16_t m, std::int16_t a, std::int16_t b) {
+        return static_cast<std::int16_t>(b ^ ((a ^ b) & m));
+    };
+    for (int ri = 0; ri < h; ++ri) {
+        const auto r = static_cast<std::int16_t>(ri);
+        const std::uint8_t* __restrict row = buf + static_cast<std::ptrdiff_t>(ri) * w;
+#pragma GCC ivdep  // the five state arrays and the row never overlap
+        for (int c = 0; c < w; ++c) {
+            const std::int16_t v = row[c];  // 16-bit lanes: twice as many per vector as 32
+            const std::int16_t s = start[c];
+            const std::int16_t l = last[c];
+            const std::int16_t in = -static_cast<std::int16_t>(s >= 0);
+            const std::int16_t dark = -static_cast<std::int16_t>(v < dark_below);
+            const auto bridge = static_cast<std::int16_t>(in & -static_cast<std::int16_t>(v > spec_above) &
+                                                          -static_cast<std::int16_t>(r - l <= gap));
+            const auto close = static_cast<std::int16_t>(in & ~dark & ~bridge);
+            const auto len = static_cast<std::int16_t>(l - s + 1);
+            const auto better = static_cast<std::int16_t>(close & -static_cast<std::int16_t>(len > blen[c]));
+            bfirst[c] = pick(better, s, bfirst[c]);
+            blast[c] = pick(better, l, blast[c]);
+            blen[c] = pick(better, len, blen[c]);
+            start[c] = pick(dark, pick(in, s, r), pick(close, -1, s));
+            last[c] = pick(dark, r, l);
+        }
+    }
+    for (int c = 0; c < w; ++c) {
+        if (start[c] >= 0 && last[c] - start[c] + 1 > blen[c]) {
+            bfirst[c] = start[c];
+            blast[c] = last[c];
+        }
+        out[c] = bfirst[c] < 0 ? EyeMeasurer::Run{} : runEnds(buf + c, h, w, bfirst[c], blast[c], t_dark);
+    }
+}
+
+EyeMeasurer::EyeMeasurer(const EyeMeasurerOptions& options)
+    : options_(options), column_state_(std::max(options.max_width, 8)) {
     options_.max_width = std::max(options_.max_width, 8);
     options_.max_height = std::max(options_.max_height, 8);
     const auto w = static_cast<std::size_t>(options_.max_width);
@@ -101,8 +183,12 @@ EyeMeasurer::Levels EyeMeasurer::levels(int count) const {
     lv.dark = percentile(0.02F);
     lv.skin = percentile(0.50F);
     lv.bright = percentile(0.97F);
-    lv.t_dark = lv.dark + 0.5F * (lv.skin - lv.dark);
-    lv.t_sclera = std::max(lv.skin + 0.5F * (lv.bright - lv.skin), lv.skin + 6.0F);
+    // At least 20 levels under the skin: a closed eye's window may hold too few dark pixels for
+    // its 2nd percentile to be one, and skin noise must not read as dark.
+    lv.t_dark = std::min(lv.dark + 0.5F * (lv.skin - lv.dark), lv.skin - 20.0F);
+    // Never within 12 levels of the skin: with the eye (nearly) closed there is no sclera, and
+    // the lid's lighter patches must still read as skin.
+    lv.t_sclera = std::max(lv.skin + 0.5F * (lv.bright - lv.skin), lv.skin + 12.0F);
     lv.t_spec = std::max(lv.bright + 0.5F * (255.0F - lv.bright), lv.bright + 20.0F);
     return lv;
 }
@@ -115,7 +201,7 @@ EyeMeasurer::Blob EyeMeasurer::findBlob(const std::uint8_t* buf, int w, int h, c
                                         float min_run, float unit) {
     const float iris = iris_ref_ / unit;  // expected radius in this buffer's pixels
     const int gap = std::max(2, static_cast<int>(0.4F * iris));
-    for (int c = 0; c < w; ++c) runs_[c] = longestDarkRun(buf + c, h, w, lv.t_dark, lv.t_spec, gap);
+    columnDarkRuns(buf, w, h, lv.t_dark, lv.t_spec, gap, column_state_, runs_.data());
     Blob best;
     float best_score = 0.0F;
     const float iris_width = std::max(2.0F, 2.5F * iris);
@@ -317,8 +403,18 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
         return frame.plane[0] + static_cast<std::ptrdiff_t>(y) * frame.stride[0];
     };
 
-    // 1. Levels, from a subsampled copy (the iris is several subsampled pixels wide).
-    const int sub = iris_ref_ >= 6.0F ? 2 : 1;
+    // The window's rows are far apart in the frame (a camera frame is not in the cache): ask
+    // for all their cache lines at once, so the misses overlap instead of queueing behind the
+    // histogram.
+    for (int y = window.y0; y < window.y1; ++y) {
+        const std::uint8_t* row = rowAt(y);
+        for (int x = window.x0 * step; x < window.x1 * step; x += 64) __builtin_prefetch(row + x);
+        __builtin_prefetch(row + window.x1 * step - 1);
+    }
+
+    // 1. Levels, from a subsampled copy (the iris is still several subsampled pixels wide:
+    // every third pixel of every third row for irises of 9 px radius and more).
+    const int sub = iris_ref_ >= 9.0F ? 3 : (iris_ref_ >= 6.0F ? 2 : 1);
     const int cw = (window.width() + sub - 1) / sub;
     const int ch = (window.height() + sub - 1) / sub;
     std::fill(std::begin(hist_), std::end(hist_), 0U);
@@ -345,17 +441,38 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
     // 3. Full resolution around it.
     const float cx = static_cast<float>(window.x0) + coarse.cx * static_cast<float>(sub);
     const float cy = static_cast<float>(window.y0) + coarse.cy * static_cast<float>(sub);
-    const float half = 1.8F * iris_ref_ + 3.0F;
+    const float half = 1.5F * iris_ref_ + 3.0F;
     Rect roi{std::max(window.x0, static_cast<int>(std::floor(cx - half))),
              std::max(window.y0, static_cast<int>(std::floor(cy - half))),
              std::min(window.x1, static_cast<int>(std::ceil(cx + half)) + 1),
              std::min(window.y1, static_cast<int>(std::ceil(cy + half)) + 1)};
     const int fw = roi.width();
     const int fh = roi.height();
+    // The copy also finds the highlight's box, grown by 2 px: a run that ends on the highlight
+    // (it sat on the run's end, so it did not bridge it) ends on something bright that is not
+    // sclera.
+    const int spec_above = static_cast<int>(std::floor(lv.t_spec));
+    int hx0 = fw;
+    int hy0 = fh;
+    int hx1 = -1;
+    int hy1 = -1;
     for (int r = 0; r < fh; ++r) {
         const std::uint8_t* row = rowAt(roi.y0 + r);
         std::uint8_t* dst = &fine_[static_cast<std::size_t>(r) * fw];
-        for (int c = 0; c < fw; ++c) dst[c] = row[(roi.x0 + c) * step];
+        int row_max = 0;
+        for (int c = 0; c < fw; ++c) {
+            dst[c] = row[(roi.x0 + c) * step];
+            row_max = std::max(row_max, static_cast<int>(dst[c]));
+        }
+        if (row_max <= spec_above) continue;
+        for (int c = 0; c < fw; ++c) {
+            if (dst[c] > spec_above) {
+                hx0 = std::min(hx0, c - 2);
+                hx1 = std::max(hx1, c + 2);
+            }
+        }
+        hy0 = std::min(hy0, r - 2);
+        hy1 = std::max(hy1, r + 2);
     }
     const Blob blob = findBlob(fine_.data(), fw, fh, lv, 2.0F, 1.0F);
     if (blob.c1 < blob.c0) {
@@ -363,22 +480,6 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
         return out;
     }
     const auto at = [&](int r, int c) { return static_cast<float>(fine_[static_cast<std::size_t>(r) * fw + c]); };
-    // The highlight's box, grown by 2 px: a run that ends on the highlight (it sat on the
-    // run's end, so it did not bridge it) ends on something bright that is not sclera.
-    int hx0 = fw;
-    int hy0 = fh;
-    int hx1 = -1;
-    int hy1 = -1;
-    for (int r = 0; r < fh; ++r) {
-        for (int c = 0; c < fw; ++c) {
-            if (at(r, c) > lv.t_spec) {
-                hx0 = std::min(hx0, c - 2);
-                hx1 = std::max(hx1, c + 2);
-                hy0 = std::min(hy0, r - 2);
-                hy1 = std::max(hy1, r + 2);
-            }
-        }
-    }
     highlight_ = hx1 >= hx0 ? Rect{roi.x0 + hx0, roi.y0 + hy0, roi.x0 + hx1 + 1, roi.y0 + hy1 + 1} : Rect{};
     const auto sclera = [&](int r, int c) {
         return at(r, c) > lv.t_sclera && !(c >= hx0 && c <= hx1 && r >= hy0 && r <= hy1);

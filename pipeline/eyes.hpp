@@ -6,23 +6,25 @@
 // Output: an EyeObservation in frame pixels, sub-pixel (pipeline/types.hpp convention).
 //
 // How (eyes.cpp has the reasons):
-//  1. The window's luma levels, from a histogram of a 2x2-subsampled copy: the dark level (2nd
-//     percentile: pupil, lashes), the skin level (median: a window is mostly skin) and the
-//     bright level (97th percentile: sclera). The dark threshold is halfway from dark to skin;
-//     the sclera threshold halfway from skin to bright; pixels far above the bright level are
-//     the specular highlight.
+//  1. The window's luma levels, from a histogram of a subsampled copy (3x3 for irises of 9 px
+//     radius or more, 2x2 from 6 px, else every pixel): the dark level (2nd percentile: pupil,
+//     lashes), the skin level (median: a window is mostly skin) and the bright level (97th
+//     percentile: sclera). The dark threshold is halfway from dark to skin (at least 20
+//     levels under skin), the sclera threshold halfway from skin to bright (at least 12 above
+//     skin); pixels far above the bright level are the specular highlight.
 //  2. The iris is found coarsely on the subsampled copy: per column the longest dark run (a
 //     highlight inside it does not cut it), and the run of neighbouring columns whose dark
 //     runs overlap with the largest sum of squared lengths: a disc, not the thin lash line.
-//  3. Around it, at full resolution: the same runs with sub-pixel ends (where the luma crosses
-//     the threshold), plus each row's run through the centre. Their ends that border sclera
-//     are the limbus; ends that border skin or lashes are a lid and are dropped. An
-//     ellipse (a conic, tilted when the gaze is diagonal) is fitted to the limbus points (least squares, one pass of outlier
-//     rejection); its centre is the pupil. So a lid covering the top (or bottom) of the iris
-//     does not pull the centre, and neither does the highlight. Too few limbus points: the
-//     centroid of the dark runs, with less confidence.
+//  3. Around it (a box of 1.5 expected radii + 3 px), at full resolution: the same runs with
+//     sub-pixel ends (where the luma crosses the threshold), plus each row's run through the
+//     centre. Their ends that border sclera are the limbus; ends that border skin, lashes or
+//     the highlight are dropped. An ellipse (a conic: tilted when the gaze is diagonal) is
+//     fitted to the limbus points (least squares, one pass of outlier rejection); its centre
+//     is the pupil. So a lid covering the top (or bottom) of the iris does not pull the
+//     centre, and neither does the highlight. Too few limbus points: the centroid of the dark
+//     runs, with less confidence.
 //  4. The lids in the pupil's column (3 columns averaged): from the iris walk up and down
-//     through sclera, iris and lashes until skin; the crossings are the lids.
+//     through sclera, iris, highlight and lashes until skin; the crossings are the lids.
 //  5. Confidence from the contrast, the iris's visible height in its centre column against its
 //     expected diameter, and the fit. Below kHoldConfidence the pupil is held (the last one
 //     measured with kKeepConfidence or more) and found is false: a closed or unseen eye reports
@@ -57,6 +59,12 @@ struct EyeMeasurerOptions {
     int max_width = 256;       // largest window measured whole, px
     int max_height = 160;
     float iris_radius_px = 0;  // expected iris radius; 0: a tenth of the first window's width
+};
+
+// Scratch of columnDarkRuns: per column, the open run and the longest so far.
+struct ColumnRunState {
+    explicit ColumnRunState(int max_width);
+    std::vector<std::int16_t> start, last, best_first, best_last, best_len;
 };
 
 class EyeMeasurer {
@@ -105,6 +113,7 @@ private:
     EyeMeasurerOptions options_;
     std::vector<std::uint8_t> coarse_;  // subsampled window luma
     std::vector<std::uint8_t> fine_;    // full-resolution luma around the iris
+    ColumnRunState column_state_;
     std::vector<Run> runs_;             // per column
     std::vector<Vec2> points_;          // limbus points
     std::vector<float> profile_;        // the pupil column's luma
@@ -116,9 +125,14 @@ private:
     bool have_held_ = false;
 };
 
-// The longest run of pixels darker than t_dark along `n` pixels (stride `step`) of `p`; pixels
-// brighter than t_spec (a highlight) inside a run, up to `gap` of them, do not end it.
+// The longest run (in pixels; the first of equals) of pixels darker than t_dark along `n`
+// pixels (stride `step`) of `p`; pixels brighter than t_spec (a highlight) inside a run, up to
+// `gap` of them, do not end it. Not valid() when there is none. The scalar reference.
 EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark, float t_spec,
                                 int gap);
+// longestDarkRun for every column of a w x h row-major buffer (w <= the state's max_width),
+// a row at a time (vectorised by the compiler): out[c] equals longestDarkRun(buf + c, h, w, ...).
+void columnDarkRuns(const std::uint8_t* buf, int w, int h, float t_dark, float t_spec, int gap,
+                    ColumnRunState& state, EyeMeasurer::Run* out);
 
 }  // namespace facebox

@@ -299,7 +299,7 @@ TEST(Eyes, ApertureFallsWithClosureAndAClosedEyeHoldsThePupil) {
         for (int k = 1; k <= 20; ++k) {
             s.blink = static_cast<float>(k) / 20.0F;
             const EyeObservation o = m.measure(rig.render(both(s), k), rig.window(side));
-            EXPECT_LE(o.aperture, previous + 0.6F) << sideName(side) << " closure " << s.blink;
+            EXPECT_LE(o.aperture, previous + 0.6F) << sideName(side) << " closure " << s.blink << " found " << o.found << " conf " << o.confidence << " pupil " << o.pupil.x << "," << o.pupil.y << " lids " << o.upper_lid << " " << o.lower_lid;
             previous = std::min(previous, o.aperture);
             const synth::EyeTruth t = rig.session.eyeTruthOf(side, s);
             if (s.blink <= 0.5F) lid_error = std::max(lid_error, std::abs(o.aperture - (t.lower_lid - t.upper_lash)));
@@ -536,6 +536,44 @@ TEST(Eyes, DarkRunFillsTheHighlightAndHasSubPixelEnds) {
     const EyeMeasurer::Run cut = longestDarkRun(p, 10, 1, 120.0F, 255.0F, 2);  // no highlight fill
     EXPECT_EQ(cut.first, 2);
     EXPECT_EQ(cut.last, 4);
+}
+
+// The row-major (vectorised) column runs equal the scalar walk, column by column, on awkward
+// sizes and on noise with runs, highlights and gaps of every length.
+TEST(Eyes, ColumnRunsEqualTheScalarReference) {
+    std::uint32_t seed = 12345;
+    const auto next = [&] {
+        seed = seed * 1664525U + 1013904223U;
+        return seed >> 8;
+    };
+    const int kMaxWidth = 70;
+    ColumnRunState state(kMaxWidth);
+    std::vector<EyeMeasurer::Run> out(kMaxWidth);
+    int compared = 0;
+    for (const int w : {1, 2, 3, 7, 16, 17, 33, 61, 70}) {
+        for (const int h : {1, 2, 5, 13, 31, 64}) {
+            for (int trial = 0; trial < 4; ++trial) {
+                std::vector<std::uint8_t> buf(static_cast<std::size_t>(w) * h);
+                for (std::uint8_t& v : buf) {
+                    const std::uint32_t k = next() % 10;
+                    v = static_cast<std::uint8_t>(k < 4 ? 20 + next() % 50 : (k < 8 ? 90 + next() % 80 : 200 + next() % 56));
+                }
+                const float t_dark = 70.0F + static_cast<float>(trial) * 10.5F;
+                const float t_spec = 215.0F + static_cast<float>(trial);
+                const int gap = 1 + trial;
+                columnDarkRuns(buf.data(), w, h, t_dark, t_spec, gap, state, out.data());
+                for (int c = 0; c < w; ++c) {
+                    const EyeMeasurer::Run ref = longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
+                    ASSERT_EQ(out[c].first, ref.first) << w << "x" << h << " column " << c;
+                    ASSERT_EQ(out[c].last, ref.last) << w << "x" << h << " column " << c;
+                    ASSERT_EQ(out[c].lo, ref.lo);
+                    ASSERT_EQ(out[c].hi, ref.hi);
+                    ++compared;
+                }
+            }
+        }
+    }
+    EXPECT_GT(compared, 4000);
 }
 
 }  // namespace

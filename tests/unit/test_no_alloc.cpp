@@ -12,6 +12,7 @@
 #include <new>
 
 #include "pipeline/calibration.hpp"
+#include "pipeline/eyes.hpp"
 #include "pipeline/pipeline.hpp"
 #include "test_frames.hpp"
 #ifdef FACEBOX_WITH_HAL_LENS
@@ -209,6 +210,46 @@ TEST(HotPath, NoAllocationPerFrameWithALens) {
         expectNoAllocation(&lens);
     }
 #endif
+}
+
+// The eye measurement (pipeline/eyes.hpp) too: an eye drawn with the test frame's discs
+// (sclera, iris, pupil, highlight) moving, and now and then no eye at all (the closed path).
+TEST(HotPath, EyeMeasurementAllocatesNothing) {
+#ifdef FACEBOX_ASAN
+    GTEST_SKIP() << "AddressSanitizer owns the allocator";
+#endif
+    constexpr int kFrames = 16;
+    testing::TestFrame canvas(320, 160);
+    std::vector<std::vector<std::uint8_t>> yuyv;
+    for (int f = 0; f < kFrames; ++f) {
+        canvas.clear();
+        if (f % 8 != 7) {
+            const Vec2 c{160.0F + 6.0F * std::sin(0.7F * static_cast<float>(f)), 80.0F};
+            canvas.draw({{160.0F, 80.0F}, 26.0, {235, 228, 222}});
+            canvas.draw({c, 11.5, {95, 65, 45}});
+            canvas.draw({c, 4.8, {22, 16, 16}});
+            canvas.draw({c + Vec2{-2.5F, -3.0F}, 2.0, {250, 250, 245}});
+        }
+        canvas.view();
+        yuyv.push_back(canvas.yuyv());
+    }
+    std::vector<FrameView> views;
+    for (int f = 0; f < kFrames; ++f) {
+        FrameView v = canvas.view();
+        v.plane[0] = yuyv[f].data();
+        views.push_back(v);
+    }
+    EyeMeasurer eye;
+    const Rect window{100, 48, 220, 112};
+    for (int f = 0; f < 32; ++f) eye.measure(views[f % kFrames], window);  // warm-up
+    int found = 0;
+    g_allocations = 0;
+    g_armed = true;
+    for (int f = 0; f < 1000; ++f) found += eye.measure(views[f % kFrames], window).found ? 1 : 0;
+    g_armed = false;
+    EXPECT_EQ(g_allocations.load(), 0);
+    EXPECT_GT(found, 700) << "the measuring path must be exercised";
+    EXPECT_LT(found, 1000) << "and the closed one";
 }
 
 // The counter itself works (so a 0 above means something).
