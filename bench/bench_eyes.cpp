@@ -7,6 +7,8 @@
 //    first (what a camera delivers), "cached" cycles them as they are.
 //
 // Time is the steady clock around the two calls (manual time), with p50_us and p99_us.
+// Measured (this 2-core VM, loaded): a cold frame costs about 10 us more than a cached one,
+// the ~512 cache lines of the two windows; software prefetch of the windows did not change it.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

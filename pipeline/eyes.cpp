@@ -403,15 +403,6 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
         return frame.plane[0] + static_cast<std::ptrdiff_t>(y) * frame.stride[0];
     };
 
-    // The window's rows are far apart in the frame (a camera frame is not in the cache): ask
-    // for all their cache lines at once, so the misses overlap instead of queueing behind the
-    // histogram.
-    for (int y = window.y0; y < window.y1; ++y) {
-        const std::uint8_t* row = rowAt(y);
-        for (int x = window.x0 * step; x < window.x1 * step; x += 64) __builtin_prefetch(row + x);
-        __builtin_prefetch(row + window.x1 * step - 1);
-    }
-
     // 1. Levels, from a subsampled copy (the iris is still several subsampled pixels wide:
     // every third pixel of every third row for irises of 9 px radius and more).
     const int sub = iris_ref_ >= 9.0F ? 3 : (iris_ref_ >= 6.0F ? 2 : 1);
