@@ -63,7 +63,9 @@ struct EyeScene {
         v.format = PixelFormat::Yuyv;
         v.width = width;
         v.height = height;
-        v.plane[0] = pixels[static_cast<std::size_t>(tick % static_cast<std::int64_t>(pixels.size()))].data();
+        v.plane[0] =
+            pixels[static_cast<std::size_t>(tick % static_cast<std::int64_t>(pixels.size()))]
+                .data();
         v.stride[0] = width * 2;
         v.sequence = static_cast<std::uint64_t>(tick);
         return v;
@@ -98,14 +100,15 @@ void BM_Eyes(benchmark::State& state, CacheMode mode) {
         found += (a.found ? 1 : 0) + (b.found ? 1 : 0);
     }
     times.report(state);
-    state.counters["found"] = benchmark::Counter(static_cast<double>(found) / 2.0 /
-                                                 static_cast<double>(std::max<std::int64_t>(1, state.iterations())));
+    state.counters["found"] =
+        benchmark::Counter(static_cast<double>(found) / 2.0 /
+                           static_cast<double>(std::max<std::int64_t>(1, state.iterations())));
 }
 
 [[maybe_unused]] const bool registered = [] {
     for (const CacheMode mode : {CacheMode::Cold, CacheMode::Cached}) {
-        benchmark::RegisterBenchmark((std::string("Eyes/both/1280x720/") + cacheModeName(mode)).c_str(),
-                                     BM_Eyes, mode)
+        benchmark::RegisterBenchmark(
+            (std::string("Eyes/both/1280x720/") + cacheModeName(mode)).c_str(), BM_Eyes, mode)
             ->UseManualTime();
     }
     return true;

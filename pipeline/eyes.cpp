@@ -23,7 +23,9 @@
 namespace facebox {
 namespace {
 
-float clamp01(float v) { return std::clamp(v, 0.0F, 1.0F); }
+float clamp01(float v) {
+    return std::clamp(v, 0.0F, 1.0F);
+}
 
 // Where the luma crosses t between a pixel at index i (value a) and i + 1 (value b).
 float crossing(int i, float a, float b, float t) {
@@ -32,7 +34,9 @@ float crossing(int i, float a, float b, float t) {
     return static_cast<float>(i) + clamp01((a - t) / d);
 }
 
-int lumaStep(const FrameView& f) { return f.format == PixelFormat::Yuyv ? 2 : 1; }
+int lumaStep(const FrameView& f) {
+    return f.format == PixelFormat::Yuyv ? 2 : 1;
+}
 
 }  // namespace
 
@@ -48,13 +52,17 @@ EyeMeasurer::Run runEnds(const std::uint8_t* p, int n, int step, int s, int e, f
 }
 
 // Integer thresholds: v < t_dark and v > t_spec for the integers v.
-int darkBelow(float t_dark) { return static_cast<int>(std::ceil(t_dark)); }
-int specAbove(float t_spec) { return static_cast<int>(std::floor(t_spec)); }
+int darkBelow(float t_dark) {
+    return static_cast<int>(std::ceil(t_dark));
+}
+int specAbove(float t_spec) {
+    return static_cast<int>(std::floor(t_spec));
+}
 
 }  // namespace
 
-EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark,
-                                float t_spec, int gap) {
+EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark, float t_spec,
+                                int gap) {
     int best_first = -1;
     int best_last = -1;
     int best_len = 0;
@@ -127,11 +135,13 @@ void columnDarkRuns(const std::uint8_t* buf, int w, int h, float t_dark, float t
             const std::int16_t l = last[c];
             const std::int16_t in = -static_cast<std::int16_t>(s >= 0);
             const std::int16_t dark = -static_cast<std::int16_t>(v < dark_below);
-            const auto bridge = static_cast<std::int16_t>(in & -static_cast<std::int16_t>(v > spec_above) &
-                                                          -static_cast<std::int16_t>(r - l <= gap));
+            const auto bridge =
+                static_cast<std::int16_t>(in & -static_cast<std::int16_t>(v > spec_above) &
+                                          -static_cast<std::int16_t>(r - l <= gap));
             const auto close = static_cast<std::int16_t>(in & ~dark & ~bridge);
             const auto len = static_cast<std::int16_t>(l - s + 1);
-            const auto better = static_cast<std::int16_t>(close & -static_cast<std::int16_t>(len > blen[c]));
+            const auto better =
+                static_cast<std::int16_t>(close & -static_cast<std::int16_t>(len > blen[c]));
             bfirst[c] = pick(better, s, bfirst[c]);
             blast[c] = pick(better, l, blast[c]);
             blen[c] = pick(better, len, blen[c]);
@@ -144,7 +154,8 @@ void columnDarkRuns(const std::uint8_t* buf, int w, int h, float t_dark, float t
             bfirst[c] = start[c];
             blast[c] = last[c];
         }
-        out[c] = bfirst[c] < 0 ? EyeMeasurer::Run{} : runEnds(buf + c, h, w, bfirst[c], blast[c], t_dark);
+        out[c] = bfirst[c] < 0 ? EyeMeasurer::Run{}
+                               : runEnds(buf + c, h, w, bfirst[c], blast[c], t_dark);
     }
 }
 
@@ -160,11 +171,13 @@ EyeMeasurer::EyeMeasurer(const EyeMeasurerOptions& options)
     points_.resize(2 * (w + h));
     profile_.resize(h);
     class_.resize(h);
-    iris_ref_ = options_.iris_radius_px;
+    iris_ref_ = 0.0F;
+    learned_ = false;
 }
 
 void EyeMeasurer::reset() {
-    iris_ref_ = options_.iris_radius_px;
+    iris_ref_ = 0.0F;
+    learned_ = false;
     have_held_ = false;
     held_ = {};
 }
@@ -313,8 +326,11 @@ void EyeMeasurer::measureLids(const FrameView& frame, Rect window, Vec2 pupil, c
     const int h = window.height();
     const int xp = std::clamp(static_cast<int>(std::lround(pupil.x)), window.x0 + 1, window.x1 - 2);
     for (int r = 0; r < h; ++r) {
-        const std::uint8_t* row = frame.plane[0] + static_cast<std::ptrdiff_t>(window.y0 + r) * frame.stride[0];
-        profile_[r] = (static_cast<float>(row[(xp - 1) * step]) + row[xp * step] + row[(xp + 1) * step]) / 3.0F;
+        const std::uint8_t* row =
+            frame.plane[0] + static_cast<std::ptrdiff_t>(window.y0 + r) * frame.stride[0];
+        profile_[r] =
+            (static_cast<float>(row[(xp - 1) * step]) + row[xp * step] + row[(xp + 1) * step]) /
+            3.0F;
     }
     // Classes: 0 skin, 1 dark (iris, pupil, lashes), 2 bright (sclera, highlight). A short
     // stretch of anything between two dark pixels is dark: the highlight inside the pupil
@@ -334,7 +350,8 @@ void EyeMeasurer::measureLids(const FrameView& frame, Rect window, Vec2 pupil, c
     // The highlight's box as well, for a highlight on the iris's edge.
     const bool through_highlight = xp + 1 >= highlight_.x0 && xp - 1 < highlight_.x1;
     const auto skin = [&](int r) {
-        if (through_highlight && r + window.y0 >= highlight_.y0 && r + window.y0 < highlight_.y1) return false;
+        if (through_highlight && r + window.y0 >= highlight_.y0 && r + window.y0 < highlight_.y1)
+            return false;
         return class_[r] == 0;
     };
     const auto threshold = [&](int r) { return profile_[r] < lv.t_dark ? lv.t_dark : lv.t_sclera; };
@@ -343,8 +360,10 @@ void EyeMeasurer::measureLids(const FrameView& frame, Rect window, Vec2 pupil, c
         const int reach = std::max(2, static_cast<int>(0.5F * iris_ref_));
         int found = -1;
         for (int d = 1; d <= reach && found < 0; ++d) {
-            if (start - d >= 0 && !skin(start - d)) found = start - d;
-            else if (start + d < h && !skin(start + d)) found = start + d;
+            if (start - d >= 0 && !skin(start - d))
+                found = start - d;
+            else if (start + d < h && !skin(start + d))
+                found = start + d;
         }
         if (found < 0) {
             out.upper_lid = out.lower_lid = pupil.y;
@@ -367,11 +386,12 @@ void EyeMeasurer::measureLids(const FrameView& frame, Rect window, Vec2 pupil, c
     int bottom = start;
     for (int r = next(bottom, 1); r != bottom; r = next(bottom, 1)) bottom = r;
     const float y0 = static_cast<float>(window.y0);
-    out.upper_lid = top > 0 ? y0 + crossing(top - 1, profile_[top - 1], profile_[top], threshold(top))
-                            : y0 - 0.5F;
-    out.lower_lid = bottom + 1 < h
-                        ? y0 + crossing(bottom, profile_[bottom], profile_[bottom + 1], threshold(bottom))
-                        : y0 + static_cast<float>(h) - 0.5F;
+    out.upper_lid = top > 0
+                        ? y0 + crossing(top - 1, profile_[top - 1], profile_[top], threshold(top))
+                        : y0 - 0.5F;
+    out.lower_lid = bottom + 1 < h ? y0 + crossing(bottom, profile_[bottom], profile_[bottom + 1],
+                                                   threshold(bottom))
+                                   : y0 + static_cast<float>(h) - 0.5F;
     out.aperture = std::max(0.0F, out.lower_lid - out.upper_lid);
 }
 
@@ -429,6 +449,17 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
         return out;
     }
 
+    if (!learned_) {
+        // Until a confident fit has taught it, the expected radius comes from the coarse iris
+        // itself when that looks like a disc (about as tall as wide, unlike the lash line): the
+        // prior from the window's size is only a guess.
+        const float wide_px = static_cast<float>((coarse.c1 - coarse.c0 + 1) * sub);
+        const float tall_px = coarse.max_len * static_cast<float>(sub);
+        if (tall_px >= 0.6F * wide_px && tall_px <= 1.6F * wide_px) {
+            iris_ref_ = std::max(2.0F, 0.5F * wide_px);
+        }
+    }
+
     // 3. Full resolution around it.
     const float cx = static_cast<float>(window.x0) + coarse.cx * static_cast<float>(sub);
     const float cy = static_cast<float>(window.y0) + coarse.cy * static_cast<float>(sub);
@@ -470,8 +501,11 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
         measureLids(frame, window, out.pupil, lv, out);
         return out;
     }
-    const auto at = [&](int r, int c) { return static_cast<float>(fine_[static_cast<std::size_t>(r) * fw + c]); };
-    highlight_ = hx1 >= hx0 ? Rect{roi.x0 + hx0, roi.y0 + hy0, roi.x0 + hx1 + 1, roi.y0 + hy1 + 1} : Rect{};
+    const auto at = [&](int r, int c) {
+        return static_cast<float>(fine_[static_cast<std::size_t>(r) * fw + c]);
+    };
+    highlight_ =
+        hx1 >= hx0 ? Rect{roi.x0 + hx0, roi.y0 + hy0, roi.x0 + hx1 + 1, roi.y0 + hy1 + 1} : Rect{};
     const auto sclera = [&](int r, int c) {
         return at(r, c) > lv.t_sclera && !(c >= hx0 && c <= hx1 && r >= hy0 && r <= hy1);
     };
@@ -491,19 +525,25 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
         const std::uint8_t* row = &fine_[static_cast<std::size_t>(r) * fw];
         int left = mid;
         for (int c = mid - 1; c >= 0 && mid - c < fw; --c) {
-            if (row[c] < lv.t_dark) left = c;
-            else if (!(row[c] > lv.t_spec && left - c <= gap)) break;
+            if (row[c] < lv.t_dark)
+                left = c;
+            else if (!(row[c] > lv.t_spec && left - c <= gap))
+                break;
         }
         int right = mid;
         for (int c = mid + 1; c < fw; ++c) {
-            if (row[c] < lv.t_dark) right = c;
-            else if (!(row[c] > lv.t_spec && c - right <= gap)) break;
+            if (row[c] < lv.t_dark)
+                right = c;
+            else if (!(row[c] > lv.t_spec && c - right <= gap))
+                break;
         }
         if (left >= 2 && sclera(r, left - 2)) {
-            points_[n++] = {crossing(left - 1, row[left - 1], row[left], lv.t_dark), static_cast<float>(r)};
+            points_[n++] = {crossing(left - 1, row[left - 1], row[left], lv.t_dark),
+                            static_cast<float>(r)};
         }
         if (right + 2 < fw && sclera(r, right + 2)) {
-            points_[n++] = {crossing(right, row[right], row[right + 1], lv.t_dark), static_cast<float>(r)};
+            points_[n++] = {crossing(right, row[right], row[right + 1], lv.t_dark),
+                            static_cast<float>(r)};
         }
     }
     Vec2 centre{blob.cx, blob.cy};
@@ -511,9 +551,10 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
     float by = ax;
     bool fitted = fitEllipse(n, centre, centre, ax, by);
     if (fitted) {
-        const bool plausible = ax > 0.5F * iris_ref_ && ax < 1.8F * iris_ref_ && by > 0.4F * iris_ref_ &&
-                               by < 1.8F * iris_ref_ && centre.x > -1.0F && centre.x < static_cast<float>(fw) &&
-                               centre.y > -1.0F - iris_ref_ && centre.y < static_cast<float>(fh) + iris_ref_;
+        const bool plausible = ax > 0.5F * iris_ref_ && ax < 1.8F * iris_ref_ &&
+                               by > 0.4F * iris_ref_ && by < 1.8F * iris_ref_ && centre.x > -1.0F &&
+                               centre.x < static_cast<float>(fw) && centre.y > -1.0F - iris_ref_ &&
+                               centre.y < static_cast<float>(fh) + iris_ref_;
         if (!plausible) {
             fitted = false;
             centre = {blob.cx, blob.cy};
@@ -541,7 +582,11 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
             held_ = pupil;
             have_held_ = true;
         }
-        if (fitted && confidence > 0.8F) iris_ref_ += 0.05F * (std::max(ax, by) - iris_ref_);
+        if (fitted && confidence > 0.8F) {
+            const float r = std::max(ax, by);  // the other one is foreshortened by the gaze
+            iris_ref_ = learned_ ? iris_ref_ + 0.05F * (r - iris_ref_) : r;
+            learned_ = true;
+        }
     }
     // 4. Lids, in the reported pupil's column.
     measureLids(frame, window, out.pupil, lv, out);

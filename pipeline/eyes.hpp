@@ -31,8 +31,8 @@
 //     a blink, never a jump.
 //
 // Caveats: the sclera must be brighter than the skin around the eye (true under a helmet light);
-// the iris's expected radius is learnt from confident frames, starting from a tenth of the
-// first window's width (or EyeMeasurerOptions::iris_radius_px). Allocation-free after
+// the iris's expected radius is learnt from confident frames (until the first, from the coarse
+// iris's width, and before that a tenth of the window's width). Allocation-free after
 // construction; one measurer per eye (it holds the pupil and the learnt radius).
 #pragma once
 
@@ -44,21 +44,20 @@
 namespace facebox {
 
 struct EyeObservation {
-    Vec2 pupil;               // pupil / iris centre, frame px; the held one when !found
-    float upper_lid = 0.0F;   // the upper lid's y in the pupil's column, frame px: the top of
-                              // its lash line (lashes are part of the lid, and a lid over the
-                              // iris cannot be told from its lashes)
-    float lower_lid = 0.0F;   // the lower lid's y there
-    float aperture = 0.0F;    // lower_lid - upper_lid (>= 0): about the lashes' height when closed
-    float iris_radius = 0.0F; // the fitted iris's horizontal radius this frame (0: not found)
-    float confidence = 0.0F;  // 0..1: 0 closed or unseen, 1 open and clearly seen
-    bool found = false;       // the pupil was measured this frame (not held)
+    Vec2 pupil;                // pupil / iris centre, frame px; the held one when !found
+    float upper_lid = 0.0F;    // the upper lid's y in the pupil's column, frame px: the top of
+                               // its lash line (lashes are part of the lid, and a lid over the
+                               // iris cannot be told from its lashes)
+    float lower_lid = 0.0F;    // the lower lid's y there
+    float aperture = 0.0F;     // lower_lid - upper_lid (>= 0): about the lashes' height when closed
+    float iris_radius = 0.0F;  // the fitted iris's horizontal radius this frame (0: not found)
+    float confidence = 0.0F;   // 0..1: 0 closed or unseen, 1 open and clearly seen
+    bool found = false;        // the pupil was measured this frame (not held)
 };
 
 struct EyeMeasurerOptions {
-    int max_width = 256;       // largest window measured whole, px
+    int max_width = 256;  // largest window measured whole, px
     int max_height = 160;
-    float iris_radius_px = 0;  // expected iris radius; 0: a tenth of the first window's width
 };
 
 // Scratch of columnDarkRuns: per column, the open run and the longest so far.
@@ -68,7 +67,7 @@ struct ColumnRunState {
 };
 
 class EyeMeasurer {
-public:
+  public:
     // Below this the pupil is not reported (the held one is); from kKeepConfidence up a
     // measured pupil becomes the one held.
     static constexpr float kHoldConfidence = 0.35F;
@@ -94,7 +93,7 @@ public:
         [[nodiscard]] float length() const { return hi - lo; }
     };
 
-private:
+  private:
     struct Levels {
         float dark = 0, skin = 0, bright = 0;
         float t_dark = 0, t_sclera = 0, t_spec = 0;
@@ -105,7 +104,8 @@ private:
     };
     [[nodiscard]] Levels levels(int count) const;
     // `unit`: frame pixels per buffer pixel.
-    Blob findBlob(const std::uint8_t* buf, int w, int h, const Levels& lv, float min_run, float unit);
+    Blob findBlob(const std::uint8_t* buf, int w, int h, const Levels& lv, float min_run,
+                  float unit);
     bool fitEllipse(int count, Vec2 origin, Vec2& centre, float& ax, float& by);
     void measureLids(const FrameView& frame, Rect window, Vec2 pupil, const Levels& lv,
                      EyeObservation& out);
@@ -114,13 +114,14 @@ private:
     std::vector<std::uint8_t> coarse_;  // subsampled window luma
     std::vector<std::uint8_t> fine_;    // full-resolution luma around the iris
     ColumnRunState column_state_;
-    std::vector<Run> runs_;             // per column
-    std::vector<Vec2> points_;          // limbus points
-    std::vector<float> profile_;        // the pupil column's luma
-    std::vector<std::uint8_t> class_;   // and its pixels' classes
+    std::vector<Run> runs_;            // per column
+    std::vector<Vec2> points_;         // limbus points
+    std::vector<float> profile_;       // the pupil column's luma
+    std::vector<std::uint8_t> class_;  // and its pixels' classes
     std::uint32_t hist_[256] = {};
     Rect highlight_{};  // this frame's specular highlight, grown by 2 px (frame px)
     float iris_ref_ = 0.0F;
+    bool learned_ = false;  // iris_ref_ comes from a confident fit
     Vec2 held_{};
     bool have_held_ = false;
 };

@@ -20,7 +20,9 @@ constexpr double kYawMax = 25.0 * kDeg;
 constexpr double kPitchUp = 15.0 * kDeg;
 constexpr double kPitchDown = -22.0 * kDeg;
 
-float clamp01(float v) { return std::clamp(v, 0.0F, 1.0F); }
+float clamp01(float v) {
+    return std::clamp(v, 0.0F, 1.0F);
+}
 
 double smoothstep(double t) {
     t = std::clamp(t, 0.0, 1.0);
@@ -139,9 +141,9 @@ std::vector<Episode> drawEpisodes(Rng& rng, double duration) {
 }  // namespace
 
 const std::array<const char*, kEyeChannelCount> kEyeChannelNames = {
-    "eyeBlinkLeft",  "eyeLookDownLeft",  "eyeLookInLeft",  "eyeLookOutLeft",  "eyeLookUpLeft",
-    "eyeSquintLeft", "eyeWideLeft",      "eyeBlinkRight",  "eyeLookDownRight", "eyeLookInRight",
-    "eyeLookOutRight", "eyeLookUpRight", "eyeSquintRight", "eyeWideRight"};
+    "eyeBlinkLeft",    "eyeLookDownLeft", "eyeLookInLeft",  "eyeLookOutLeft",   "eyeLookUpLeft",
+    "eyeSquintLeft",   "eyeWideLeft",     "eyeBlinkRight",  "eyeLookDownRight", "eyeLookInRight",
+    "eyeLookOutRight", "eyeLookUpRight",  "eyeSquintRight", "eyeWideRight"};
 
 std::array<float, kEyeChannelCount> eyeChannels(const EyePair& eyes) {
     std::array<float, kEyeChannelCount> out{};
@@ -182,7 +184,8 @@ EyeShape eyeShape(const EyeGeometry& g, const EyeState& s) {
     EyeShape shape;
     shape.pupil = {g.centre.x + depth * gx, g.centre.y + depth * gy};
     const float follow = depth * gy;  // the pupil's vertical travel, + down
-    const float up = std::max(1.0F, g.upper_open + 5.0F * s.wide - 2.0F * s.squint - 0.45F * follow);
+    const float up =
+        std::max(1.0F, g.upper_open + 5.0F * s.wide - 2.0F * s.squint - 0.45F * follow);
     const float down = std::max(1.0F, g.lower_open - 5.0F * s.squint + 0.25F * follow);
     const float c = clamp01(s.blink);
     shape.upper_y = g.centre.y - (up + (-g.meet - up) * c);
@@ -232,7 +235,8 @@ EyeTimeline generateEyeMotion(int frames, double fps, std::uint64_t seed) {
             st.blink = static_cast<float>(closure);
             if (e < episodes.size()) {
                 const Episode& ep = episodes[e];
-                const auto v = static_cast<float>(ep.at(t) * (side == 0 ? ep.amp_left : ep.amp_right));
+                const auto v =
+                    static_cast<float>(ep.at(t) * (side == 0 ? ep.amp_left : ep.amp_right));
                 (ep.wide ? st.wide : st.squint) = v;
             }
         }

@@ -54,23 +54,23 @@ std::array<float, kEyeChannelCount> eyeChannels(const EyePair& eyes);
 
 // Geometry of one eye in reference pixels (1280x720 frame; render.cpp maps them to the frame).
 struct EyeGeometry {
-    Vec2 centre;                   // centre of the eyeball's projection
-    float ball = 31.0F;            // eyeball radius
-    float iris = 11.5F;            // iris radius
-    float pupil = 4.8F;            // pupil radius
-    float half_width = 40.0F;      // centre to the corners
-    float upper_open = 14.5F;      // upper lid above the centre, open, looking ahead
-    float lower_open = 11.5F;      // lower lid below the centre
-    float meet = 3.0F;             // where the lids meet when closed, below the centre
-    float corner_drop = 1.0F;      // the corners sit this far below the centre
+    Vec2 centre;               // centre of the eyeball's projection
+    float ball = 31.0F;        // eyeball radius
+    float iris = 11.5F;        // iris radius
+    float pupil = 4.8F;        // pupil radius
+    float half_width = 40.0F;  // centre to the corners
+    float upper_open = 14.5F;  // upper lid above the centre, open, looking ahead
+    float lower_open = 11.5F;  // lower lid below the centre
+    float meet = 3.0F;         // where the lids meet when closed, below the centre
+    float corner_drop = 1.0F;  // the corners sit this far below the centre
 };
 EyeGeometry eyeGeometry(EyeSide side);
 
 // Where things are for a state, in the geometry's (reference) pixels.
 struct EyeShape {
-    Vec2 pupil;           // pupil (= iris) centre
-    float upper_y = 0.0F; // the upper lid's y on the eye's centre line (x = centre.x)
-    float lower_y = 0.0F; // the lower lid's y there (>= upper_y; equal when closed)
+    Vec2 pupil;            // pupil (= iris) centre
+    float upper_y = 0.0F;  // the upper lid's y on the eye's centre line (x = centre.x)
+    float lower_y = 0.0F;  // the lower lid's y there (>= upper_y; equal when closed)
 };
 EyeShape eyeShape(const EyeGeometry& g, const EyeState& s);
 // The lids' shape across the eye at x: 1 on the centre line, 0 at and beyond the corners.
@@ -84,7 +84,7 @@ struct EyeTruth {
     Vec2 pupil;              // the pupil's (and iris's) centre, covered by the lid or not
     float upper_lid = 0.0F;  // the lids' y in the pupil's column (the lid's edge)
     float lower_lid = 0.0F;
-    float upper_lash = 0.0F; // the top of the upper lid's lash line there
+    float upper_lash = 0.0F;  // the top of the upper lid's lash line there
 };
 // The lash line's height above the upper lid's edge at the centre line, reference px.
 inline constexpr float kLashHeight = 2.2F;

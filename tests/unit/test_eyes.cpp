@@ -26,7 +26,9 @@ using synth::EyeState;
 
 constexpr float kDeg = 3.14159265F / 180.0F;
 constexpr EyeSide kSides[2] = {EyeSide::Left, EyeSide::Right};
-const char* sideName(EyeSide s) { return s == EyeSide::Left ? "left" : "right"; }
+const char* sideName(EyeSide s) {
+    return s == EyeSide::Left ? "left" : "right";
+}
 
 // Two markers far from the eyes (the dots are not what is tested here).
 Layout tinyLayout(int width, int height) {
@@ -96,7 +98,9 @@ EyePair both(const EyeState& s) {
     return p;
 }
 
-float dist(Vec2 a, Vec2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
+float dist(Vec2 a, Vec2 b) {
+    return std::hypot(a.x - b.x, a.y - b.y);
+}
 
 // FACEBOX_EYE_DUMP=DIR writes the eye windows as PGM (luma) for a look.
 void dump(const FrameView& f, Rect r, const std::string& name) {
@@ -105,7 +109,8 @@ void dump(const FrameView& f, Rect r, const std::string& name) {
     std::ofstream out(std::string(dir) + "/" + name + ".pgm", std::ios::binary);
     out << "P5\n" << r.width() << " " << r.height() << "\n255\n";
     for (int y = r.y0; y < r.y1; ++y) {
-        for (int x = r.x0; x < r.x1; ++x) out.put(static_cast<char>(f.plane[0][y * f.stride[0] + 2 * x]));
+        for (int x = r.x0; x < r.x1; ++x)
+            out.put(static_cast<char>(f.plane[0][y * f.stride[0] + 2 * x]));
     }
 }
 
@@ -114,7 +119,7 @@ void dump(const FrameView& f, Rect r, const std::string& name) {
 TEST(EyeSynth, ChannelsFollowArkitSides) {
     EyePair p;
     p[EyeSide::Left].yaw = -0.3F;  // the left eye (picture right) toward the picture's -x: the nose
-    p[EyeSide::Right].yaw = -0.3F; // the right eye (picture left) toward -x: outward
+    p[EyeSide::Right].yaw = -0.3F;  // the right eye (picture left) toward -x: outward
     p[EyeSide::Left].pitch = 0.2F;
     p[EyeSide::Right].blink = 0.7F;
     const auto ch = synth::eyeChannels(p);
@@ -169,7 +174,8 @@ TEST(EyeSynth, OnlyTheEyeBoxesChangeWithTheEyes) {
         const int x = static_cast<int>(i / 2) % w;
         const int y = static_cast<int>(i / 2) / w;
         bool inside = false;
-        for (const Rect& b : boxes) inside = inside || (x >= b.x0 && x < b.x1 && y >= b.y0 && y < b.y1);
+        for (const Rect& b : boxes)
+            inside = inside || (x >= b.x0 && x < b.x1 && y >= b.y0 && y < b.y1);
         (inside ? changed_inside : changed_outside) += 1;
     }
     EXPECT_GT(changed_inside, 2000);
@@ -222,10 +228,11 @@ TEST(EyeSynth, BehaviourIsNaturalAndDeterministic) {
         min_pitch = std::min(min_pitch, b.pitch);
         max_yaw = std::max(max_yaw, std::abs(b.yaw));
     }
-    std::printf("[ figures ] synth eyes, 10 min: %.1f blinks/min, %d of %zu partial, %.0f-%.0f ms, "
-                "peak saccade %.0f deg/s, %.0f %% of frames fixating, %.0f %% in saccades\n",
-                rate, partial, t.blinks.size(), shortest * 1000.0, longest * 1000.0, peak_speed,
-                100.0 * still / kFrames, 100.0 * fast / kFrames);
+    std::printf(
+        "[ figures ] synth eyes, 10 min: %.1f blinks/min, %d of %zu partial, %.0f-%.0f ms, "
+        "peak saccade %.0f deg/s, %.0f %% of frames fixating, %.0f %% in saccades\n",
+        rate, partial, t.blinks.size(), shortest * 1000.0, longest * 1000.0, peak_speed,
+        100.0 * still / kFrames, 100.0 * fast / kFrames);
     EXPECT_GE(rate, 15.0);
     EXPECT_LE(rate, 20.0);
     EXPECT_GE(partial, static_cast<int>(t.blinks.size() / 8));
@@ -259,12 +266,14 @@ TEST(Eyes, PupilErrorIsSmallAcrossTheGazeRange) {
                 const EyeObservation o = m.measure(f, rig.window(side));
                 const Vec2 truth = rig.session.eyeTruthOf(side, s).pupil;
                 EXPECT_TRUE(o.found) << sideName(side) << " yaw " << yaw << " pitch " << pitch;
-                EXPECT_GT(o.confidence, 0.8F) << sideName(side) << " yaw " << yaw << " pitch " << pitch;
+                EXPECT_GT(o.confidence, 0.8F)
+                    << sideName(side) << " yaw " << yaw << " pitch " << pitch;
                 const double e = dist(o.pupil, truth);
                 EXPECT_LT(e, 1.0) << sideName(side) << " yaw " << yaw << " pitch " << pitch
                                   << ": measured " << o.pupil.x << "," << o.pupil.y << " truth "
                                   << truth.x << "," << truth.y;
-                if (yaw == 25 && pitch == 15) dump(f, rig.window(side), std::string("gaze_") + sideName(side));
+                if (yaw == 25 && pitch == 15)
+                    dump(f, rig.window(side), std::string("gaze_") + sideName(side));
                 sum2 += e * e;
                 worst = std::max(worst, e);
                 ++n;
@@ -272,8 +281,10 @@ TEST(Eyes, PupilErrorIsSmallAcrossTheGazeRange) {
         }
     }
     const double rms = std::sqrt(sum2 / n);
-    std::printf("[ figures ] pupil error over yaw +-25, pitch -20..15 deg (%d eyes, 1280x720, noise 3): "
-                "RMS %.3f px, worst %.3f px\n", n, rms, worst);
+    std::printf(
+        "[ figures ] pupil error over yaw +-25, pitch -20..15 deg (%d eyes, 1280x720, noise 3): "
+        "RMS %.3f px, worst %.3f px\n",
+        n, rms, worst);
     EXPECT_LT(rms, 0.4);
 }
 
@@ -288,10 +299,11 @@ TEST(Eyes, ApertureFallsWithClosureAndAClosedEyeHoldsThePupil) {
         ASSERT_TRUE(open.found);
         const synth::EyeTruth t0 = rig.session.eyeTruthOf(side, s);
         // The measured upper lid is the top of its lashes.
-        std::printf("[ figures ] %s eye open: aperture %.2f px (truth %.2f from the lashes' top), "
-                    "lids %.2f / %.2f (truth %.2f / %.2f)\n", sideName(side), open.aperture,
-                    t0.lower_lid - t0.upper_lash, open.upper_lid, open.lower_lid, t0.upper_lash,
-                    t0.lower_lid);
+        std::printf(
+            "[ figures ] %s eye open: aperture %.2f px (truth %.2f from the lashes' top), "
+            "lids %.2f / %.2f (truth %.2f / %.2f)\n",
+            sideName(side), open.aperture, t0.lower_lid - t0.upper_lash, open.upper_lid,
+            open.lower_lid, t0.upper_lash, t0.lower_lid);
         EXPECT_NEAR(open.upper_lid, t0.upper_lash, 1.0F);
         EXPECT_NEAR(open.lower_lid, t0.lower_lid, 1.0F);
         float previous = open.aperture;
@@ -299,10 +311,15 @@ TEST(Eyes, ApertureFallsWithClosureAndAClosedEyeHoldsThePupil) {
         for (int k = 1; k <= 20; ++k) {
             s.blink = static_cast<float>(k) / 20.0F;
             const EyeObservation o = m.measure(rig.render(both(s), k), rig.window(side));
-            EXPECT_LE(o.aperture, previous + 0.6F) << sideName(side) << " closure " << s.blink << " found " << o.found << " conf " << o.confidence << " pupil " << o.pupil.x << "," << o.pupil.y << " lids " << o.upper_lid << " " << o.lower_lid;
+            EXPECT_LE(o.aperture, previous + 0.6F)
+                << sideName(side) << " closure " << s.blink << " found " << o.found << " conf "
+                << o.confidence << " pupil " << o.pupil.x << "," << o.pupil.y << " lids "
+                << o.upper_lid << " " << o.lower_lid;
             previous = std::min(previous, o.aperture);
             const synth::EyeTruth t = rig.session.eyeTruthOf(side, s);
-            if (s.blink <= 0.5F) lid_error = std::max(lid_error, std::abs(o.aperture - (t.lower_lid - t.upper_lash)));
+            if (s.blink <= 0.5F)
+                lid_error =
+                    std::max(lid_error, std::abs(o.aperture - (t.lower_lid - t.upper_lash)));
             if (k == 20) {
                 dump(rig.view(), rig.window(side), std::string("closed_") + sideName(side));
                 EXPECT_FALSE(o.found);
@@ -346,7 +363,8 @@ TEST(Eyes, TheHighlightDoesNotBiasThePupil) {
                 const EyeObservation oa = ma.measure(a.render(both(s)), a.window(side));
                 const EyeObservation ob = mb.measure(b.render(both(s)), b.window(side));
                 ASSERT_TRUE(oa.found && ob.found);
-                if (yaw == 0 && pitch == -15) dump(b.view(), b.window(side), std::string("shiny_") + sideName(side));
+                if (yaw == 0 && pitch == -15)
+                    dump(b.view(), b.window(side), std::string("shiny_") + sideName(side));
                 const double d = dist(oa.pupil, ob.pupil);
                 sum += d;
                 worst = std::max(worst, d);
@@ -354,8 +372,10 @@ TEST(Eyes, TheHighlightDoesNotBiasThePupil) {
             }
         }
     }
-    std::printf("[ figures ] highlight on vs off (no noise): pupil moves %.3f px on average, %.3f at worst\n",
-                sum / n, worst);
+    std::printf(
+        "[ figures ] highlight on vs off (no noise): pupil moves %.3f px on average, %.3f at "
+        "worst\n",
+        sum / n, worst);
     EXPECT_LT(sum / n, 0.15);
     EXPECT_LT(worst, 0.5);
 }
@@ -375,7 +395,8 @@ TEST(Eyes, ALidCoveringPartOfTheIrisDoesNotPullThePupil) {
             const float cover = (t.upper_lid - (t.pupil.y - r)) / (2.0F * r);
             if (cover < 0.05F || cover > 0.45F) continue;
             const EyeObservation o = m.measure(rig.render(both(s), k), rig.window(side));
-            if (k == 8) dump(rig.view(), rig.window(side), std::string("covered_") + sideName(side));
+            if (k == 8)
+                dump(rig.view(), rig.window(side), std::string("covered_") + sideName(side));
             EXPECT_TRUE(o.found) << "cover " << cover;
             const double e = dist(o.pupil, t.pupil);
             EXPECT_LT(e, 1.0) << sideName(side) << " cover " << cover << ": " << o.pupil.x << ","
@@ -385,8 +406,10 @@ TEST(Eyes, ALidCoveringPartOfTheIrisDoesNotPullThePupil) {
             worst_centroid_like = std::max(worst_centroid_like, static_cast<double>(cover * r));
         }
     }
-    std::printf("[ figures ] iris covered 5-45 %% by the upper lid: pupil error at worst %.3f px "
-                "(a centroid of the visible part would be ~%.1f px off)\n", worst, worst_centroid_like);
+    std::printf(
+        "[ figures ] iris covered 5-45 %% by the upper lid: pupil error at worst %.3f px "
+        "(a centroid of the visible part would be ~%.1f px off)\n",
+        worst, worst_centroid_like);
 }
 
 TEST(Eyes, LookingDownOrSquintingIsNotABlink) {
@@ -399,9 +422,11 @@ TEST(Eyes, LookingDownOrSquintingIsNotABlink) {
         const float looking_down = m.measure(rig.render(both(down), 1), rig.window(side)).aperture;
         down.squint = 0.6F;
         const EyeObservation both_ = m.measure(rig.render(both(down), 2), rig.window(side));
-        std::printf("[ figures ] %s eye aperture: rest %.2f px, looking down 22 deg %.2f (%.0f %%), "
-                    "and squinting 0.6 %.2f (%.0f %%)\n", sideName(side), rest, looking_down,
-                    100.0 * looking_down / rest, both_.aperture, 100.0 * both_.aperture / rest);
+        std::printf(
+            "[ figures ] %s eye aperture: rest %.2f px, looking down 22 deg %.2f (%.0f %%), "
+            "and squinting 0.6 %.2f (%.0f %%)\n",
+            sideName(side), rest, looking_down, 100.0 * looking_down / rest, both_.aperture,
+            100.0 * both_.aperture / rest);
         EXPECT_GT(looking_down, 0.7F * rest);
         EXPECT_GT(both_.aperture, 0.55F * rest);
         EXPECT_TRUE(both_.found);
@@ -442,11 +467,13 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
         EyeMeasurer closed_measurer;
         EyeState shut;
         shut.blink = 1.0F;
-        const float closed = closed_measurer.measure(rig.render(both(shut)), rig.window(side)).aperture;
+        const float closed =
+            closed_measurer.measure(rig.render(both(shut)), rig.window(side)).aperture;
         std::vector<char> low(static_cast<std::size_t>(n), 0);
         double blink2 = 0.0;
         for (int f = first; f < n; ++f) {
-            const float b = std::clamp(1.0F - (aperture[f] - closed) / (median - closed), 0.0F, 1.0F);
+            const float b =
+                std::clamp(1.0F - (aperture[f] - closed) / (median - closed), 0.0F, 1.0F);
             low[f] = b >= 0.45F ? 1 : 0;
             const double e = b - rig.session.eyes(f)[side].blink;
             blink2 += e * e;
@@ -490,19 +517,58 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
             }
         }
         const double pct = 100.0 * detected / std::max(1, truth);
-        std::printf("[ figures ] %s eye, %d frames: %d of %d blinks found (%.1f %%), %d false "
-                    "(%d on saccades of %d frames, %d looking down of %d frames); pupil RMS %.3f px "
-                    "over the %d of %d open frames where found; aperture open (median) %.2f px, closed %.2f px; a "
-                    "linear eyeBlink from them: RMSE %.3f\n",
-                    sideName(side), n - first, detected, truth, pct, false_blinks, false_saccade,
-                    saccade_frames, false_down, looking_down, std::sqrt(pupil2 / std::max(1, pupil_n)),
-                    pupil_n, open_frames, median, closed, blink_rmse);
+        std::printf(
+            "[ figures ] %s eye, %d frames: %d of %d blinks found (%.1f %%), %d false "
+            "(%d on saccades of %d frames, %d looking down of %d frames); pupil RMS %.3f px "
+            "over the %d of %d open frames where found; aperture open (median) %.2f px, closed "
+            "%.2f px; a "
+            "linear eyeBlink from them: RMSE %.3f\n",
+            sideName(side), n - first, detected, truth, pct, false_blinks, false_saccade,
+            saccade_frames, false_down, looking_down, std::sqrt(pupil2 / std::max(1, pupil_n)),
+            pupil_n, open_frames, median, closed, blink_rmse);
         EXPECT_GE(truth, 80);
         EXPECT_GE(pupil_n, open_frames - open_frames / 200) << "found in most open frames";
         EXPECT_GE(pct, 98.0);
         EXPECT_EQ(false_blinks, 0);
         EXPECT_GT(looking_down, 100);
         EXPECT_GT(saccade_frames, 100);
+    }
+}
+
+// A wrong idea of the iris's size (a window much larger or smaller than usual) is corrected
+// from the first frames.
+TEST(Eyes, LearnsTheIrisRadius) {
+    Rig rig(eyeOptions());
+    for (const Rect window : {rig.window(EyeSide::Left), Rect{690, 250, 810, 340}}) {
+        EyeMeasurer fresh;
+        EyeState s;
+        s.yaw = 0.1F;
+        const EyeObservation o = fresh.measure(rig.render(both(s), 1), window);
+        const Vec2 truth = rig.session.eyeTruthOf(EyeSide::Left, s).pupil;
+        EXPECT_TRUE(o.found);
+        EXPECT_LT(dist(o.pupil, truth), 0.5F);
+        EXPECT_NEAR(fresh.expectedIrisRadius(), 11.5F, 1.5F) << window.width();
+    }
+    // A window twice as wide and tall (a first guess of 24 px), one of 80 x 48 (8 px): the
+    // radius is learnt over a few frames of an open eye and the pupil is right throughout.
+    const Vec2 c = rig.session.eyeTruthOf(EyeSide::Left, {}).pupil;
+    for (const Rect window :
+         {centredWindow(c, 240, 128, 1280, 720), centredWindow(c, 80, 48, 1280, 720)}) {
+        EyeMeasurer m;
+        float worst = 0.0F;
+        for (int f = 0; f < 30; ++f) {
+            EyeState s;
+            s.yaw = 0.01F * static_cast<float>(f % 10) - 0.05F;
+            const EyeObservation o = m.measure(rig.render(both(s), f), window);
+            EXPECT_TRUE(o.found) << window.width() << " frame " << f;
+            worst = std::max(worst, dist(o.pupil, rig.session.eyeTruthOf(EyeSide::Left, s).pupil));
+        }
+        std::printf(
+            "[ figures ] %dx%d window: iris radius learnt %.2f px, pupil error at worst "
+            "%.3f px over 30 frames\n",
+            window.width(), window.height(), m.expectedIrisRadius(), worst);
+        EXPECT_LT(worst, 0.5F);
+        EXPECT_NEAR(m.expectedIrisRadius(), 11.5F, 1.5F);
     }
 }
 
@@ -518,7 +584,8 @@ TEST(Eyes, WorksAtHalfResolution) {
             EyeMeasurer m;
             const EyeObservation o = m.measure(rig.render(both(s), yaw + 30), rig.window(side));
             EXPECT_TRUE(o.found);
-            worst = std::max(worst, static_cast<double>(dist(o.pupil, rig.session.eyeTruthOf(side, s).pupil)));
+            worst = std::max(
+                worst, static_cast<double>(dist(o.pupil, rig.session.eyeTruthOf(side, s).pupil)));
         }
     }
     std::printf("[ figures ] 640x360: pupil error at worst %.3f px\n", worst);
@@ -556,14 +623,16 @@ TEST(Eyes, ColumnRunsEqualTheScalarReference) {
                 std::vector<std::uint8_t> buf(static_cast<std::size_t>(w) * h);
                 for (std::uint8_t& v : buf) {
                     const std::uint32_t k = next() % 10;
-                    v = static_cast<std::uint8_t>(k < 4 ? 20 + next() % 50 : (k < 8 ? 90 + next() % 80 : 200 + next() % 56));
+                    v = static_cast<std::uint8_t>(
+                        k < 4 ? 20 + next() % 50 : (k < 8 ? 90 + next() % 80 : 200 + next() % 56));
                 }
                 const float t_dark = 70.0F + static_cast<float>(trial) * 10.5F;
                 const float t_spec = 215.0F + static_cast<float>(trial);
                 const int gap = 1 + trial;
                 columnDarkRuns(buf.data(), w, h, t_dark, t_spec, gap, state, out.data());
                 for (int c = 0; c < w; ++c) {
-                    const EyeMeasurer::Run ref = longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
+                    const EyeMeasurer::Run ref =
+                        longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
                     ASSERT_EQ(out[c].first, ref.first) << w << "x" << h << " column " << c;
                     ASSERT_EQ(out[c].last, ref.last) << w << "x" << h << " column " << c;
                     ASSERT_EQ(out[c].lo, ref.lo);
