@@ -2,6 +2,7 @@
 // renderer's eye boxes) and the measurement (pipeline/eyes.hpp) on rendered frames with their
 // ground truth: pupil error over the gaze range, aperture against closure, closed eyes held,
 // the highlight and a covering lid, and blinks found from the aperture over a long session.
+// (The measurement's kernels alone, against their scalar reference: test_eye_measure.cpp.)
 // The figures are printed ([ figures ] lines) for docs and reports.
 #include <gtest/gtest.h>
 
@@ -590,59 +591,6 @@ TEST(Eyes, WorksAtHalfResolution) {
     }
     std::printf("[ figures ] 640x360: pupil error at worst %.3f px\n", worst);
     EXPECT_LT(worst, 0.8);
-}
-
-TEST(Eyes, DarkRunFillsTheHighlightAndHasSubPixelEnds) {
-    // 200 200 | 100 (half) | 40 40 250 40 40 | 200: threshold 120.
-    const std::uint8_t p[] = {200, 200, 100, 40, 40, 250, 40, 40, 200, 200};
-    const EyeMeasurer::Run r = longestDarkRun(p, 10, 1, 120.0F, 220.0F, 2);
-    EXPECT_EQ(r.first, 2);
-    EXPECT_EQ(r.last, 7);
-    EXPECT_NEAR(r.lo, 1.0F + 80.0F / 100.0F, 1e-5);  // 200 -> 100 crosses 120 at 0.8
-    EXPECT_NEAR(r.hi, 7.5F, 1e-5);
-    const EyeMeasurer::Run cut = longestDarkRun(p, 10, 1, 120.0F, 255.0F, 2);  // no highlight fill
-    EXPECT_EQ(cut.first, 2);
-    EXPECT_EQ(cut.last, 4);
-}
-
-// The row-major (vectorised) column runs equal the scalar walk, column by column, on awkward
-// sizes and on noise with runs, highlights and gaps of every length.
-TEST(Eyes, ColumnRunsEqualTheScalarReference) {
-    std::uint32_t seed = 12345;
-    const auto next = [&] {
-        seed = seed * 1664525U + 1013904223U;
-        return seed >> 8;
-    };
-    const int kMaxWidth = 70;
-    ColumnRunState state(kMaxWidth);
-    std::vector<EyeMeasurer::Run> out(kMaxWidth);
-    int compared = 0;
-    for (const int w : {1, 2, 3, 7, 16, 17, 33, 61, 70}) {
-        for (const int h : {1, 2, 5, 13, 31, 64}) {
-            for (int trial = 0; trial < 4; ++trial) {
-                std::vector<std::uint8_t> buf(static_cast<std::size_t>(w) * h);
-                for (std::uint8_t& v : buf) {
-                    const std::uint32_t k = next() % 10;
-                    v = static_cast<std::uint8_t>(
-                        k < 4 ? 20 + next() % 50 : (k < 8 ? 90 + next() % 80 : 200 + next() % 56));
-                }
-                const float t_dark = 70.0F + static_cast<float>(trial) * 10.5F;
-                const float t_spec = 215.0F + static_cast<float>(trial);
-                const int gap = 1 + trial;
-                columnDarkRuns(buf.data(), w, h, t_dark, t_spec, gap, state, out.data());
-                for (int c = 0; c < w; ++c) {
-                    const EyeMeasurer::Run ref =
-                        longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
-                    ASSERT_EQ(out[c].first, ref.first) << w << "x" << h << " column " << c;
-                    ASSERT_EQ(out[c].last, ref.last) << w << "x" << h << " column " << c;
-                    ASSERT_EQ(out[c].lo, ref.lo);
-                    ASSERT_EQ(out[c].hi, ref.hi);
-                    ++compared;
-                }
-            }
-        }
-    }
-    EXPECT_GT(compared, 4000);
 }
 
 }  // namespace

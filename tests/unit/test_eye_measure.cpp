@@ -1,0 +1,103 @@
+// The eye measurement's parts without hal/ (so the aarch64 cross build runs them too): the dark
+// runs and their vectorised row-major form against the scalar walk, and a measurement on an
+// eye drawn with the test frame's discs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "pipeline/eyes.hpp"
+#include "test_frames.hpp"
+
+namespace facebox {
+namespace {
+
+TEST(EyeMeasure, DarkRunFillsTheHighlightAndHasSubPixelEnds) {
+    // 200 200 | 100 (half) | 40 40 250 40 40 | 200: threshold 120.
+    const std::uint8_t p[] = {200, 200, 100, 40, 40, 250, 40, 40, 200, 200};
+    const EyeMeasurer::Run r = longestDarkRun(p, 10, 1, 120.0F, 220.0F, 2);
+    EXPECT_EQ(r.first, 2);
+    EXPECT_EQ(r.last, 7);
+    EXPECT_NEAR(r.lo, 1.0F + 80.0F / 100.0F, 1e-5);  // 200 -> 100 crosses 120 at 0.8
+    EXPECT_NEAR(r.hi, 7.5F, 1e-5);
+    const EyeMeasurer::Run cut = longestDarkRun(p, 10, 1, 120.0F, 255.0F, 2);  // no highlight fill
+    EXPECT_EQ(cut.first, 2);
+    EXPECT_EQ(cut.last, 4);
+}
+
+// The row-major (vectorised) column runs equal the scalar walk, column by column, on awkward
+// sizes and on noise with runs, highlights and gaps of every length.
+TEST(EyeMeasure, ColumnRunsEqualTheScalarReference) {
+    std::uint32_t seed = 12345;
+    const auto next = [&] {
+        seed = seed * 1664525U + 1013904223U;
+        return seed >> 8;
+    };
+    const int kMaxWidth = 70;
+    ColumnRunState state(kMaxWidth);
+    std::vector<EyeMeasurer::Run> out(kMaxWidth);
+    int compared = 0;
+    for (const int w : {1, 2, 3, 7, 16, 17, 33, 61, 70}) {
+        for (const int h : {1, 2, 5, 13, 31, 64}) {
+            for (int trial = 0; trial < 4; ++trial) {
+                std::vector<std::uint8_t> buf(static_cast<std::size_t>(w) * h);
+                for (std::uint8_t& v : buf) {
+                    const std::uint32_t k = next() % 10;
+                    v = static_cast<std::uint8_t>(
+                        k < 4 ? 20 + next() % 50 : (k < 8 ? 90 + next() % 80 : 200 + next() % 56));
+                }
+                const float t_dark = 70.0F + static_cast<float>(trial) * 10.5F;
+                const float t_spec = 215.0F + static_cast<float>(trial);
+                const int gap = 1 + trial;
+                columnDarkRuns(buf.data(), w, h, t_dark, t_spec, gap, state, out.data());
+                for (int c = 0; c < w; ++c) {
+                    const EyeMeasurer::Run ref =
+                        longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
+                    ASSERT_EQ(out[c].first, ref.first) << w << "x" << h << " column " << c;
+                    ASSERT_EQ(out[c].last, ref.last) << w << "x" << h << " column " << c;
+                    ASSERT_EQ(out[c].lo, ref.lo);
+                    ASSERT_EQ(out[c].hi, ref.hi);
+                    ++compared;
+                }
+            }
+        }
+    }
+    EXPECT_GT(compared, 4000);
+}
+
+// Sclera, iris, pupil and highlight discs on skin: the pupil is the iris's centre; the same
+// frame without the eye (closed) is not found and holds it.
+TEST(EyeMeasure, FindsADrawnEyeAndHoldsItWhenGone) {
+    testing::TestFrame canvas(320, 160);
+    EyeMeasurer m;
+    const Rect window{100, 48, 220, 112};
+    for (const Vec2 c : {Vec2{160.3F, 80.6F}, Vec2{152.8F, 77.1F}, Vec2{168.45F, 83.2F}}) {
+        canvas.clear();
+        canvas.draw({{160.0F, 80.0F}, 28.0, {235, 228, 222}});
+        canvas.draw({c, 11.5, {95, 65, 45}});
+        canvas.draw({c, 4.8, {22, 16, 16}});
+        canvas.draw({c + Vec2{-2.5F, -3.0F}, 2.0, {250, 250, 245}});
+        const EyeObservation o = m.measure(canvas.view(), window);
+        EXPECT_TRUE(o.found);
+        EXPECT_GT(o.confidence, 0.8F);
+        EXPECT_NEAR(o.pupil.x, c.x, 0.1F);
+        EXPECT_NEAR(o.pupil.y, c.y, 0.1F);
+        EXPECT_NEAR(o.iris_radius, 11.5F, 0.3F);
+        // The lids: the sclera disc's top and bottom in the pupil's column.
+        const float half = std::sqrt(28.0F * 28.0F - (o.pupil.x - 160.0F) * (o.pupil.x - 160.0F));
+        EXPECT_NEAR(o.upper_lid, 80.0F - half, 0.3F);
+        EXPECT_NEAR(o.lower_lid, 80.0F + half, 0.3F);
+    }
+    const Vec2 last = m.measure(canvas.view(), window).pupil;
+    canvas.clear();
+    const EyeObservation gone = m.measure(canvas.view(), window);
+    EXPECT_FALSE(gone.found);
+    EXPECT_EQ(gone.confidence, 0.0F);
+    EXPECT_EQ(gone.pupil.x, last.x);
+    EXPECT_EQ(gone.pupil.y, last.y);
+    EXPECT_EQ(gone.aperture, 0.0F);
+}
+
+}  // namespace
+}  // namespace facebox
