@@ -389,10 +389,10 @@ void Renderer::buildEyeBoxes() {
     }
     // The background shows the eyes open, looking ahead.
     for (const EyeBox& e : eyes_) {
-        const EyeShape shape = eyeShape(e.geometry, EyeState{});
+        const EyePose pose = eyePose(e, EyeState{});
         for (int y = e.box.y0; y < e.box.y1; ++y) {
             for (int x = e.box.x0; x < e.box.x1; ++x) {
-                const Rgb p = eyePixel(e, EyeState{}, shape, x, y);
+                const Rgb p = eyePixel(e, pose, x, y);
                 const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
                 bg_rgb_[i * 3 + 0] = p.r;
                 bg_rgb_[i * 3 + 1] = p.g;
@@ -406,21 +406,35 @@ void Renderer::buildEyeBoxes() {
 // the skin), so an eye at rest looks like the face around it. Edges are anti-aliased over one
 // reference pixel; the iris and pupil are flat discs on the limbus plane (eyes.hpp), found by
 // intersecting the pixel's (orthographic) ray with that plane.
-Rgb Renderer::eyePixel(const EyeBox& e, const EyeState& s, const EyeShape& shape, int x,
-                       int y) const {
+Renderer::EyePose Renderer::eyePose(const EyeBox& e, const EyeState& s) const {
+    const EyeGeometry& g = e.geometry;
+    EyePose p;
+    p.shape = eyeShape(g, s);
+    p.gx = std::sin(s.yaw) * std::cos(s.pitch);
+    p.gy = -std::sin(s.pitch);
+    p.gz = std::cos(s.yaw) * std::cos(s.pitch);
+    p.depth = std::sqrt(g.ball * g.ball - g.iris * g.iris);
+    // The helmet light's reflection on the cornea: it moves half as far as the pupil.
+    p.hx = 0.5F * (p.shape.pupil.x - g.centre.x) - 2.5F;
+    p.hy = 0.5F * (p.shape.pupil.y - g.centre.y) - 3.0F;
+    return p;
+}
+
+Rgb Renderer::eyePixel(const EyeBox& e, const EyePose& p, int x, int y) const {
     const EyeGeometry& g = e.geometry;
     const int w = e.box.x1 - e.box.x0;
     const std::size_t k = (static_cast<std::size_t>(y - e.box.y0) * w + (x - e.box.x0)) * 3;
     const Rgb skin{e.skin[k], e.skin[k + 1], e.skin[k + 2]};
-    const float lv = light_[static_cast<std::size_t>(y) * width_ + x];
-    const float rx = static_cast<float>(x) * sx_;
-    const float ry = static_cast<float>(y) * sy_;
     const float profile = e.profile[static_cast<std::size_t>(x - e.box.x0)];
     if (profile <= 0.0F) return skin;
+    const float ry = static_cast<float>(y) * sy_;
     const float corner = g.centre.y + g.corner_drop;
-    const float up = corner + (shape.upper_y - corner) * profile;
-    const float lo = corner + (shape.lower_y - corner) * profile;
-    const float dx = rx - g.centre.x;
+    const float up = corner + (p.shape.upper_y - corner) * profile;
+    const float lo = corner + (p.shape.lower_y - corner) * profile;
+    // Above the lashes or below the lower lid's line: skin (most of the box).
+    if (ry < up - kLashHeight - 0.5F || ry > lo + 1.5F) return skin;
+    const float lv = light_[static_cast<std::size_t>(y) * width_ + x];
+    const float dx = static_cast<float>(x) * sx_ - g.centre.x;
     const float dy = ry - g.centre.y;
     const float u = dx / g.half_width;
     Rgb c = skin;
@@ -430,14 +444,10 @@ Rgb Renderer::eyePixel(const EyeBox& e, const EyeState& s, const EyeShape& shape
         const float shade = (0.88F + 0.12F * (1.0F - u * u)) *
                             (1.0F - 0.15F * std::exp(-std::max(0.0F, ry - up) / 1.5F));
         Rgb ball = scale(kSclera, lv * shade);
-        const float gx = std::sin(s.yaw) * std::cos(s.pitch);
-        const float gy = -std::sin(s.pitch);
-        const float gz = std::cos(s.yaw) * std::cos(s.pitch);
-        const float depth = std::sqrt(g.ball * g.ball - g.iris * g.iris);
-        const float z = (depth - gx * dx - gy * dy) / gz;
-        const float qx = dx - depth * gx;
-        const float qy = dy - depth * gy;
-        const float qz = z - depth * gz;
+        const float z = (p.depth - p.gx * dx - p.gy * dy) / p.gz;
+        const float qx = dx - p.depth * p.gx;
+        const float qy = dy - p.depth * p.gy;
+        const float qz = z - p.depth * p.gz;
         const float rho = std::sqrt(qx * qx + qy * qy + qz * qz);
         const float ia = smooth01(g.iris - rho + 0.5F);
         if (ia > 0.0F) {
@@ -445,11 +455,9 @@ Rgb Renderer::eyePixel(const EyeBox& e, const EyeState& s, const EyeShape& shape
             ball = mix(ball, scale(kIris, lv * shade * limbal), ia);
             ball = mix(ball, scale(kPupil, lv * shade), smooth01(g.pupil - rho + 0.5F));
         }
-        if (eye_highlight_) {
-            // The helmet light's reflection on the cornea: it moves half as far as the pupil.
-            const float hx = 0.5F * (shape.pupil.x - g.centre.x) - 2.5F;
-            const float hy = 0.5F * (shape.pupil.y - g.centre.y) - 3.0F;
-            const float ha = 0.95F * smooth01(2.0F - std::hypot(dx - hx, dy - hy) + 0.5F);
+        const float hd2 = (dx - p.hx) * (dx - p.hx) + (dy - p.hy) * (dy - p.hy);
+        if (eye_highlight_ && hd2 < 6.25F) {
+            const float ha = 0.95F * smooth01(2.5F - std::sqrt(hd2));
             if (ha > 0.0F) ball = mix(ball, scale(kSpecular, std::min(1.0F, 0.4F + lv)), ha);
         }
         c = mix(skin, ball, open);
@@ -470,8 +478,7 @@ Rgb Renderer::baseAt(int x, int y, const EyePair& eyes) const {
     for (int side = 0; side < 2; ++side) {
         const EyeBox& e = eyes_[side];
         if (x >= e.box.x0 && x < e.box.x1 && y >= e.box.y0 && y < e.box.y1) {
-            const EyeState& st = eyes.eye[side];
-            return eyePixel(e, st, eyeShape(e.geometry, st), x, y);
+            return eyePixel(e, eyePose(e, eyes.eye[side]), x, y);
         }
     }
     const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
@@ -481,7 +488,7 @@ Rgb Renderer::baseAt(int x, int y, const EyePair& eyes) const {
 void Renderer::drawEye(const EyeBox& e, const EyeState& s, std::size_t offset,
                        std::span<std::uint8_t> dst) const {
     if (e.box.empty()) return;
-    const EyeShape shape = eyeShape(e.geometry, s);
+    const EyePose pose = eyePose(e, s);
     for (int y = e.box.y0; y < e.box.y1; ++y) {
         // Chroma sample k sits on pixel 2k: [1 2 1] / 4 over pixels 2k-1, 2k, 2k+1. The pixel
         // left of the box is skin, which no eye state changes.
@@ -490,11 +497,11 @@ void Renderer::drawEye(const EyeBox& e, const EyeState& s, std::size_t offset,
             const int xl = e.box.x0 > 0 ? e.box.x0 - 1 : 0;
             const std::size_t i = static_cast<std::size_t>(y) * width_ + xl;
             left = xl < e.box.x0 ? Rgb{bg_rgb_[i * 3], bg_rgb_[i * 3 + 1], bg_rgb_[i * 3 + 2]}
-                                 : eyePixel(e, s, shape, xl, y);
+                                 : eyePixel(e, pose, xl, y);
         }
         for (int x = e.box.x0; x < e.box.x1; x += 2) {
-            const Rgb p0 = eyePixel(e, s, shape, x, y);
-            const Rgb p1 = eyePixel(e, s, shape, x + 1, y);
+            const Rgb p0 = eyePixel(e, pose, x, y);
+            const Rgb p1 = eyePixel(e, pose, x + 1, y);
             const Rgb c = mix(mix(left, p1, 0.5F), p0, 0.5F);
             const float values[4] = {lumaOf(p0), cbOf(c), lumaOf(p1), crOf(c)};
             const std::size_t at = (static_cast<std::size_t>(y) * width_ + x) * 2;

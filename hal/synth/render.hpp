@@ -94,9 +94,15 @@ private:
         std::vector<float> profile;  // per box column
     };
     void buildEyeBoxes();
-    // The eye composited over the skin at pixel (x, y) of `box` for a state.
-    [[nodiscard]] Rgb eyePixel(const EyeBox& box, const EyeState& s, const EyeShape& shape, int x,
-                               int y) const;
+    // What a state makes of an eye, worked out once a frame: lids, gaze, highlight.
+    struct EyePose {
+        EyeShape shape;
+        float gx = 0, gy = 0, gz = 1, depth = 0;  // gaze direction, limbus plane's distance
+        float hx = 0, hy = 0;                     // highlight centre from the eye's centre
+    };
+    [[nodiscard]] EyePose eyePose(const EyeBox& box, const EyeState& s) const;
+    // The eye composited over the skin at pixel (x, y) of `box`.
+    [[nodiscard]] Rgb eyePixel(const EyeBox& box, const EyePose& pose, int x, int y) const;
     // The background pixel (x, y) with the eyes in `eyes`.
     [[nodiscard]] Rgb baseAt(int x, int y, const EyePair& eyes) const;
     void drawEye(const EyeBox& box, const EyeState& s, std::size_t offset,

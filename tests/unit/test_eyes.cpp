@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -188,6 +189,22 @@ TEST(EyeSynth, OnlyTheEyeBoxesChangeWithTheEyes) {
     // Eyes open looking ahead are the background: the timeline-less render is the same.
     rig.session.renderMarkers(rig.markers, 3, rig.frame);
     EXPECT_EQ(rig.frame, open);
+}
+
+// The demo renders live (30 fps on a Raspberry Pi): a frame with moving eyes (the two boxes,
+// 2 x 92 x 56 px, re-composited: 1.1 % of the frame) must stay cheap. A loose bound; the
+// figure is printed.
+TEST(EyeSynth, MovingEyesCostLittleToRender) {
+    Rig rig(eyeOptions(300));
+    const int first = rig.session.schedule().performance_start;
+    for (int f = 0; f < 5; ++f) rig.renderFrame(first + f);  // warm-up
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int f = 0; f < 60; ++f) rig.renderFrame(first + f);
+    const double us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() /
+        60.0;
+    std::printf("[ figures ] render 1280x720 with the eyes moving: %.0f us a frame\n", us);
+    EXPECT_LT(us, 20000.0);
 }
 
 TEST(EyeSynth, BehaviourIsNaturalAndDeterministic) {
