@@ -20,5 +20,5 @@ target_link_options(facebox_microbench PRIVATE "LINKER:--as-needed")
 # Smoke test: every family of benchmarks runs (one case each, minimal time); asserts no speed.
 add_test(NAME microbench_smoke
   COMMAND facebox_microbench --benchmark_min_time=0.001
-          "--benchmark_filter=^(Moments/.*/16x16|KeyWindow/scalar/96x96|Track/40markers/1280x720/.*|TrackOneLost/.*|Nnls/14/warm|Solve/18bs_2regions|Smooth/.*|Pipeline/.*|Eyes/.*/cached)$")
+          "--benchmark_filter=^(Moments/.*/16x16|KeyWindow/scalar/96x96|Track/40markers/1280x720/.*|TrackOneLost/.*|Nnls/14/warm|Solve/18bs_2regions|Smooth/.*|Pipeline/.*|Eyes/.*/cached/manual_time)$")
 set_tests_properties(microbench_smoke PROPERTIES LABELS "bench" TIMEOUT 120)
