@@ -466,6 +466,12 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
         double pupil2 = 0.0;
         int pupil_n = 0;
         int open_frames = 0;
+        // Gaze from the pupil with the eye's geometry known (what calibration will estimate from
+        // its look-left/right/up/down steps): the angle error the measurement alone leaves.
+        const Vec2 rest = rig.session.eyeTruthOf(side, {}).pupil;
+        const float depth = std::sqrt(31.0F * 31.0F - 11.5F * 11.5F);  // px at 1280x720
+        double yaw2 = 0.0;
+        double pitch2 = 0.0;
         for (int f = first; f < n; ++f) {
             const EyeObservation o = m.measure(rig.renderFrame(f), rig.window(side));
             aperture[f] = o.aperture;
@@ -475,6 +481,13 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
                 const double e = dist(o.pupil, rig.session.eyeTruth(f, side).pupil);
                 pupil2 += e * e;
                 ++pupil_n;
+                const double pitch =
+                    std::asin(std::clamp((rest.y - o.pupil.y) / depth, -1.0F, 1.0F));
+                const double yaw = std::asin(
+                    std::clamp((o.pupil.x - rest.x) / (depth * static_cast<float>(std::cos(pitch))),
+                               -1.0F, 1.0F));
+                yaw2 += (yaw - s.yaw) * (yaw - s.yaw);
+                pitch2 += (pitch - s.pitch) * (pitch - s.pitch);
             }
         }
         std::vector<float> sorted(aperture.begin() + first, aperture.end());
@@ -544,6 +557,14 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
             sideName(side), n - first, detected, truth, pct, false_blinks, false_saccade,
             saccade_frames, false_down, looking_down, std::sqrt(pupil2 / std::max(1, pupil_n)),
             pupil_n, open_frames, median, closed, blink_rmse);
+        const double yaw_rms = std::sqrt(yaw2 / std::max(1, pupil_n)) / kDeg;
+        const double pitch_rms = std::sqrt(pitch2 / std::max(1, pupil_n)) / kDeg;
+        std::printf(
+            "[ figures ] %s eye: gaze from the pupil with the geometry known: RMS %.3f deg "
+            "yaw, %.3f deg pitch\n",
+            sideName(side), yaw_rms, pitch_rms);
+        EXPECT_LT(yaw_rms, 0.5);
+        EXPECT_LT(pitch_rms, 0.5);
         EXPECT_GE(truth, 80);
         EXPECT_GE(pupil_n, open_frames - open_frames / 200) << "found in most open frames";
         EXPECT_GE(pct, 98.0);
