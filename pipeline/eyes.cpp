@@ -193,9 +193,12 @@ EyeMeasurer::Levels EyeMeasurer::levels(int count) const {
         return 255.0F;
     };
     Levels lv;
-    lv.dark = percentile(0.02F);
+    // The dark level: the 2nd percentile (iris, pupil, lashes), but the iris may be only 1 % of
+    // a generous window, so never more than 25 above the darkest half per cent (the pupil).
+    // The sclera may be only 5 %: the bright level is the 98th percentile.
+    lv.dark = std::min(percentile(0.02F), percentile(0.005F) + 25.0F);
     lv.skin = percentile(0.50F);
-    lv.bright = percentile(0.97F);
+    lv.bright = percentile(0.98F);
     // At least 20 levels under the skin: a closed eye's window may hold too few dark pixels for
     // its 2nd percentile to be one, and skin noise must not read as dark.
     lv.t_dark = std::min(lv.dark + 0.5F * (lv.skin - lv.dark), lv.skin - 20.0F);

@@ -7,9 +7,10 @@
 //
 // How (eyes.cpp has the reasons):
 //  1. The window's luma levels, from a histogram of a subsampled copy (3x3 for irises of 9 px
-//     radius or more, 2x2 from 6 px, else every pixel): the dark level (2nd percentile: pupil,
-//     lashes), the skin level (median: a window is mostly skin) and the bright level (97th
-//     percentile: sclera). The dark threshold is halfway from dark to skin (at least 20
+//     radius or more, 2x2 from 6 px, else every pixel): the dark level (2nd percentile:
+//     iris, pupil, lashes; at most 25 above the 0.5th, for a window much larger than the eye),
+//     the skin level (median: a window is mostly skin) and the bright level (98th percentile:
+//     sclera). The dark threshold is halfway from dark to skin (at least 20
 //     levels under skin), the sclera threshold halfway from skin to bright (at least 12 above
 //     skin); pixels far above the bright level are the specular highlight.
 //  2. The iris is found coarsely on the subsampled copy: per column the longest dark run (a

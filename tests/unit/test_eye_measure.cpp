@@ -83,7 +83,9 @@ TEST(EyeMeasure, FindsADrawnEyeAndHoldsItWhenGone) {
         EXPECT_GT(o.confidence, 0.8F);
         EXPECT_NEAR(o.pupil.x, c.x, 0.1F);
         EXPECT_NEAR(o.pupil.y, c.y, 0.1F);
-        EXPECT_NEAR(o.iris_radius, 11.5F, 0.3F);
+        // The limbus is where the luma crosses the dark threshold, nearer the iris's level than
+        // the sclera's: the radius comes out a little small (the centre does not move).
+        EXPECT_NEAR(o.iris_radius, 11.3F, 0.3F);
         // The lids: the sclera disc's top and bottom in the pupil's column.
         const float half = std::sqrt(28.0F * 28.0F - (o.pupil.x - 160.0F) * (o.pupil.x - 160.0F));
         EXPECT_NEAR(o.upper_lid, 80.0F - half, 0.3F);
@@ -97,6 +99,54 @@ TEST(EyeMeasure, FindsADrawnEyeAndHoldsItWhenGone) {
     EXPECT_EQ(gone.pupil.x, last.x);
     EXPECT_EQ(gone.pupil.y, last.y);
     EXPECT_EQ(gone.aperture, 0.0F);
+}
+
+// The frame's format does not matter (only the Y plane is read), and a window cut by the frame's
+// edge, too small, or larger than the buffers is measured (or refused) without reading outside.
+TEST(EyeMeasure, AnyLumaLayoutAndAnyWindow) {
+    testing::TestFrame canvas(320, 160);
+    const Vec2 c{160.3F, 80.6F};
+    canvas.draw({{160.0F, 80.0F}, 28.0, {235, 228, 222}});
+    canvas.draw({c, 11.5, {95, 65, 45}});
+    canvas.draw({c, 4.8, {22, 16, 16}});
+    const FrameView yuyv = canvas.view();
+    std::vector<std::uint8_t> y_plane(320 * 160);
+    for (int i = 0; i < 320 * 160; ++i) y_plane[i] = yuyv.plane[0][2 * i];
+    const std::vector<std::uint8_t> chroma(320 * 160, 128);
+    FrameView planar;
+    planar.format = PixelFormat::Yuv420p;
+    planar.width = 320;
+    planar.height = 160;
+    planar.plane[0] = y_plane.data();
+    planar.plane[1] = planar.plane[2] = chroma.data();
+    planar.stride[0] = 320;
+    planar.stride[1] = planar.stride[2] = 160;
+    const Rect window{100, 48, 220, 112};
+    EyeMeasurer a;
+    EyeMeasurer b;
+    const EyeObservation oa = a.measure(yuyv, window);
+    const EyeObservation ob = b.measure(planar, window);
+    EXPECT_TRUE(oa.found);
+    EXPECT_EQ(oa.pupil.x, ob.pupil.x);
+    EXPECT_EQ(oa.pupil.y, ob.pupil.y);
+    EXPECT_EQ(oa.aperture, ob.aperture);
+
+    EyeMeasurer m;
+    // Cut by the frame's edges (the eye is still inside): clipped, still found.
+    EXPECT_TRUE(m.measure(yuyv, Rect{100, -40, 400, 112}).found);
+    // Far outside, empty or tiny: nothing found, nothing read.
+    EXPECT_FALSE(m.measure(yuyv, Rect{-500, -500, -300, -400}).found);
+    EXPECT_FALSE(m.measure(yuyv, Rect{150, 70, 150, 70}).found);
+    EXPECT_FALSE(m.measure(yuyv, Rect{150, 70, 155, 75}).found);
+    // Larger than the buffers: its centre part.
+    EyeMeasurerOptions small;
+    small.max_width = 130;
+    small.max_height = 70;
+    EyeMeasurer s(small);
+    const EyeObservation os = s.measure(yuyv, Rect{0, 0, 320, 160});
+    EXPECT_TRUE(os.found);
+    EXPECT_NEAR(os.pupil.x, c.x, 0.1F);
+    EXPECT_NEAR(os.pupil.y, c.y, 0.1F);
 }
 
 }  // namespace
