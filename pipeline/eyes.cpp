@@ -38,10 +38,6 @@ int lumaStep(const FrameView& f) {
     return f.format == PixelFormat::Yuyv ? 2 : 1;
 }
 
-}  // namespace
-
-namespace {
-
 // The sub-pixel ends of the dark run [s, e] along p (n pixels, stride step).
 EyeMeasurer::Run runEnds(const std::uint8_t* p, int n, int step, int s, int e, float t_dark) {
     const float lo = s > 0 ? crossing(s - 1, p[(s - 1) * step], p[s * step], t_dark)
@@ -398,42 +394,31 @@ void EyeMeasurer::measureLids(const FrameView& frame, Rect window, Vec2 pupil, c
     out.aperture = std::max(0.0F, out.lower_lid - out.upper_lid);
 }
 
-EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
-    EyeObservation out;
-    highlight_ = Rect{};
+Rect EyeMeasurer::clip(const FrameView& frame, Rect window) const {
     window.x0 = std::max(window.x0, 0);
     window.y0 = std::max(window.y0, 0);
     window.x1 = std::min(window.x1, frame.width);
     window.y1 = std::min(window.y1, frame.height);
     // A window larger than the buffers: its centre part.
     if (window.width() > options_.max_width) {
-        const int cut = window.width() - options_.max_width;
-        window.x0 += cut / 2;
+        window.x0 += (window.width() - options_.max_width) / 2;
         window.x1 = window.x0 + options_.max_width;
     }
     if (window.height() > options_.max_height) {
-        const int cut = window.height() - options_.max_height;
-        window.y0 += cut / 2;
+        window.y0 += (window.height() - options_.max_height) / 2;
         window.y1 = window.y0 + options_.max_height;
     }
-    out.pupil = have_held_ ? held_
-                           : Vec2{0.5F * static_cast<float>(window.x0 + window.x1 - 1),
-                                  0.5F * static_cast<float>(window.y0 + window.y1 - 1)};
-    if (window.width() < 8 || window.height() < 8 || frame.plane[0] == nullptr) return out;
-    if (iris_ref_ <= 0.0F) iris_ref_ = 0.1F * static_cast<float>(window.width());
-    const int step = lumaStep(frame);
-    const auto rowAt = [&](int y) {
-        return frame.plane[0] + static_cast<std::ptrdiff_t>(y) * frame.stride[0];
-    };
+    return window;
+}
 
-    // 1. Levels, from a subsampled copy (the iris is still several subsampled pixels wide:
-    // every third pixel of every third row for irises of 9 px radius and more).
-    const int sub = iris_ref_ >= 9.0F ? 3 : (iris_ref_ >= 6.0F ? 2 : 1);
-    const int cw = (window.width() + sub - 1) / sub;
-    const int ch = (window.height() + sub - 1) / sub;
+// Every sub-th pixel of every sub-th row into coarse_ (cw x ch), and their histogram.
+EyeMeasurer::Levels EyeMeasurer::coarsePass(const FrameView& frame, Rect window, int sub, int cw,
+                                            int ch) {
+    const int step = lumaStep(frame);
     std::fill(std::begin(hist_), std::end(hist_), 0U);
     for (int r = 0; r < ch; ++r) {
-        const std::uint8_t* row = rowAt(window.y0 + r * sub);
+        const std::uint8_t* row =
+            frame.plane[0] + static_cast<std::ptrdiff_t>(window.y0 + r * sub) * frame.stride[0];
         std::uint8_t* dst = &coarse_[static_cast<std::size_t>(r) * cw];
         for (int c = 0; c < cw; ++c) {
             const std::uint8_t v = row[(window.x0 + c * sub) * step];
@@ -441,17 +426,125 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
             ++hist_[v];
         }
     }
-    const Levels lv = levels(cw * ch);
-    const float contrast = lv.skin - lv.dark;
+    return levels(cw * ch);
+}
+
+// The full-resolution box around (cx, cy) into fine_, and the highlight's box in it, grown by
+// 2 px (fine_highlight_; empty if none): a run that ends on the highlight (it sat on the run's
+// end, so it did not bridge it) ends on something bright that is not sclera.
+Rect EyeMeasurer::finePass(const FrameView& frame, Rect window, Vec2 c, const Levels& lv) {
+    const float half = 1.5F * iris_ref_ + 3.0F;
+    const Rect roi{std::max(window.x0, static_cast<int>(std::floor(c.x - half))),
+                   std::max(window.y0, static_cast<int>(std::floor(c.y - half))),
+                   std::min(window.x1, static_cast<int>(std::ceil(c.x + half)) + 1),
+                   std::min(window.y1, static_cast<int>(std::ceil(c.y + half)) + 1)};
+    const int step = lumaStep(frame);
+    const int fw = roi.width();
+    const int spec_above = specAbove(lv.t_spec);
+    Rect h{fw, roi.height(), -1, -1};  // inclusive bounds while collecting
+    for (int r = 0; r < roi.height(); ++r) {
+        const std::uint8_t* row =
+            frame.plane[0] + static_cast<std::ptrdiff_t>(roi.y0 + r) * frame.stride[0];
+        std::uint8_t* dst = &fine_[static_cast<std::size_t>(r) * fw];
+        int row_max = 0;
+        for (int x = 0; x < fw; ++x) {
+            dst[x] = row[(roi.x0 + x) * step];
+            row_max = std::max(row_max, static_cast<int>(dst[x]));
+        }
+        if (row_max <= spec_above) continue;
+        for (int x = 0; x < fw; ++x) {
+            if (dst[x] > spec_above) {
+                h.x0 = std::min(h.x0, x - 2);
+                h.x1 = std::max(h.x1, x + 2);
+            }
+        }
+        h.y0 = std::min(h.y0, r - 2);
+        h.y1 = std::max(h.y1, r + 2);
+    }
+    fine_highlight_ = h.x1 >= h.x0 ? Rect{h.x0, h.y0, h.x1 + 1, h.y1 + 1} : Rect{};
+    highlight_ = fine_highlight_.empty()
+                     ? Rect{}
+                     : Rect{roi.x0 + fine_highlight_.x0, roi.y0 + fine_highlight_.y0,
+                            roi.x0 + fine_highlight_.x1, roi.y0 + fine_highlight_.y1};
+    return roi;
+}
+
+// The iris's boundary points that border sclera (the limbus) into points_: the ends of the
+// long column runs of the blob, and the ends of each row's run through the blob's centre
+// column. Returns how many.
+int EyeMeasurer::limbusPoints(const Blob& blob, int fw, int fh, const Levels& lv) {
+    const auto at = [&](int r, int c) { return fine_[static_cast<std::size_t>(r) * fw + c]; };
+    const Rect& hl = fine_highlight_;
+    const auto sclera = [&](int r, int c) {
+        return static_cast<float>(at(r, c)) > lv.t_sclera &&
+               !(c >= hl.x0 && c < hl.x1 && r >= hl.y0 && r < hl.y1);
+    };
+    int n = 0;
+    // Column ends: only columns with a long run (the lash line's ends border sclera too).
+    for (int c = blob.c0; c <= blob.c1; ++c) {
+        const Run& r = runs_[c];
+        if (r.length() < 0.35F * blob.max_len) continue;
+        if (r.first >= 2 && sclera(r.first - 2, c)) points_[n++] = {static_cast<float>(c), r.lo};
+        if (r.last + 2 < fh && sclera(r.last + 2, c)) points_[n++] = {static_cast<float>(c), r.hi};
+    }
+    // Row ends; a highlight inside the row's run (up to `gap` pixels) does not end it.
+    const int gap = std::max(2, static_cast<int>(0.4F * iris_ref_));
+    const int mid = std::clamp(static_cast<int>(std::lround(blob.cx)), 0, fw - 1);
+    for (int r = 0; r < fh; ++r) {
+        const std::uint8_t* row = &fine_[static_cast<std::size_t>(r) * fw];
+        if (row[mid] >= lv.t_dark) continue;
+        int left = mid;
+        for (int c = mid - 1; c >= 0; --c) {
+            if (row[c] < lv.t_dark) {
+                left = c;
+            } else if (!(row[c] > lv.t_spec && left - c <= gap)) {
+                break;
+            }
+        }
+        int right = mid;
+        for (int c = mid + 1; c < fw; ++c) {
+            if (row[c] < lv.t_dark) {
+                right = c;
+            } else if (!(row[c] > lv.t_spec && c - right <= gap)) {
+                break;
+            }
+        }
+        if (left >= 2 && sclera(r, left - 2)) {
+            points_[n++] = {crossing(left - 1, row[left - 1], row[left], lv.t_dark),
+                            static_cast<float>(r)};
+        }
+        if (right + 2 < fw && sclera(r, right + 2)) {
+            points_[n++] = {crossing(right, row[right], row[right + 1], lv.t_dark),
+                            static_cast<float>(r)};
+        }
+    }
+    return n;
+}
+
+EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
+    EyeObservation out;
+    highlight_ = Rect{};
+    window = clip(frame, window);
+    out.pupil = have_held_ ? held_
+                           : Vec2{0.5F * static_cast<float>(window.x0 + window.x1 - 1),
+                                  0.5F * static_cast<float>(window.y0 + window.y1 - 1)};
+    if (window.width() < 8 || window.height() < 8 || frame.plane[0] == nullptr) return out;
+    if (iris_ref_ <= 0.0F) iris_ref_ = 0.1F * static_cast<float>(window.width());
+
+    // 1. Levels, from a subsampled copy (the iris is still several subsampled pixels wide:
+    // every third pixel of every third row for irises of 9 px radius and more).
+    const int sub = iris_ref_ >= 9.0F ? 3 : (iris_ref_ >= 6.0F ? 2 : 1);
+    const int cw = (window.width() + sub - 1) / sub;
+    const int ch = (window.height() + sub - 1) / sub;
+    const Levels lv = coarsePass(frame, window, sub, cw, ch);
 
     // 2. Coarse iris.
     const Blob coarse = findBlob(coarse_.data(), cw, ch, lv, 1.5F, static_cast<float>(sub));
-    float confidence = clamp01((contrast - 15.0F) / 25.0F);
+    float confidence = clamp01((lv.skin - lv.dark - 15.0F) / 25.0F);
     if (coarse.c1 < coarse.c0 || confidence <= 0.0F) {
         measureLids(frame, window, out.pupil, lv, out);
         return out;
     }
-
     if (!learned_) {
         // Until a confident fit has taught it, the expected radius comes from the coarse iris
         // itself when that looks like a disc (about as tall as wide, unlike the lash line): the
@@ -463,92 +556,18 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
         }
     }
 
-    // 3. Full resolution around it.
-    const float cx = static_cast<float>(window.x0) + coarse.cx * static_cast<float>(sub);
-    const float cy = static_cast<float>(window.y0) + coarse.cy * static_cast<float>(sub);
-    const float half = 1.5F * iris_ref_ + 3.0F;
-    Rect roi{std::max(window.x0, static_cast<int>(std::floor(cx - half))),
-             std::max(window.y0, static_cast<int>(std::floor(cy - half))),
-             std::min(window.x1, static_cast<int>(std::ceil(cx + half)) + 1),
-             std::min(window.y1, static_cast<int>(std::ceil(cy + half)) + 1)};
+    // 3. Full resolution around it: the limbus and the ellipse through it.
+    const Vec2 at{static_cast<float>(window.x0) + coarse.cx * static_cast<float>(sub),
+                  static_cast<float>(window.y0) + coarse.cy * static_cast<float>(sub)};
+    const Rect roi = finePass(frame, window, at, lv);
     const int fw = roi.width();
     const int fh = roi.height();
-    // The copy also finds the highlight's box, grown by 2 px: a run that ends on the highlight
-    // (it sat on the run's end, so it did not bridge it) ends on something bright that is not
-    // sclera.
-    const int spec_above = static_cast<int>(std::floor(lv.t_spec));
-    int hx0 = fw;
-    int hy0 = fh;
-    int hx1 = -1;
-    int hy1 = -1;
-    for (int r = 0; r < fh; ++r) {
-        const std::uint8_t* row = rowAt(roi.y0 + r);
-        std::uint8_t* dst = &fine_[static_cast<std::size_t>(r) * fw];
-        int row_max = 0;
-        for (int c = 0; c < fw; ++c) {
-            dst[c] = row[(roi.x0 + c) * step];
-            row_max = std::max(row_max, static_cast<int>(dst[c]));
-        }
-        if (row_max <= spec_above) continue;
-        for (int c = 0; c < fw; ++c) {
-            if (dst[c] > spec_above) {
-                hx0 = std::min(hx0, c - 2);
-                hx1 = std::max(hx1, c + 2);
-            }
-        }
-        hy0 = std::min(hy0, r - 2);
-        hy1 = std::max(hy1, r + 2);
-    }
     const Blob blob = findBlob(fine_.data(), fw, fh, lv, 2.0F, 1.0F);
     if (blob.c1 < blob.c0) {
         measureLids(frame, window, out.pupil, lv, out);
         return out;
     }
-    const auto at = [&](int r, int c) {
-        return static_cast<float>(fine_[static_cast<std::size_t>(r) * fw + c]);
-    };
-    highlight_ =
-        hx1 >= hx0 ? Rect{roi.x0 + hx0, roi.y0 + hy0, roi.x0 + hx1 + 1, roi.y0 + hy1 + 1} : Rect{};
-    const auto sclera = [&](int r, int c) {
-        return at(r, c) > lv.t_sclera && !(c >= hx0 && c <= hx1 && r >= hy0 && r <= hy1);
-    };
-    int n = 0;
-    // Column ends: only columns with a long run (the lash line's ends border sclera too).
-    for (int c = blob.c0; c <= blob.c1; ++c) {
-        const Run& r = runs_[c];
-        if (r.length() < 0.35F * blob.max_len) continue;
-        if (r.first >= 2 && sclera(r.first - 2, c)) points_[n++] = {static_cast<float>(c), r.lo};
-        if (r.last + 2 < fh && sclera(r.last + 2, c)) points_[n++] = {static_cast<float>(c), r.hi};
-    }
-    // Row ends, along the row through the blob's centre column.
-    const int gap = std::max(2, static_cast<int>(0.4F * iris_ref_));
-    const int mid = std::clamp(static_cast<int>(std::lround(blob.cx)), 0, fw - 1);
-    for (int r = 0; r < fh; ++r) {
-        if (at(r, mid) >= lv.t_dark) continue;
-        const std::uint8_t* row = &fine_[static_cast<std::size_t>(r) * fw];
-        int left = mid;
-        for (int c = mid - 1; c >= 0 && mid - c < fw; --c) {
-            if (row[c] < lv.t_dark)
-                left = c;
-            else if (!(row[c] > lv.t_spec && left - c <= gap))
-                break;
-        }
-        int right = mid;
-        for (int c = mid + 1; c < fw; ++c) {
-            if (row[c] < lv.t_dark)
-                right = c;
-            else if (!(row[c] > lv.t_spec && c - right <= gap))
-                break;
-        }
-        if (left >= 2 && sclera(r, left - 2)) {
-            points_[n++] = {crossing(left - 1, row[left - 1], row[left], lv.t_dark),
-                            static_cast<float>(r)};
-        }
-        if (right + 2 < fw && sclera(r, right + 2)) {
-            points_[n++] = {crossing(right, row[right], row[right + 1], lv.t_dark),
-                            static_cast<float>(r)};
-        }
-    }
+    const int n = limbusPoints(blob, fw, fh, lv);
     Vec2 centre{blob.cx, blob.cy};
     float ax = 0.5F * static_cast<float>(blob.c1 - blob.c0 + 1);
     float by = ax;

@@ -103,10 +103,14 @@ class EyeMeasurer {
         int c0 = 0, c1 = -1;
         float cx = 0, cy = 0, max_len = 0;
     };
+    [[nodiscard]] Rect clip(const FrameView& frame, Rect window) const;
+    Levels coarsePass(const FrameView& frame, Rect window, int sub, int cw, int ch);
+    Rect finePass(const FrameView& frame, Rect window, Vec2 centre, const Levels& lv);
     [[nodiscard]] Levels levels(int count) const;
     // `unit`: frame pixels per buffer pixel.
     Blob findBlob(const std::uint8_t* buf, int w, int h, const Levels& lv, float min_run,
                   float unit);
+    int limbusPoints(const Blob& blob, int fw, int fh, const Levels& lv);
     bool fitEllipse(int count, Vec2 origin, Vec2& centre, float& ax, float& by);
     void measureLids(const FrameView& frame, Rect window, Vec2 pupil, const Levels& lv,
                      EyeObservation& out);
@@ -120,7 +124,8 @@ class EyeMeasurer {
     std::vector<float> profile_;       // the pupil column's luma
     std::vector<std::uint8_t> class_;  // and its pixels' classes
     std::uint32_t hist_[256] = {};
-    Rect highlight_{};  // this frame's specular highlight, grown by 2 px (frame px)
+    Rect highlight_{};       // this frame's specular highlight, grown by 2 px (frame px)
+    Rect fine_highlight_{};  // the same in fine_'s coordinates
     float iris_ref_ = 0.0F;
     bool learned_ = false;  // iris_ref_ comes from a confident fit
     Vec2 held_{};

@@ -32,9 +32,8 @@ struct RenderOptions {
     std::uint64_t seed = 1;
     double noise_sigma = 3.0;  // per byte, 8-bit units
     double dot_radius = 5.0;   // pixels in this frame (already scaled to the frame size)
-    bool eye_highlight = true; // the corneal reflection of the helmet light on each eye
+    bool eye_highlight = true;  // the corneal reflection of the helmet light on each eye
 };
-
 
 // Paint colours, sRGB 0..255 as they look under full light.
 struct Rgb {
