@@ -13,6 +13,7 @@ add_library(facebox_pipeline STATIC
   calibration.cpp
   pipeline.cpp
   slip.cpp
+  eye_runs.cpp
   eyes.cpp
 )
 target_include_directories(facebox_pipeline PUBLIC ${PROJECT_SOURCE_DIR})

@@ -6,8 +6,8 @@
 // before the fit, which is what keeps a half-covered iris from pulling the centre down. The
 // whole measurement is a few passes over a ~120x64 window (the histogram and the coarse search
 // on a 3x3-subsampled copy, the fine work in a box of about three iris radii). The column runs,
-// the one hot loop, are written branch-free so the compiler vectorises them (columnDarkRuns),
-// with the scalar walk (longestDarkRun) beside them as the reference the tests compare with.
+// the one hot loop, are vectorised by the compiler (pipeline/eye_runs.hpp, with their scalar
+// reference).
 //
 // Why percentiles of the window's own luma and not fixed thresholds: exposure, skin tone and
 // the helmet light differ per actor and per take, and the window follows the face, so its own
@@ -38,122 +38,7 @@ int lumaStep(const FrameView& f) {
     return f.format == PixelFormat::Yuyv ? 2 : 1;
 }
 
-// The sub-pixel ends of the dark run [s, e] along p (n pixels, stride step).
-EyeMeasurer::Run runEnds(const std::uint8_t* p, int n, int step, int s, int e, float t_dark) {
-    const float lo = s > 0 ? crossing(s - 1, p[(s - 1) * step], p[s * step], t_dark)
-                           : static_cast<float>(s) - 0.5F;
-    const float hi = e + 1 < n ? crossing(e, p[e * step], p[(e + 1) * step], t_dark)
-                               : static_cast<float>(e) + 0.5F;
-    return {s, e, lo, hi};
-}
-
-// Integer thresholds: v < t_dark and v > t_spec for the integers v.
-int darkBelow(float t_dark) {
-    return static_cast<int>(std::ceil(t_dark));
-}
-int specAbove(float t_spec) {
-    return static_cast<int>(std::floor(t_spec));
-}
-
 }  // namespace
-
-EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark, float t_spec,
-                                int gap) {
-    int best_first = -1;
-    int best_last = -1;
-    int best_len = 0;
-    int start = -1;
-    int last = -1;
-    const auto close = [&] {
-        if (last - start + 1 > best_len) {
-            best_len = last - start + 1;
-            best_first = start;
-            best_last = last;
-        }
-        start = -1;
-    };
-    const int dark_below = darkBelow(t_dark);
-    const int spec_above = specAbove(t_spec);
-    for (int i = 0; i < n; ++i) {
-        const int v = p[i * step];
-        if (v < dark_below) {
-            if (start < 0) start = i;
-            last = i;
-        } else if (start >= 0 && v > spec_above && i - last <= gap) {
-            continue;  // a highlight inside the pupil or iris: the run goes on after it
-        } else if (start >= 0) {
-            close();
-        }
-    }
-    if (start >= 0) close();
-    return best_first < 0 ? EyeMeasurer::Run{} : runEnds(p, n, step, best_first, best_last, t_dark);
-}
-
-ColumnRunState::ColumnRunState(int max_width) {  // heights up to 32767 (int16 indices)
-    const auto n = static_cast<std::size_t>(std::max(max_width, 1));
-    start.resize(n);
-    last.resize(n);
-    best_first.resize(n);
-    best_last.resize(n);
-    best_len.resize(n);
-}
-
-// longestDarkRun's state machine for every column at once, a row at a time, written without
-// branches so that the compiler vectorises the inner loop (the column-wise scalar walk is
-// strided and mispredicts at every run end; it was 40 % of the measurement's time).
-void columnDarkRuns(const std::uint8_t* buf, int w, int h, float t_dark, float t_spec, int gap,
-                    ColumnRunState& st, EyeMeasurer::Run* out) {
-    std::int16_t* __restrict start = st.start.data();
-    std::int16_t* __restrict last = st.last.data();
-    std::int16_t* __restrict bfirst = st.best_first.data();
-    std::int16_t* __restrict blast = st.best_last.data();
-    std::int16_t* __restrict blen = st.best_len.data();
-    for (int c = 0; c < w; ++c) {
-        start[c] = -1;
-        last[c] = -1;
-        bfirst[c] = -1;
-        blast[c] = -1;
-        blen[c] = 0;
-    }
-    const auto dark_below = static_cast<std::int16_t>(std::clamp(darkBelow(t_dark), -1, 256));
-    const auto spec_above = static_cast<std::int16_t>(std::clamp(specAbove(t_spec), -1, 256));
-    // Masks are 0 or -1 (all bits): pick(m, a, b) = m ? a : b without a branch.
-    const auto pick = [](std::int16_t m, std::int16_t a, std::int16_t b) {
-        return static_cast<std::int16_t>(b ^ ((a ^ b) & m));
-    };
-    for (int ri = 0; ri < h; ++ri) {
-        const auto r = static_cast<std::int16_t>(ri);
-        const std::uint8_t* __restrict row = buf + static_cast<std::ptrdiff_t>(ri) * w;
-#pragma GCC ivdep  // the five state arrays and the row never overlap
-        for (int c = 0; c < w; ++c) {
-            const std::int16_t v = row[c];  // 16-bit lanes: twice as many per vector as 32
-            const std::int16_t s = start[c];
-            const std::int16_t l = last[c];
-            const std::int16_t in = -static_cast<std::int16_t>(s >= 0);
-            const std::int16_t dark = -static_cast<std::int16_t>(v < dark_below);
-            const auto bridge =
-                static_cast<std::int16_t>(in & -static_cast<std::int16_t>(v > spec_above) &
-                                          -static_cast<std::int16_t>(r - l <= gap));
-            const auto close = static_cast<std::int16_t>(in & ~dark & ~bridge);
-            const auto len = static_cast<std::int16_t>(l - s + 1);
-            const auto better =
-                static_cast<std::int16_t>(close & -static_cast<std::int16_t>(len > blen[c]));
-            bfirst[c] = pick(better, s, bfirst[c]);
-            blast[c] = pick(better, l, blast[c]);
-            blen[c] = pick(better, len, blen[c]);
-            start[c] = pick(dark, pick(in, s, r), pick(close, -1, s));
-            last[c] = pick(dark, r, l);
-        }
-    }
-    for (int c = 0; c < w; ++c) {
-        if (start[c] >= 0 && last[c] - start[c] + 1 > blen[c]) {
-            bfirst[c] = start[c];
-            blast[c] = last[c];
-        }
-        out[c] = bfirst[c] < 0 ? EyeMeasurer::Run{}
-                               : runEnds(buf + c, h, w, bfirst[c], blast[c], t_dark);
-    }
-}
 
 EyeMeasurer::EyeMeasurer(const EyeMeasurerOptions& options)
     : options_(options), column_state_(std::max(options.max_width, 8)) {
@@ -233,10 +118,10 @@ EyeMeasurer::Blob EyeMeasurer::findBlob(const std::uint8_t* buf, int w, int h, c
         score = 0.0F;
     };
     for (int c = 0; c < w; ++c) {
-        const Run& r = runs_[c];
+        const DarkRun& r = runs_[c];
         const bool ok = r.valid() && r.length() >= min_run;
         if (ok && c0 >= 0) {
-            const Run& p = runs_[c - 1];
+            const DarkRun& p = runs_[c - 1];
             if (r.first > p.last + 1 || r.last < p.first - 1) finish(c - 1);
         }
         if (!ok) {
@@ -250,7 +135,7 @@ EyeMeasurer::Blob EyeMeasurer::findBlob(const std::uint8_t* buf, int w, int h, c
     if (best.c1 < best.c0) return best;
     double sw = 0.0, sx = 0.0, sy = 0.0;
     for (int c = best.c0; c <= best.c1; ++c) {
-        const Run& r = runs_[c];
+        const DarkRun& r = runs_[c];
         const double len = r.length();
         sw += len;
         sx += len * c;
@@ -440,7 +325,7 @@ Rect EyeMeasurer::finePass(const FrameView& frame, Rect window, Vec2 c, const Le
                    std::min(window.y1, static_cast<int>(std::ceil(c.y + half)) + 1)};
     const int step = lumaStep(frame);
     const int fw = roi.width();
-    const int spec_above = specAbove(lv.t_spec);
+    const int spec_above = static_cast<int>(std::floor(lv.t_spec));
     Rect h{fw, roi.height(), -1, -1};  // inclusive bounds while collecting
     for (int r = 0; r < roi.height(); ++r) {
         const std::uint8_t* row =
@@ -482,7 +367,7 @@ int EyeMeasurer::limbusPoints(const Blob& blob, int fw, int fh, const Levels& lv
     int n = 0;
     // Column ends: only columns with a long run (the lash line's ends border sclera too).
     for (int c = blob.c0; c <= blob.c1; ++c) {
-        const Run& r = runs_[c];
+        const DarkRun& r = runs_[c];
         if (r.length() < 0.35F * blob.max_len) continue;
         if (r.first >= 2 && sclera(r.first - 2, c)) points_[n++] = {static_cast<float>(c), r.lo};
         if (r.last + 2 < fh && sclera(r.last + 2, c)) points_[n++] = {static_cast<float>(c), r.hi};

@@ -40,6 +40,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "pipeline/eye_runs.hpp"
 #include "pipeline/types.hpp"
 
 namespace facebox {
@@ -61,12 +62,6 @@ struct EyeMeasurerOptions {
     int max_height = 160;
 };
 
-// Scratch of columnDarkRuns: per column, the open run and the longest so far.
-struct ColumnRunState {
-    explicit ColumnRunState(int max_width);
-    std::vector<std::int16_t> start, last, best_first, best_last, best_len;
-};
-
 class EyeMeasurer {
   public:
     // Below this the pupil is not reported (the held one is); from kKeepConfidence up a
@@ -82,17 +77,6 @@ class EyeMeasurer {
     void reset();
 
     [[nodiscard]] float expectedIrisRadius() const { return iris_ref_; }
-
-    // One run of dark pixels in a column (or row) of a luma buffer: first/last index
-    // (inclusive) and its sub-pixel ends, where the luma crosses the threshold.
-    struct Run {
-        int first = -1;
-        int last = -1;
-        float lo = 0.0F;
-        float hi = 0.0F;
-        [[nodiscard]] bool valid() const { return first >= 0; }
-        [[nodiscard]] float length() const { return hi - lo; }
-    };
 
   private:
     struct Levels {
@@ -119,7 +103,7 @@ class EyeMeasurer {
     std::vector<std::uint8_t> coarse_;  // subsampled window luma
     std::vector<std::uint8_t> fine_;    // full-resolution luma around the iris
     ColumnRunState column_state_;
-    std::vector<Run> runs_;            // per column
+    std::vector<DarkRun> runs_;        // per column
     std::vector<Vec2> points_;         // limbus points
     std::vector<float> profile_;       // the pupil column's luma
     std::vector<std::uint8_t> class_;  // and its pixels' classes
@@ -131,15 +115,5 @@ class EyeMeasurer {
     Vec2 held_{};
     bool have_held_ = false;
 };
-
-// The longest run (in pixels; the first of equals) of pixels darker than t_dark along `n`
-// pixels (stride `step`) of `p`; pixels brighter than t_spec (a highlight) inside a run, up to
-// `gap` of them, do not end it. Not valid() when there is none. The scalar reference.
-EyeMeasurer::Run longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark, float t_spec,
-                                int gap);
-// longestDarkRun for every column of a w x h row-major buffer (w <= the state's max_width),
-// a row at a time (vectorised by the compiler): out[c] equals longestDarkRun(buf + c, h, w, ...).
-void columnDarkRuns(const std::uint8_t* buf, int w, int h, float t_dark, float t_spec, int gap,
-                    ColumnRunState& state, EyeMeasurer::Run* out);
 
 }  // namespace facebox

@@ -1,6 +1,6 @@
-// The eye measurement's parts without hal/ (so the aarch64 cross build runs them too): the dark
-// runs and their vectorised row-major form against the scalar walk, and a measurement on an
-// eye drawn with the test frame's discs.
+// The eye measurement (pipeline/eyes.hpp, pipeline/eye_runs.hpp) without hal/ (so the aarch64 cross
+// build runs them too): the dark runs and their vectorised row-major form against the scalar walk,
+// and a measurement on an eye drawn with the test frame's discs.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,12 +16,12 @@ namespace {
 TEST(EyeMeasure, DarkRunFillsTheHighlightAndHasSubPixelEnds) {
     // 200 200 | 100 (half) | 40 40 250 40 40 | 200: threshold 120.
     const std::uint8_t p[] = {200, 200, 100, 40, 40, 250, 40, 40, 200, 200};
-    const EyeMeasurer::Run r = longestDarkRun(p, 10, 1, 120.0F, 220.0F, 2);
+    const DarkRun r = longestDarkRun(p, 10, 1, 120.0F, 220.0F, 2);
     EXPECT_EQ(r.first, 2);
     EXPECT_EQ(r.last, 7);
     EXPECT_NEAR(r.lo, 1.0F + 80.0F / 100.0F, 1e-5);  // 200 -> 100 crosses 120 at 0.8
     EXPECT_NEAR(r.hi, 7.5F, 1e-5);
-    const EyeMeasurer::Run cut = longestDarkRun(p, 10, 1, 120.0F, 255.0F, 2);  // no highlight fill
+    const DarkRun cut = longestDarkRun(p, 10, 1, 120.0F, 255.0F, 2);  // no highlight fill
     EXPECT_EQ(cut.first, 2);
     EXPECT_EQ(cut.last, 4);
 }
@@ -36,7 +36,7 @@ TEST(EyeMeasure, ColumnRunsEqualTheScalarReference) {
     };
     const int kMaxWidth = 70;
     ColumnRunState state(kMaxWidth);
-    std::vector<EyeMeasurer::Run> out(kMaxWidth);
+    std::vector<DarkRun> out(kMaxWidth);
     int compared = 0;
     for (const int w : {1, 2, 3, 7, 16, 17, 33, 61, 70}) {
         for (const int h : {1, 2, 5, 13, 31, 64}) {
@@ -52,8 +52,7 @@ TEST(EyeMeasure, ColumnRunsEqualTheScalarReference) {
                 const int gap = 1 + trial;
                 columnDarkRuns(buf.data(), w, h, t_dark, t_spec, gap, state, out.data());
                 for (int c = 0; c < w; ++c) {
-                    const EyeMeasurer::Run ref =
-                        longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
+                    const DarkRun ref = longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
                     ASSERT_EQ(out[c].first, ref.first) << w << "x" << h << " column " << c;
                     ASSERT_EQ(out[c].last, ref.last) << w << "x" << h << " column " << c;
                     ASSERT_EQ(out[c].lo, ref.lo);
