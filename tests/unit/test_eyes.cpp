@@ -472,6 +472,7 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
         const float depth = std::sqrt(31.0F * 31.0F - 11.5F * 11.5F);  // px at 1280x720
         double yaw2 = 0.0;
         double pitch2 = 0.0;
+        double look2 = 0.0;
         for (int f = first; f < n; ++f) {
             const EyeObservation o = m.measure(rig.renderFrame(f), rig.window(side));
             aperture[f] = o.aperture;
@@ -488,6 +489,15 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
                                -1.0F, 1.0F));
                 yaw2 += (yaw - s.yaw) * (yaw - s.yaw);
                 pitch2 += (pitch - s.pitch) * (pitch - s.pitch);
+                // The four eyeLook* channels of this side, from the estimate and the truth.
+                EyePair est = rig.session.eyes(f);
+                est[side].yaw = static_cast<float>(yaw);
+                est[side].pitch = static_cast<float>(pitch);
+                const auto a = synth::eyeChannels(est);
+                const auto b = synth::eyeChannels(rig.session.eyes(f));
+                const int o0 = side == EyeSide::Left ? 0 : 7;
+                for (int k = 1; k <= 4; ++k)
+                    look2 += (a[o0 + k] - b[o0 + k]) * (a[o0 + k] - b[o0 + k]);
             }
         }
         std::vector<float> sorted(aperture.begin() + first, aperture.end());
@@ -561,8 +571,8 @@ TEST(Eyes, BlinksAreFoundFromTheAperture) {
         const double pitch_rms = std::sqrt(pitch2 / std::max(1, pupil_n)) / kDeg;
         std::printf(
             "[ figures ] %s eye: gaze from the pupil with the geometry known: RMS %.3f deg "
-            "yaw, %.3f deg pitch\n",
-            sideName(side), yaw_rms, pitch_rms);
+            "yaw, %.3f deg pitch; eyeLook* RMSE %.4f\n",
+            sideName(side), yaw_rms, pitch_rms, std::sqrt(look2 / (4.0 * std::max(1, pupil_n))));
         EXPECT_LT(yaw_rms, 0.5);
         EXPECT_LT(pitch_rms, 0.5);
         EXPECT_GE(truth, 80);
