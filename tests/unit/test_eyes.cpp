@@ -621,6 +621,37 @@ TEST(Eyes, LearnsTheIrisRadius) {
     }
 }
 
+// Twice the sensor noise (sigma 6 per byte): the pupil and the blink's aperture still hold.
+TEST(Eyes, TwiceTheNoise) {
+    SynthOptions o = eyeOptions();
+    o.noise_sigma = 6.0;
+    Rig rig(o);
+    double sum2 = 0.0;
+    int n = 0;
+    for (const EyeSide side : kSides) {
+        EyeMeasurer m;
+        for (int yaw = -20; yaw <= 20; yaw += 10) {
+            for (int pitch = -15; pitch <= 15; pitch += 15) {
+                EyeState s;
+                s.yaw = static_cast<float>(yaw) * kDeg;
+                s.pitch = static_cast<float>(pitch) * kDeg;
+                const EyeObservation obs = m.measure(rig.render(both(s), ++n), rig.window(side));
+                EXPECT_TRUE(obs.found);
+                const double e = dist(obs.pupil, rig.session.eyeTruthOf(side, s).pupil);
+                sum2 += e * e;
+            }
+        }
+        EyeState half;
+        half.blink = 0.5F;
+        const float open = m.measure(rig.render(EyePair{}, 90), rig.window(side)).aperture;
+        const float closing = m.measure(rig.render(both(half), 91), rig.window(side)).aperture;
+        EXPECT_LT(closing, 0.6F * open);
+    }
+    const double rms = std::sqrt(sum2 / n);
+    std::printf("[ figures ] noise sigma 6: pupil RMS %.3f px over %d eyes\n", rms, n);
+    EXPECT_LT(rms, 0.3);
+}
+
 // A smaller frame: the same measurement at 640x360 (eyes half as large).
 TEST(Eyes, WorksAtHalfResolution) {
     Rig rig(eyeOptions(0, 640, 360));
