@@ -8,7 +8,7 @@
 //
 // Time is the steady clock around the two calls (manual time), with p50_us and p99_us.
 // Measured (this 2-core VM, loaded): a cold frame costs about 10 us more than a cached one,
-// the ~512 cache lines of the two windows; software prefetch of the windows did not change it.
+// the ~400 cache lines of the two windows; software prefetch of the windows did not change it.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
