@@ -13,6 +13,7 @@ endfunction()
 facebox_test(pipeline_tests LABELS unit
   SOURCES unit/test_chroma_key.cpp unit/test_chroma_simd.cpp unit/test_tracker.cpp unit/test_recovery.cpp unit/test_slip.cpp unit/test_smoothing.cpp
           unit/test_nnls.cpp unit/test_solver.cpp unit/test_calibration.cpp
+          unit/test_eye_measure.cpp
   LIBS facebox_pipeline)
 
 if(NOT FACEBOX_PIPELINE_ONLY)
@@ -43,6 +44,8 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   # only as far as a machine without GPIO allows (gpio-sim in the VM harness does the rest).
   facebox_test(hal_tests LABELS unit SOURCES unit/test_buttons.cpp unit/test_gpio_panel.cpp
     LIBS facebox_hal facebox_testing)
+  # Eyes: the synth's eyes (hal/synth) and their measurement (pipeline/eyes) on its frames.
+  facebox_test(eye_tests LABELS unit SOURCES unit/test_eyes.cpp LIBS facebox_hal)
   # hal/ cameras: V4L2 logic and the backend over a fake device, MJPEG decoding, the source
   # adapter's pacing, reconnects through the camera manager (real /dev/video*: the VM harness).
   facebox_test(camera_tests LABELS unit
