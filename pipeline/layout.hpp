@@ -3,6 +3,7 @@
 // one validation pass; the pipeline trusts them (indices in range, names unique).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -35,11 +36,29 @@ struct BlendshapeDef {
     std::vector<float> influence;
 };
 
+// The actor's eye: Left is the actor's left, the picture's right (the camera faces the actor).
+enum class EyeSide : std::uint8_t { Left, Right };
+
+// An eye measured from the image (pipeline/eyes.hpp), inside a window that follows markers
+// near it, so it moves with the face and with the helmet's slip.
+struct EyeDef {
+    EyeSide side = EyeSide::Left;
+    // Marker indices (into Layout::markers, at least one, no repeats). The window's centre is
+    // their mean tracked position + offset; a lost anchor is left out, the others' mean taken
+    // at their nominal `at` mean plus their own displacement, so one lost anchor does not pull
+    // the window.
+    std::vector<int> anchors;
+    Vec2 offset;        // window centre minus the anchors' mean, px
+    int window_w = 96;  // px
+    int window_h = 64;
+};
+
 struct Layout {
     std::vector<std::string> regions;   // in order of first appearance in the config
     std::vector<MarkerDef> markers;     // config order
     std::vector<GroupDef> groups;       // config order (= live calibration order)
     std::vector<BlendshapeDef> blendshapes;  // config order (= output column order)
+    std::vector<EyeDef> eyes;           // config order; at most one per side
 
     [[nodiscard]] int markerIndex(const std::string& name) const;
     [[nodiscard]] int groupIndex(const std::string& name) const;

@@ -1,4 +1,4 @@
-// The per-frame pipeline: tracking -> smoothing -> solve (see pipeline.hpp).
+// The per-frame pipeline: tracking -> eyes -> smoothing -> solve (see pipeline.hpp).
 #include "pipeline/pipeline.hpp"
 
 #include <algorithm>
@@ -34,8 +34,17 @@ Pipeline::Pipeline(const Layout& layout, const PipelineParams& params, Lens* len
       scratch_(layout.markers.size()),
       trusted_(layout.markers.size()),
       rigid_use_(layout.markers.size()),
-      stabilised_(layout.markers.size()) {
+      stabilised_(layout.markers.size()),
+      last_eyes_(layout.eyes.size()) {
     for (const MarkerDef& m : layout_.markers) has_rigid_ = has_rigid_ || m.rigid;
+    eye_measurers_.reserve(layout_.eyes.size());
+    for (const EyeDef& e : layout_.eyes) {
+        // A window larger than the measurer's default maximum is measured whole.
+        EyeMeasurerOptions o;
+        o.max_width = std::max(o.max_width, e.window_w);
+        o.max_height = std::max(o.max_height, e.window_h);
+        eye_measurers_.emplace_back(o);
+    }
     if (lens_ != nullptr) lens_->reserve(layout_.markers.size());
 }
 
@@ -46,6 +55,7 @@ FrameResult makeFrameResult(const Layout& layout) {
     r.smoothed.resize(layout.markers.size());
     r.weights.assign(layout.blendshapes.size(), 0.0F);
     r.residuals.assign(layout.regions.size(), 0.0F);
+    r.eyes.resize(layout.eyes.size());
     return r;
 }
 
@@ -71,12 +81,53 @@ void Pipeline::reset() {
     }
     smoother_.reset();
     last_slip_ = Similarity{};
+    for (EyeMeasurer& m : eye_measurers_) m.reset();
+    std::fill(last_eyes_.begin(), last_eyes_.end(), EyeObservation{});
 }
 
 void Pipeline::toProfileSpace() {
     if (lens_ == nullptr) return;
     lens_->undistort(positions_, scratch_);
     std::copy(scratch_.begin(), scratch_.end(), positions_.begin());
+}
+
+void Pipeline::measureEyes(const FrameView& frame, FrameResult& out) {
+    for (std::size_t e = 0; e < layout_.eyes.size(); ++e) {
+        const EyeDef& def = layout_.eyes[e];
+        // The anchors' nominal mean moved by the tracked anchors' mean displacement: with all
+        // of them tracked that is their tracked mean; a lost one (held where it was lost) is
+        // left out without pulling the window toward where the others sit.
+        Vec2 nominal{}, moved{};
+        int tracked = 0;
+        for (const int a : def.anchors) {
+            const MarkerDef& m = layout_.markers[static_cast<std::size_t>(a)];
+            nominal = nominal + m.at;
+            const MarkerObservation& o = out.markers[static_cast<std::size_t>(a)];
+            if (o.lost) continue;
+            moved = moved + (o.pos - m.at);
+            ++tracked;
+        }
+        EyeObservation& obs = out.eyes[e];
+        Rect window{};
+        if (tracked > 0) {
+            const float n = static_cast<float>(def.anchors.size());
+            const float t = static_cast<float>(tracked);
+            const Vec2 centre =
+                Vec2{nominal.x / n + moved.x / t, nominal.y / n + moved.y / t} + def.offset;
+            window = centredWindow(centre, def.window_w, def.window_h, frame.width, frame.height);
+        }
+        if (window.empty()) {
+            // Nowhere to look (no anchor tracked, or the window left the frame): the last
+            // measurement, held, reported as not seen.
+            obs = last_eyes_[e];
+            obs.found = false;
+            obs.confidence = 0.0F;
+            obs.iris_radius = 0.0F;
+            continue;
+        }
+        obs = eye_measurers_[e].measure(frame, window);
+        last_eyes_[e] = obs;
+    }
 }
 
 void Pipeline::process(const FrameView& frame, FrameResult& out) {
@@ -129,6 +180,8 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
         tracker_.recover(frame, {}, out.markers);
     }
     const std::int64_t t1 = nowNs();
+    measureEyes(frame, out);
+    const std::int64_t te = nowNs();
     int lost = 0;
     for (std::size_t i = 0; i < out.markers.size(); ++i) {
         positions_[i] = out.markers[i].pos;
@@ -166,7 +219,8 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
     }
     const std::int64_t t3 = nowNs();
     out.track_ns = t1 - t0;
-    out.smooth_ns = t2 - t1;
+    out.eyes_ns = te - t1;
+    out.smooth_ns = t2 - te;
     out.solve_ns = t3 - t2;
 }
 

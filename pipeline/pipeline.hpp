@@ -1,4 +1,5 @@
-// The per-frame pipeline in SPEC order: chroma key + tracking -> smoothing -> solve.
+// The per-frame pipeline in SPEC order: chroma key + tracking -> smoothing -> solve, and the
+// eyes (pipeline/eyes.hpp) measured in windows that follow their anchor markers.
 // One instance per camera; process() is the hot path: it allocates nothing and touches only
 // the pixels inside the search windows. Without a profile it tracks and smooths only.
 // With a lens (pipeline/lens.hpp) the tracker works in image space and its centres are
@@ -12,6 +13,7 @@
 #include <span>
 #include <vector>
 
+#include "pipeline/eyes.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/lens.hpp"
 #include "pipeline/profile.hpp"
@@ -44,8 +46,13 @@ struct FrameResult {
     // Helmet slip against the profile's rest pose, from the rigid markers (identity, markers
     // = 0, without a profile or rigid markers); removed from every marker before the solve.
     Similarity slip;
-    // Time spent per stage, nanoseconds (steady clock), filled by process().
-    std::int64_t track_ns = 0, smooth_ns = 0, solve_ns = 0;
+    // One per Layout::eyes, in its order: measured after tracking, in image space (the
+    // picture's). An eye none of whose anchors is tracked is not measured: found false,
+    // confidence 0, the pupil and lids of the last frame it was.
+    std::vector<EyeObservation> eyes;
+    // Time spent per stage, nanoseconds (steady clock), filled by process(); eyes_ns is the
+    // eye measurement, between tracking and smoothing (in none of the others).
+    std::int64_t track_ns = 0, smooth_ns = 0, solve_ns = 0, eyes_ns = 0;
 };
 
 // A result with every vector sized for `layout` (what a consumer's queue is filled with): the
@@ -77,6 +84,8 @@ public:
 private:
     // positions_ (image space) -> positions_ in profile space: undistorted with a lens.
     void toProfileSpace();
+    // out.eyes from this frame's tracked markers (image space).
+    void measureEyes(const FrameView& frame, FrameResult& out);
 
     Layout layout_;
     PipelineParams params_;
@@ -91,6 +100,8 @@ private:
     std::vector<MarkerObservation> trusted_;  // the markers the prediction is solved with
     std::vector<char> rigid_use_;             // rigid and tracked this frame
     std::vector<Vec2> stabilised_;            // smoothed positions with the slip removed
+    std::vector<EyeMeasurer> eye_measurers_;  // one per Layout::eyes
+    std::vector<EyeObservation> last_eyes_;   // each eye's last measured observation
     bool has_rigid_ = false;
     Similarity last_slip_{};  // the previous frame's, for the model's predictions
 };

@@ -44,8 +44,10 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   # only as far as a machine without GPIO allows (gpio-sim in the VM harness does the rest).
   facebox_test(hal_tests LABELS unit SOURCES unit/test_buttons.cpp unit/test_gpio_panel.cpp
     LIBS facebox_hal facebox_testing)
-  # Eyes: the synth's eyes (hal/synth) and their measurement (pipeline/eyes) on its frames.
-  facebox_test(eye_tests LABELS unit SOURCES unit/test_eyes.cpp LIBS facebox_hal)
+  # Eyes: the synth's eyes (hal/synth) and their measurement (pipeline/eyes) on its frames,
+  # and in the pipeline with the shipped config's [[eye]] windows.
+  facebox_test(eye_tests LABELS unit SOURCES unit/test_eyes.cpp unit/test_pipeline_eyes.cpp
+    LIBS facebox_hal facebox_config)
   # hal/ cameras: V4L2 logic and the backend over a fake device, MJPEG decoding, the source
   # adapter's pacing, reconnects through the camera manager (real /dev/video*: the VM harness).
   facebox_test(camera_tests LABELS unit

@@ -193,7 +193,7 @@ int runBench(const BenchArgs& a) {
     FrameResult result = pipeline.makeResult();
     for (const FrameView& f : frames) pipeline.process(f, result);  // warm-up
     pipeline.reset();
-    std::vector<double> track, smooth, solve, total, naive, floor;
+    std::vector<double> track, eyes, smooth, solve, total, naive, floor;
     const std::size_t n_markers = config.layout.markers.size();
     std::vector<Rect> windows(frames.size() * n_markers);
     std::vector<double> bytes_read;
@@ -204,6 +204,7 @@ int runBench(const BenchArgs& a) {
         pipeline.process(f, result);
         total.push_back(static_cast<double>(nowNs() - t0));
         track.push_back(static_cast<double>(result.track_ns));
+        eyes.push_back(static_cast<double>(result.eyes_ns));
         smooth.push_back(static_cast<double>(result.smooth_ns));
         solve.push_back(static_cast<double>(result.solve_ns));
         bytes_read.push_back(static_cast<double>(pipeline.tracker().bytesRead()));
@@ -241,7 +242,8 @@ int runBench(const BenchArgs& a) {
     const double bytes_median = bytes_read[bytes_read.size() / 2];
     const double speedup = st_total.median_us > 0 ? st_naive.median_us / st_total.median_us : 0.0;
     const std::pair<const char*, Stat> stages[] = {
-        {"track", st_track}, {"smooth", statOf(smooth)}, {"solve", statOf(solve)}};
+        {"track", st_track}, {"eyes", statOf(eyes)}, {"smooth", statOf(smooth)},
+        {"solve", statOf(solve)}};
     if (a.json) {
         nlohmann::json j;
         j["frames"] = frames.size();

@@ -338,7 +338,7 @@ std::vector<OutputConfig> parseOutputs(const std::string& file, const toml::tabl
 Config parseRoot(const std::string& file, const toml::table& root) {
     TableReader(file, root, "")
         .allowOnly({"camera", "tracking", "smoothing", "solver", "calibration", "marker", "group",
-                    "blendshape", "http", "output", "gpio", "recording"});
+                    "blendshape", "eye", "http", "output", "gpio", "recording"});
     Config config;
     config.path = file;
     withSection(file, root, "camera", [&](const TableReader& r) { parseCamera(r, config.camera); });
@@ -486,6 +486,15 @@ std::string configSummary(const Config& config) {
     for (std::size_t r = 0; r < layout.regions.size(); ++r) {
         appendRegion(out, layout, static_cast<int>(r));
     }
+    std::vector<std::string> eyes;
+    for (const EyeDef& e : layout.eyes) {
+        std::string item = e.side == EyeSide::Left ? "left" : "right";
+        item += " (" + std::to_string(e.window_w) + "x" + std::to_string(e.window_h) + " from";
+        for (const int a : e.anchors) item += " " + layout.markers[static_cast<std::size_t>(a)].name;
+        eyes.push_back(item + (&e == &layout.eyes.back() ? ")" : ");"));
+    }
+    if (eyes.empty()) eyes.emplace_back("none");
+    appendWrapped(out, "eyes:", "  ", eyes);
     std::vector<std::string> outputs;
     for (const OutputConfig& o : config.outputs) {
         std::string item = std::string(outputTypeName(o.type)) + " " + o.target;

@@ -1,6 +1,6 @@
-// The face layout part of facebox.toml: [[marker]], [[group]] and [[blendshape]] into a
-// Layout whose indices the pipeline can trust (names unique per kind, every reference
-// resolved, influence sized to all markers).
+// The face layout part of facebox.toml: [[marker]], [[group]], [[blendshape]] and [[eye]] into
+// a Layout whose indices the pipeline can trust (names unique per kind, every reference
+// resolved, influence sized to all markers, at most one eye per side).
 #include <algorithm>
 #include <cmath>
 #include <unordered_map>
@@ -14,6 +14,7 @@ namespace facebox::config_detail {
 namespace {
 
 constexpr int kMaxWindow = 1000;        // px; a window this big is a typo, not a search window
+constexpr int kMinEyeWindow = 16;      // px; smaller cannot hold an iris and its sclera
 constexpr double kMaxInfluence = 10.0;  // |influence|; "any value" (thesis 4.4), within reason
 
 const char* kNameRule = "may contain only letters, digits, '_', '-' and '.'";
@@ -234,6 +235,62 @@ BlendshapeDef parseBlendshape(const TableReader& r, const Layout& layout,
     return b;
 }
 
+// [[eye]]: side, anchors (marker names), offset from their mean and the window's size.
+EyeDef parseEye(const TableReader& r, const Layout& layout, const NameIndex& marker_index,
+                const CameraConfig& camera) {
+    r.allowOnly({"side", "anchors", "offset", "size"});
+    EyeDef e;
+    const auto side = r.choice<EyeSide>("side", {{"left", EyeSide::Left}, {"right", EyeSide::Right}});
+    if (!side) r.missing("side");
+    e.side = *side;
+    if (!r.has("anchors")) r.missing("anchors");
+    const toml::node* node = r.find("anchors");
+    const auto* array = node->as_array();
+    if (array == nullptr || array->empty()) {
+        r.failKey("anchors", "expected a non-empty array of marker names, got " +
+                                 (array != nullptr ? std::string("an empty array") : typeName(*node)));
+    }
+    std::vector<std::string> names;
+    for (const MarkerDef& m : layout.markers) names.push_back(m.name);
+    for (std::size_t i = 0; i < array->size(); ++i) {
+        const toml::node& element = (*array)[i];
+        const auto* name = element.as_string();
+        if (name == nullptr) {
+            r.failKey("anchors", "expected marker names, got " + typeName(element) +
+                                     " as element " + std::to_string(i + 1));
+        }
+        const auto found = marker_index.find(name->get());
+        if (found == marker_index.end()) {
+            r.failKey("anchors",
+                      "unknown marker " + quoted(name->get()) + didYouMean(name->get(), names));
+        }
+        if (std::find(e.anchors.begin(), e.anchors.end(), found->second) != e.anchors.end()) {
+            r.failKey("anchors", "marker " + quoted(name->get()) + " is listed twice");
+        }
+        e.anchors.push_back(found->second);
+    }
+    if (r.has("offset")) {
+        const auto [dx, dy] = readPair(r, "offset", false, "[dx, dy] in pixels");
+        if (std::abs(dx) > camera.width || std::abs(dy) > camera.height) {
+            r.failKey("offset", "[" + formatNumber(dx) + ", " + formatNumber(dy) +
+                                    "] is larger than the " + std::to_string(camera.width) + "x" +
+                                    std::to_string(camera.height) + " camera frame");
+        }
+        e.offset = {static_cast<float>(dx), static_cast<float>(dy)};
+    }
+    if (r.has("size")) {
+        const auto [w, h] = readPair(r, "size", true, "[width, height] in whole pixels");
+        if (w < kMinEyeWindow || h < kMinEyeWindow || w > kMaxWindow || h > kMaxWindow) {
+            r.failKey("size", "must be between " + std::to_string(kMinEyeWindow) + " and " +
+                                  std::to_string(kMaxWindow) + " pixels each, got [" +
+                                  formatNumber(w) + ", " + formatNumber(h) + "]");
+        }
+        e.window_w = static_cast<int>(w);
+        e.window_h = static_cast<int>(h);
+    }
+    return e;
+}
+
 }  // namespace
 
 Layout parseLayout(const std::string& file, const toml::table& root, const CameraConfig& camera) {
@@ -244,6 +301,7 @@ Layout parseLayout(const std::string& file, const toml::table& root, const Camer
     const auto markers = tableArray(file, root, "marker", LayoutLimits::kMarkers);
     const auto groups = tableArray(file, root, "group", LayoutLimits::kGroups);
     const auto blendshapes = tableArray(file, root, "blendshape", LayoutLimits::kBlendshapes);
+    const auto eyes = tableArray(file, root, "eye", 2);
     for (std::size_t i = 0; i < markers.size(); ++i) {
         const TableReader r(file, *markers[i], entryContext(*markers[i], "marker", i));
         layout.markers.push_back(
@@ -272,6 +330,22 @@ Layout parseLayout(const std::string& file, const toml::table& root, const Camer
                      "[[blendshape]] with group = " +
                      quoted(layout.groups[g].name) + ")");
         }
+    }
+    int side_line[2] = {0, 0};
+    for (std::size_t i = 0; i < eyes.size(); ++i) {
+        const auto* side = eyes[i]->get_as<std::string>("side");
+        const bool named = side != nullptr && (side->get() == "left" || side->get() == "right");
+        const TableReader r(file, *eyes[i],
+                            named ? "eye " + quoted(side->get()) : "eye #" + std::to_string(i + 1));
+        layout.eyes.push_back(parseEye(r, layout, marker_index, camera));
+        int& first = side_line[static_cast<int>(layout.eyes.back().side)];
+        if (first != 0) {
+            r.failKey("side", "a second " +
+                                  std::string(layout.eyes.back().side == EyeSide::Left ? "left"
+                                                                                       : "right") +
+                                  " eye, the first is on line " + std::to_string(first));
+        }
+        first = r.lineOf("side");
     }
     return layout;
 }

@@ -125,6 +125,15 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
     for (std::size_t r = 0; r < layout.regions.size() && r < s.latest.residuals.size(); ++r) {
         residuals.push_back({{"region", layout.regions[r]}, {"value", s.latest.residuals[r]}});
     }
+    json eyes = json::array();
+    for (std::size_t e = 0; e < layout.eyes.size() && e < s.latest.eyes.size(); ++e) {
+        const EyeObservation& o = s.latest.eyes[e];
+        eyes.push_back({{"side", layout.eyes[e].side == EyeSide::Left ? "left" : "right"},
+                        {"found", o.found},
+                        {"confidence", o.confidence},
+                        {"pupil", {{"x", o.pupil.x}, {"y", o.pupil.y}}},
+                        {"aperture", o.aperture}});
+    }
     json outputs = json::array();
     for (const OutputStats& o : net.outputs) {
         outputs.push_back({{"type", o.type}, {"target", o.target}, {"packets", o.packets},
@@ -147,6 +156,7 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
             {"latency_ms", {{"p50", net.latency_p50_ms}, {"p99", net.latency_p99_ms}}},
             {"stages_us",
              {{"track", us(s.latest.track_ns)},
+              {"eyes", us(s.latest.eyes_ns)},
               {"smooth", us(s.latest.smooth_ns)},
               {"solve", us(s.latest.solve_ns)}}},
             {"camera", cameraJson(s.camera)},
@@ -155,6 +165,7 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
             {"solved", s.latest.solved},
             {"blendshapes", shapes},
             {"residuals", residuals},
+            {"eyes", eyes},
             {"slip",
              {{"rigid_markers", s.latest.slip.markers},
               {"dx", s.latest.slip.moved.x},

@@ -74,6 +74,38 @@ TEST(ApiJson, MetricsAreValidPrometheusText) {
     }
 }
 
+// The status JSON's eyes (issue 13): per eye of the layout, small.
+TEST(ApiJson, StatusShowsEachEye) {
+    const Config config = defaultConfig();
+    ASSERT_EQ(config.layout.eyes.size(), 2U);
+    DaemonStatus s;
+    s.latest = makeFrameResult(config.layout);
+    s.latest.eyes[0].found = true;
+    s.latest.eyes[0].confidence = 0.875F;
+    s.latest.eyes[0].pupil = {750.25F, 295.5F};
+    s.latest.eyes[0].aperture = 26.0F;
+    s.latest.eyes_ns = 12'000;
+    const nlohmann::json j = statusJson(s, config, NetStats{});
+    ASSERT_EQ(j["eyes"].size(), 2U);
+    const nlohmann::json& left = j["eyes"][0];
+    EXPECT_EQ(left["side"], "left");
+    EXPECT_TRUE(left["found"].get<bool>());
+    EXPECT_FLOAT_EQ(left["confidence"].get<float>(), 0.875F);
+    EXPECT_FLOAT_EQ(left["pupil"]["x"].get<float>(), 750.25F);
+    EXPECT_FLOAT_EQ(left["pupil"]["y"].get<float>(), 295.5F);
+    EXPECT_FLOAT_EQ(left["aperture"].get<float>(), 26.0F);
+    EXPECT_EQ(left.size(), 5U) << "side, found, confidence, pupil, aperture: nothing more";
+    EXPECT_EQ(j["eyes"][1]["side"], "right");
+    EXPECT_FALSE(j["eyes"][1]["found"].get<bool>());
+    EXPECT_DOUBLE_EQ(j["stages_us"]["eyes"].get<double>(), 12.0);
+    // A layout without eyes: an empty list.
+    Config no_eyes = config;
+    no_eyes.layout.eyes.clear();
+    DaemonStatus plain;
+    plain.latest = makeFrameResult(no_eyes.layout);
+    EXPECT_TRUE(statusJson(plain, no_eyes, NetStats{})["eyes"].empty());
+}
+
 // One host:port parser for the config and the network (issue 11; was Network.SplitHostPort).
 TEST(HostPort, OneParserForConfigAndNetwork) {
     std::string error;

@@ -337,6 +337,88 @@ void expectErrors(const std::vector<ErrorCase>& cases) {
     }
 }
 
+// [[eye]] (issue 13 item 1): a side each, anchors resolved to marker indices, offset and size.
+TEST(Config, Eyes) {
+    const Config c = parseConfig(withLayout(R"([[eye]]
+side = "left"
+anchors = ["m1", "m0"]
+offset = [5, -3.5]
+size = [80, 48]
+[[eye]]
+side = "right"
+anchors = ["m0"]
+[[marker]]
+name = "m0"
+color = "green"
+at = [50.0, 50.0]
+region = "upper"
+)"),
+                                 "t.toml");
+    ASSERT_EQ(c.layout.eyes.size(), 2U);
+    const EyeDef& l = c.layout.eyes[0];
+    EXPECT_EQ(l.side, EyeSide::Left);
+    // m1 is kMinimalLayout's, after this snippet in the file but first in the layout.
+    EXPECT_EQ(l.anchors, (std::vector<int>{c.layout.markerIndex("m1"), c.layout.markerIndex("m0")}));
+    EXPECT_FLOAT_EQ(l.offset.x, 5.0F);
+    EXPECT_FLOAT_EQ(l.offset.y, -3.5F);
+    EXPECT_EQ(l.window_w, 80);
+    EXPECT_EQ(l.window_h, 48);
+    const EyeDef& r = c.layout.eyes[1];
+    EXPECT_EQ(r.side, EyeSide::Right);
+    EXPECT_FLOAT_EQ(r.offset.x, 0.0F);  // defaults
+    EXPECT_EQ(r.window_w, 96);
+    EXPECT_EQ(r.window_h, 64);
+    EXPECT_TRUE(parseConfig(withLayout(""), "t.toml").layout.eyes.empty());  // eyes are optional
+    const std::string summary = configSummary(c);
+    EXPECT_NE(summary.find("eyes: left (80x48 from m1 m0); right (96x64 from m0)"),
+              std::string::npos)
+        << summary;
+}
+
+TEST(ConfigErrors, Eyes) {
+    const auto eye = [](const std::string& body) { return withLayout("[[eye]]\n" + body); };
+    expectErrors({
+        {"no side", eye("anchors = [\"m1\"]\n"), "t.toml:1: eye #1: missing key \"side\""},
+        {"bad side", eye("side = \"up\"\nanchors = [\"m1\"]\n"),
+         "t.toml:2: eye #1 side: expected "},
+        {"side not a string", eye("side = 1\nanchors = [\"m1\"]\n"),
+         "t.toml:2: eye #1 side: expected a string, got integer"},
+        {"unknown key", eye("side = \"left\"\nanchors = [\"m1\"]\nwindow = [80, 40]\n"),
+         "t.toml:4: eye \"left\": unknown key \"window\""},
+        {"no anchors", eye("side = \"left\"\n"), "t.toml:1: eye \"left\": missing key \"anchors\""},
+        {"empty anchors", eye("side = \"left\"\nanchors = []\n"),
+         "t.toml:3: eye \"left\" anchors: expected a non-empty array of marker names, got an "
+         "empty array"},
+        {"anchors not an array", eye("side = \"left\"\nanchors = \"m1\"\n"),
+         "t.toml:3: eye \"left\" anchors: expected a non-empty array of marker names, got string"},
+        {"anchor not a name", eye("side = \"left\"\nanchors = [\"m1\", 2]\n"),
+         "t.toml:3: eye \"left\" anchors: expected marker names, got integer as element 2"},
+        {"unknown anchor", eye("side = \"left\"\nanchors = [\"m2\"]\n"),
+         "t.toml:3: eye \"left\" anchors: unknown marker \"m2\" (did you mean \"m1\"?)"},
+        {"anchor twice", eye("side = \"left\"\nanchors = [\"m1\", \"m1\"]\n"),
+         "t.toml:3: eye \"left\" anchors: marker \"m1\" is listed twice"},
+        {"size too small", eye("side = \"left\"\nanchors = [\"m1\"]\nsize = [8, 64]\n"),
+         "t.toml:4: eye \"left\" size: must be between 16 and 1000 pixels each, got [8, 64]"},
+        {"size not whole", eye("side = \"left\"\nanchors = [\"m1\"]\nsize = [80.5, 64]\n"),
+         "t.toml:4: eye \"left\" size: expected [width, height] in whole pixels, got float"},
+        {"size of three", eye("side = \"left\"\nanchors = [\"m1\"]\nsize = [80, 64, 1]\n"),
+         "t.toml:4: eye \"left\" size: expected [width, height] in whole pixels, got an array of 3"},
+        {"offset off the frame", eye("side = \"left\"\nanchors = [\"m1\"]\noffset = [2000, 0]\n"),
+         "t.toml:4: eye \"left\" offset: [2000, 0] is larger than the 1280x720 camera frame"},
+        {"offset not numbers", eye("side = \"left\"\nanchors = [\"m1\"]\noffset = [\"a\", 0]\n"),
+         "t.toml:4: eye \"left\" offset: expected [dx, dy] in pixels, got string as element 1"},
+        {"two left eyes",
+         eye("side = \"left\"\nanchors = [\"m1\"]\n[[eye]]\nside = \"left\"\nanchors = [\"m1\"]\n"),
+         "t.toml:5: eye \"left\" side: a second left eye, the first is on line 2"},
+        {"three eyes",
+         eye("side = \"left\"\nanchors = [\"m1\"]\n[[eye]]\nside = \"right\"\nanchors = "
+             "[\"m1\"]\n[[eye]]\nside = \"right\"\nanchors = [\"m1\"]\n"),
+         "t.toml:7: too many [[eye]] entries (3): at most 2"},
+        {"not an array of tables", withLayout("eye = 1\n"),
+         "t.toml:1: eye: expected [[eye]] (an array of tables), got integer"},
+    });
+}
+
 // [camera.lens] (issue 12 item 3): both models land in LensConfig, every mistake names its line.
 TEST(Config, LensPinholeAndFisheye) {
     const Config none = parseConfig(withLayout("[camera]\nwidth = 640\nheight = 480\n"), "t.toml");
@@ -837,6 +919,10 @@ TEST(Config, ShippedDefaultConfigParses) {
     for (const BlendshapeDef& b : c.layout.blendshapes) {
         EXPECT_EQ(b.influence.size(), c.layout.markers.size()) << b.name;
     }
+    // Both eyes (where the synth draws them: test_pipeline_eyes.cpp checks the windows).
+    ASSERT_EQ(c.layout.eyes.size(), 2U);
+    EXPECT_EQ(c.layout.eyes[0].side, EyeSide::Left);
+    EXPECT_EQ(c.layout.eyes[1].side, EyeSide::Right);
 }
 
 }  // namespace

@@ -82,7 +82,7 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace facebox {
 namespace {
 
-// A two-region face: 12 markers, 6 blendshapes, on a 960x640 frame.
+// A two-region face: 12 markers, 6 blendshapes, two eyes, on a 960x640 frame.
 Layout testLayout() {
     Layout l;
     l.regions = {"upper", "lower"};
@@ -101,7 +101,22 @@ Layout testLayout() {
         for (int m : l.regionMarkers(region)) d.influence[m] = (m % 2 == b % 2) ? 1.0F : 0.0F;
         l.blendshapes.push_back(d);
     }
+    // One eye between the upper dots and the lower ones, one above m6 alone (which is covered
+    // now and then: the eye not measured).
+    l.eyes.push_back(EyeDef{EyeSide::Left, {1, 2}, {0.0F, 90.0F}, 120, 64});
+    l.eyes.push_back(EyeDef{EyeSide::Right, {6}, {0.0F, -70.0F}, 96, 56});
     return l;
+}
+
+// The eyes testLayout() places at rest, looking `gaze` px to the side.
+void drawEyes(testing::TestFrame& canvas, float gaze) {
+    for (const Vec2 centre : {Vec2{520.0F, 290.0F}, Vec2{400.0F, 330.0F}}) {
+        const Vec2 c = centre + Vec2{gaze, 0.0F};
+        canvas.draw({centre, 24.0, {235, 228, 222}});
+        canvas.draw({c, 11.5, {95, 65, 45}});
+        canvas.draw({c, 4.8, {22, 16, 16}});
+        canvas.draw({c + Vec2{-2.5F, -3.0F}, 2.0, {250, 250, 245}});
+    }
 }
 
 Vec2 displacement(int group, int marker) {
@@ -150,6 +165,7 @@ void expectNoAllocation(Lens* lens) {
                 }
                 canvas.draw({p, 5.0, m % 2 ? testing::kGreenPaint : testing::kBluePaint});
             }
+            drawEyes(canvas, 5.0F * std::sin(0.7F * static_cast<float>(f)));
             canvas.view();
             yuyv.push_back(canvas.yuyv());
         }
@@ -161,6 +177,7 @@ void expectNoAllocation(Lens* lens) {
 
         for (int f = 0; f < 100; ++f) pipeline.process(views[f % kFrames], result);  // warm-up
         int lost_frames = 0;
+        int eyes_found[2] = {0, 0};
         g_allocations = 0;
         g_armed = true;
         for (int f = 0; f < 1000; ++f) {
@@ -169,10 +186,15 @@ void expectNoAllocation(Lens* lens) {
             v.timestamp_ns = static_cast<std::int64_t>(100 + f) * 33'333'333;
             pipeline.process(v, result);
             lost_frames += result.lost > 0 ? 1 : 0;
+            for (int e = 0; e < 2; ++e) eyes_found[e] += result.eyes[e].found ? 1 : 0;
         }
         g_armed = false;
         EXPECT_EQ(g_allocations.load(), 0) << "filter " << static_cast<int>(filter);
         EXPECT_GE(lost_frames, 100) << "the lost/re-acquire path must be exercised";
+        // The eyes are measured, and the one whose only anchor is covered is not, then.
+        EXPECT_GT(eyes_found[0], 900);
+        EXPECT_GT(eyes_found[1], 500);
+        EXPECT_LT(eyes_found[1], 1000);
         EXPECT_TRUE(result.solved);
     }
 }
