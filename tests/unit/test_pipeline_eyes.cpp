@@ -71,14 +71,12 @@ TEST(PipelineEyes, ShippedWindowsHoldTheSynthEyesOverTheSession) {
             session.truth(f, weights, markers);
             const Rect w = windowFor(eye, markers);
             const synth::EyeTruth t = session.eyeTruth(f, side);
-            const float m = std::min({t.pupil.x - static_cast<float>(w.x0) - g.half_width -
-                                          std::abs(t.pupil.x - g.centre.x),
-                                      static_cast<float>(w.x1) - t.pupil.x - g.half_width -
-                                          std::abs(t.pupil.x - g.centre.x),
-                                      std::min(t.upper_lash, g.centre.y - g.upper_open) -
-                                          static_cast<float>(w.y0),
-                                      static_cast<float>(w.y1) -
-                                          std::max(t.lower_lid, g.centre.y + g.lower_open)});
+            // The corners stay where they are (the eyeball turns behind them); the lids move.
+            const float m = std::min(
+                {g.centre.x - g.half_width - static_cast<float>(w.x0),
+                 static_cast<float>(w.x1 - 1) - (g.centre.x + g.half_width),
+                 std::min(t.upper_lash, g.centre.y - g.upper_open) - static_cast<float>(w.y0),
+                 static_cast<float>(w.y1 - 1) - std::max(t.lower_lid, g.centre.y + g.lower_open)});
             margin = std::min(margin, m);
             if (f == 0) {
                 at_rest = m;
