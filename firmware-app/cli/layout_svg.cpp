@@ -4,7 +4,8 @@
 // Drawn in camera pixels: the camera frame, the outline of a face framed like the default
 // layout (a guide only), each region as a tinted rounded hull around its dots, each dot in its
 // paint colour at its nominal position with its name, and its search window as a faint
-// rectangle. A legend on the right explains the colours and says which side is which.
+// rectangle; each [[eye]]'s window at rest, dashed. A legend on the right explains the colours
+// and says which side is which.
 #include "firmware-app/cli/layout_svg.hpp"
 
 #include <algorithm>
@@ -128,6 +129,21 @@ void drawMarkers(std::string& svg, const Layout& layout, int w) {
     }
 }
 
+// Each [[eye]]'s window where it sits at rest (its anchors at `at`), dashed, named by side.
+void drawEyes(std::string& svg, const Layout& layout) {
+    for (const EyeDef& e : layout.eyes) {
+        Vec2 mean{};
+        for (const int a : e.anchors) mean = mean + layout.markers[static_cast<std::size_t>(a)].at;
+        const Vec2 c = (1.0F / static_cast<float>(e.anchors.size())) * mean + e.offset;
+        svg += "  <rect x=\"" + num(c.x - e.window_w / 2.0) + "\" y=\"" + num(c.y - e.window_h / 2.0) +
+               "\" width=\"" + num(e.window_w) + "\" height=\"" + num(e.window_h) +
+               "\" fill=\"none\" stroke=\"#555\" stroke-width=\"1.5\" stroke-dasharray=\"4 3\"/>\n";
+        svg += "  <text x=\"" + num(c.x) + "\" y=\"" + num(c.y + e.window_h / 2.0 - 4.0) +
+               "\" text-anchor=\"middle\" class=\"label\">" +
+               (e.side == EyeSide::Left ? "eye left" : "eye right") + "</text>\n";
+    }
+}
+
 void drawLegend(std::string& svg, const Config& config, const Rect& view) {
     const Layout& layout = config.layout;
     const double x = view.x1 + 20.0;
@@ -150,6 +166,12 @@ void drawLegend(std::string& svg, const Config& config, const Rect& view) {
     svg += "  <rect x=\"" + num(x) + "\" y=\"" + num(y - 12) + "\" width=\"12\" height=\"14\" fill=\"none\" "
            "stroke=\"#999\"/>\n";
     svg += "  <text x=\"" + num(x + 20) + "\" y=\"" + num(y) + "\" class=\"legend\">search window</text>\n";
+    if (!layout.eyes.empty()) {
+        y += 22.0;
+        svg += "  <rect x=\"" + num(x) + "\" y=\"" + num(y - 12) + "\" width=\"12\" height=\"14\" fill=\"none\" "
+               "stroke=\"#555\" stroke-dasharray=\"4 3\"/>\n";
+        svg += "  <text x=\"" + num(x + 20) + "\" y=\"" + num(y) + "\" class=\"legend\">eye window (at rest)</text>\n";
+    }
     y += 28.0;
     line("regions (solved separately):");
     for (std::size_t r = 0; r < layout.regions.size(); ++r) {
@@ -212,6 +234,7 @@ std::string layoutSvg(const Config& config) {
     drawFace(svg, w, h);
     drawRegions(svg, config.layout, 22.0 * w / 1280.0);
     drawMarkers(svg, config.layout, w);
+    drawEyes(svg, config.layout);
     drawLegend(svg, config, view);
     svg += "</svg>\n";
     return svg;

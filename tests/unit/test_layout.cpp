@@ -202,6 +202,8 @@ TEST(DefaultLayout, SvgShowsEveryMarker) {
     for (const MarkerDef& m : shipped().layout.markers) {
         EXPECT_NE(svg.find(">" + m.name + "</text>"), std::string::npos) << m.name;
     }
+    EXPECT_NE(svg.find(">eye left</text>"), std::string::npos);  // the [[eye]] windows
+    EXPECT_NE(svg.find(">eye right</text>"), std::string::npos);
 }
 
 }  // namespace
