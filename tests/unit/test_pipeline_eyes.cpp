@@ -177,16 +177,21 @@ TEST(PipelineEyes, PupilFollowsTheTruthWhileTheFaceMoves) {
     expectAccurate(layout, errors, "all anchors");
 }
 
-TEST(PipelineEyes, ALostAnchorLeavesTheEyeMeasuredFromTheOthers) {
+TEST(PipelineEyes, LostAnchorsLeaveTheEyeMeasuredFromTheOthers) {
     const Config config = shippedConfig();
     const Layout& layout = config.layout;
-    const int lost = layout.markerIndex("nose_bridge");  // an anchor of both eyes
-    ASSERT_GE(lost, 0);
+    // The nose bridge (an anchor of both eyes) and the left cheekbone: the left eye keeps only
+    // its two brow dots, whose own mean sits 55 px above the eye. The window must not follow
+    // that mean (it would cut the eye off) but the brows' displacement.
+    const std::vector<int> lose = {layout.markerIndex("nose_bridge"),
+                                   layout.markerIndex("cheek_l_1")};
+    ASSERT_GE(lose[0], 0);
+    ASSERT_GE(lose[1], 0);
     const int start = SynthSession::calibrationLength(layout, sessionOptions());
     std::vector<int> lost_frames;
-    std::vector<Errors> errors = run(layout, start, start + 120, {lost}, &lost_frames);
-    EXPECT_GE(lost_frames[0], 110);  // the dot is gone: the tracker says so
-    expectAccurate(layout, errors, "nose_bridge lost");
+    std::vector<Errors> errors = run(layout, start, start + 120, lose, &lost_frames);
+    for (const int n : lost_frames) EXPECT_GE(n, 110);  // the dots are gone: the tracker says so
+    expectAccurate(layout, errors, "nose_bridge and cheek_l_1 lost");
 }
 
 TEST(PipelineEyes, NoAnchorTrackedMeansTheEyeIsNotMeasured) {
