@@ -58,7 +58,7 @@ struct Layout {
     std::vector<MarkerDef> markers;     // config order
     std::vector<GroupDef> groups;       // config order (= live calibration order)
     std::vector<BlendshapeDef> blendshapes;  // config order (= output column order)
-    std::vector<EyeDef> eyes;           // config order; at most one per side
+    std::vector<EyeDef> eyes;                // config order; at most one per side
 
     [[nodiscard]] int markerIndex(const std::string& name) const;
     [[nodiscard]] int groupIndex(const std::string& name) const;

@@ -241,9 +241,10 @@ int runBench(const BenchArgs& a) {
     std::sort(bytes_read.begin(), bytes_read.end());
     const double bytes_median = bytes_read[bytes_read.size() / 2];
     const double speedup = st_total.median_us > 0 ? st_naive.median_us / st_total.median_us : 0.0;
-    const std::pair<const char*, Stat> stages[] = {
-        {"track", st_track}, {"eyes", statOf(eyes)}, {"smooth", statOf(smooth)},
-        {"solve", statOf(solve)}};
+    const std::pair<const char*, Stat> stages[] = {{"track", st_track},
+                                                   {"eyes", statOf(eyes)},
+                                                   {"smooth", statOf(smooth)},
+                                                   {"solve", statOf(solve)}};
     if (a.json) {
         nlohmann::json j;
         j["frames"] = frames.size();

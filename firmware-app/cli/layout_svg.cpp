@@ -135,8 +135,9 @@ void drawEyes(std::string& svg, const Layout& layout) {
         Vec2 mean{};
         for (const int a : e.anchors) mean = mean + layout.markers[static_cast<std::size_t>(a)].at;
         const Vec2 c = (1.0F / static_cast<float>(e.anchors.size())) * mean + e.offset;
-        svg += "  <rect x=\"" + num(c.x - e.window_w / 2.0) + "\" y=\"" + num(c.y - e.window_h / 2.0) +
-               "\" width=\"" + num(e.window_w) + "\" height=\"" + num(e.window_h) +
+        svg += "  <rect x=\"" + num(c.x - e.window_w / 2.0) + "\" y=\"" +
+               num(c.y - e.window_h / 2.0) + "\" width=\"" + num(e.window_w) + "\" height=\"" +
+               num(e.window_h) +
                "\" fill=\"none\" stroke=\"#555\" stroke-width=\"1.5\" stroke-dasharray=\"4 3\"/>\n";
         svg += "  <text x=\"" + num(c.x) + "\" y=\"" + num(c.y + e.window_h / 2.0 - 4.0) +
                "\" text-anchor=\"middle\" class=\"label\">" +
@@ -168,9 +169,11 @@ void drawLegend(std::string& svg, const Config& config, const Rect& view) {
     svg += "  <text x=\"" + num(x + 20) + "\" y=\"" + num(y) + "\" class=\"legend\">search window</text>\n";
     if (!layout.eyes.empty()) {
         y += 22.0;
-        svg += "  <rect x=\"" + num(x) + "\" y=\"" + num(y - 12) + "\" width=\"12\" height=\"14\" fill=\"none\" "
+        svg += "  <rect x=\"" + num(x) + "\" y=\"" + num(y - 12) +
+               "\" width=\"12\" height=\"14\" fill=\"none\" "
                "stroke=\"#555\" stroke-dasharray=\"4 3\"/>\n";
-        svg += "  <text x=\"" + num(x + 20) + "\" y=\"" + num(y) + "\" class=\"legend\">eye window (at rest)</text>\n";
+        svg += "  <text x=\"" + num(x + 20) + "\" y=\"" + num(y) +
+               "\" class=\"legend\">eye window (at rest)</text>\n";
     }
     y += 28.0;
     line("regions (solved separately):");

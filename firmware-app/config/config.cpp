@@ -490,7 +490,8 @@ std::string configSummary(const Config& config) {
     for (const EyeDef& e : layout.eyes) {
         std::string item = e.side == EyeSide::Left ? "left" : "right";
         item += " (" + std::to_string(e.window_w) + "x" + std::to_string(e.window_h) + " from";
-        for (const int a : e.anchors) item += " " + layout.markers[static_cast<std::size_t>(a)].name;
+        for (const int a : e.anchors)
+            item += " " + layout.markers[static_cast<std::size_t>(a)].name;
         eyes.push_back(item + (&e == &layout.eyes.back() ? ")" : ");"));
     }
     if (eyes.empty()) eyes.emplace_back("none");

@@ -14,7 +14,7 @@ namespace facebox::config_detail {
 namespace {
 
 constexpr int kMaxWindow = 1000;        // px; a window this big is a typo, not a search window
-constexpr int kMinEyeWindow = 16;      // px; smaller cannot hold an iris and its sclera
+constexpr int kMinEyeWindow = 16;       // px; smaller cannot hold an iris and its sclera
 constexpr double kMaxInfluence = 10.0;  // |influence|; "any value" (thesis 4.4), within reason
 
 const char* kNameRule = "may contain only letters, digits, '_', '-' and '.'";
@@ -240,15 +240,17 @@ EyeDef parseEye(const TableReader& r, const Layout& layout, const NameIndex& mar
                 const CameraConfig& camera) {
     r.allowOnly({"side", "anchors", "offset", "size"});
     EyeDef e;
-    const auto side = r.choice<EyeSide>("side", {{"left", EyeSide::Left}, {"right", EyeSide::Right}});
+    const auto side =
+        r.choice<EyeSide>("side", {{"left", EyeSide::Left}, {"right", EyeSide::Right}});
     if (!side) r.missing("side");
     e.side = *side;
     if (!r.has("anchors")) r.missing("anchors");
     const toml::node* node = r.find("anchors");
     const auto* array = node->as_array();
     if (array == nullptr || array->empty()) {
-        r.failKey("anchors", "expected a non-empty array of marker names, got " +
-                                 (array != nullptr ? std::string("an empty array") : typeName(*node)));
+        r.failKey("anchors",
+                  "expected a non-empty array of marker names, got " +
+                      (array != nullptr ? std::string("an empty array") : typeName(*node)));
     }
     std::vector<std::string> names;
     for (const MarkerDef& m : layout.markers) names.push_back(m.name);
@@ -340,10 +342,10 @@ Layout parseLayout(const std::string& file, const toml::table& root, const Camer
         layout.eyes.push_back(parseEye(r, layout, marker_index, camera));
         int& first = side_line[static_cast<int>(layout.eyes.back().side)];
         if (first != 0) {
-            r.failKey("side", "a second " +
-                                  std::string(layout.eyes.back().side == EyeSide::Left ? "left"
-                                                                                       : "right") +
-                                  " eye, the first is on line " + std::to_string(first));
+            r.failKey("side",
+                      "a second " +
+                          std::string(layout.eyes.back().side == EyeSide::Left ? "left" : "right") +
+                          " eye, the first is on line " + std::to_string(first));
         }
         first = r.lineOf("side");
     }

@@ -187,7 +187,8 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
               {"http_requests", net.http_requests},
               {"http_errors", net.http_errors},
               {"accept_errors", net.accept_errors}}},
-            {"websocket", [&] {
+            {"websocket",
+             [&] {
                  json list = json::array();
                  for (const WebSocketClientStats& c : net.clients) {
                      list.push_back({{"peer", c.peer}, {"sent", c.sent}, {"dropped", c.dropped}});

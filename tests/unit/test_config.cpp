@@ -358,7 +358,8 @@ region = "upper"
     const EyeDef& l = c.layout.eyes[0];
     EXPECT_EQ(l.side, EyeSide::Left);
     // m1 is kMinimalLayout's, after this snippet in the file but first in the layout.
-    EXPECT_EQ(l.anchors, (std::vector<int>{c.layout.markerIndex("m1"), c.layout.markerIndex("m0")}));
+    EXPECT_EQ(l.anchors,
+              (std::vector<int>{c.layout.markerIndex("m1"), c.layout.markerIndex("m0")}));
     EXPECT_FLOAT_EQ(l.offset.x, 5.0F);
     EXPECT_FLOAT_EQ(l.offset.y, -3.5F);
     EXPECT_EQ(l.window_w, 80);
@@ -402,7 +403,8 @@ TEST(ConfigErrors, Eyes) {
         {"size not whole", eye("side = \"left\"\nanchors = [\"m1\"]\nsize = [80.5, 64]\n"),
          "t.toml:4: eye \"left\" size: expected [width, height] in whole pixels, got float"},
         {"size of three", eye("side = \"left\"\nanchors = [\"m1\"]\nsize = [80, 64, 1]\n"),
-         "t.toml:4: eye \"left\" size: expected [width, height] in whole pixels, got an array of 3"},
+         "t.toml:4: eye \"left\" size: expected [width, height] in whole pixels, got an array of "
+         "3"},
         {"offset off the frame", eye("side = \"left\"\nanchors = [\"m1\"]\noffset = [2000, 0]\n"),
          "t.toml:4: eye \"left\" offset: [2000, 0] is larger than the 1280x720 camera frame"},
         {"offset not numbers", eye("side = \"left\"\nanchors = [\"m1\"]\noffset = [\"a\", 0]\n"),

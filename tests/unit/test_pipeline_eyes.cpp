@@ -21,9 +21,13 @@ namespace {
 synth::EyeSide synthSide(EyeSide s) {
     return s == EyeSide::Left ? synth::EyeSide::Left : synth::EyeSide::Right;
 }
-const char* sideName(EyeSide s) { return s == EyeSide::Left ? "left" : "right"; }
+const char* sideName(EyeSide s) {
+    return s == EyeSide::Left ? "left" : "right";
+}
 
-Config shippedConfig() { return loadConfig(FACEBOX_SOURCE_DIR "/config/facebox.toml"); }
+Config shippedConfig() {
+    return loadConfig(FACEBOX_SOURCE_DIR "/config/facebox.toml");
+}
 
 SynthOptions sessionOptions() {
     SynthOptions o;
@@ -87,9 +91,10 @@ TEST(PipelineEyes, ShippedWindowsHoldTheSynthEyesOverTheSession) {
                 EXPECT_NEAR(cy, g.centre.y, 1.0F);
             }
         }
-        std::printf("[ figures ] %s eye window: margin %.1f px at rest, %.1f px at least over %d "
-                    "frames\n",
-                    sideName(eye.side), at_rest, margin, session.frameCount());
+        std::printf(
+            "[ figures ] %s eye window: margin %.1f px at rest, %.1f px at least over %d "
+            "frames\n",
+            sideName(eye.side), at_rest, margin, session.frameCount());
         EXPECT_GE(margin, 4.0F);
     }
 }
@@ -157,10 +162,11 @@ void expectAccurate(const Layout& layout, std::vector<Errors>& errors, const cha
         const float found = static_cast<float>(err.found) / static_cast<float>(err.open);
         const float rms = err.rms();
         const float p95 = err.quantile(0.95);
-        std::printf("[ figures ] %s, %s eye: found in %.1f %% of %d open frames, pupil error "
-                    "RMS %.3f px, 95th percentile %.3f px, max %.3f px\n",
-                    what, sideName(layout.eyes[e].side), 100.0F * found, err.open, rms, p95,
-                    err.pupil.empty() ? 0.0F : err.pupil.back());
+        std::printf(
+            "[ figures ] %s, %s eye: found in %.1f %% of %d open frames, pupil error "
+            "RMS %.3f px, 95th percentile %.3f px, max %.3f px\n",
+            what, sideName(layout.eyes[e].side), 100.0F * found, err.open, rms, p95,
+            err.pupil.empty() ? 0.0F : err.pupil.back());
         EXPECT_GE(found, 0.95F);
         EXPECT_LE(rms, 0.25F);
         EXPECT_LE(p95, 0.5F);
