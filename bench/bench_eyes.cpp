@@ -5,6 +5,8 @@
 //
 //  - Eyes/both/1280x720/<cache>: <cache> as in bench_tracker.cpp: "cold" evicts each frame
 //    first (what a camera delivers), "cached" cycles them as they are.
+//  - SynthRender/eyes_moving/1280x720: the built-in synth's frame with moving eyes (what the
+//    demo camera renders live); CPU time per frame.
 //
 // Time is the steady clock around the two calls (manual time), with p50_us and p99_us.
 // Measured (this 2-core VM, loaded): a cold frame costs about 10 us more than a cached one,
@@ -105,7 +107,29 @@ void BM_Eyes(benchmark::State& state, CacheMode mode) {
                            static_cast<double>(std::max<std::int64_t>(1, state.iterations())));
 }
 
+// The demo camera renders live (30 fps on a Raspberry Pi): a frame of the built-in synth with
+// its eyes moving (the two eye boxes re-composited per frame, 1.1 % of the picture).
+void BM_RenderWithEyes(benchmark::State& state) {
+    Layout l;
+    l.regions = {"face"};
+    l.markers = {{"a", MarkerColor::Blue, {600.0F, 560.0F}, 24, 24, 0}};
+    l.groups = {{"wiggle", 0}};
+    l.blendshapes = {{"jawOpen", 0, {1.0F}}};
+    SynthOptions o;
+    o.performance_frames = 300;
+    SynthSession session(l, o);
+    std::vector<std::uint8_t> frame(static_cast<std::size_t>(o.width) * o.height * 2);
+    const int first = session.schedule().performance_start;
+    int f = 0;
+    for (auto _ : state) {
+        session.render(first + (f++ % 300), frame);
+        benchmark::DoNotOptimize(frame.data());
+    }
+}
+
 [[maybe_unused]] const bool registered = [] {
+    benchmark::RegisterBenchmark("SynthRender/eyes_moving/1280x720", BM_RenderWithEyes)
+        ->Unit(benchmark::kMicrosecond);
     for (const CacheMode mode : {CacheMode::Cold, CacheMode::Cached}) {
         benchmark::RegisterBenchmark(
             (std::string("Eyes/both/1280x720/") + cacheModeName(mode)).c_str(), BM_Eyes, mode)

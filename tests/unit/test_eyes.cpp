@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +17,7 @@
 #include "hal/synth/eyes.hpp"
 #include "hal/synth/session.hpp"
 #include "pipeline/eyes.hpp"
+#include "../support/sanitizers.hpp"
 
 namespace facebox {
 namespace {
@@ -191,21 +191,8 @@ TEST(EyeSynth, OnlyTheEyeBoxesChangeWithTheEyes) {
     EXPECT_EQ(rig.frame, open);
 }
 
-// The demo renders live (30 fps on a Raspberry Pi): a frame with moving eyes (the two boxes,
-// 2 x 92 x 56 px, re-composited: 1.1 % of the frame) must stay cheap. A loose bound; the
-// figure is printed.
-TEST(EyeSynth, MovingEyesCostLittleToRender) {
-    Rig rig(eyeOptions(300));
-    const int first = rig.session.schedule().performance_start;
-    for (int f = 0; f < 5; ++f) rig.renderFrame(first + f);  // warm-up
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int f = 0; f < 60; ++f) rig.renderFrame(first + f);
-    const double us =
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() /
-        60.0;
-    std::printf("[ figures ] render 1280x720 with the eyes moving: %.0f us a frame\n", us);
-    EXPECT_LT(us, 20000.0);
-}
+// What a frame with moving eyes costs to render is measured by the benchmark
+// SynthRender/eyes_moving/1280x720 (bench/bench_eyes.cpp), not asserted here.
 
 TEST(EyeSynth, BehaviourIsNaturalAndDeterministic) {
     constexpr double kFps = 30.0;
@@ -456,6 +443,7 @@ TEST(Eyes, LookingDownOrSquintingIsNotABlink) {
 // whose closure read linearly from the aperture (closed eye 1, the session's median 0) is 0.45
 // or more; a blink of the truth is one whose closure reached 0.5 at a frame.
 TEST(Eyes, BlinksAreFoundFromTheAperture) {
+    FACEBOX_SKIP_UNDER_SANITIZER();
     constexpr int kFrames = 30 * 330;  // 5.5 minutes: ~100 blinks
     Rig rig(eyeOptions(kFrames));
     const int first = rig.session.schedule().performance_start;

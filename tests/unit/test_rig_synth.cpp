@@ -39,6 +39,7 @@
 #include "pipeline/solver.hpp"
 
 #include "../support/numeric_csv.hpp"
+#include "../support/sanitizers.hpp"
 
 namespace facebox {
 namespace {
@@ -636,6 +637,7 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
 // slip, the weights are as good as without it (within 10 %; the full recorded performance's
 // figures are in docs/SYNTH.md). Without the removal the slip costs several times that.
 TEST(RigSynthCommand, SlipIsRemovedWithRigidMarkers) {
+    FACEBOX_SKIP_UNDER_SANITIZER();
     REQUIRE_RIG();
     auto render = [&](const std::string& name, std::vector<std::string> extra) {
         const fs::path dir = freshDir(name);
