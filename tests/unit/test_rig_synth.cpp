@@ -632,6 +632,30 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
     if (keep == nullptr) fs::remove_all(dir);
 }
 
+// Issue 12's targets on the recorded performance, through both of its lip curls (the first
+// 6.5 s; quick calibration). Met and asserted: weight RMSE <= 0.04. Not met, and held here as
+// regression bounds at today's figures (docs/SYNTH.md says why): frames with a visible dot
+// lost (target <= 1 %: 18 % today, a dot hidden exactly behind a same-colour one), re-acquired
+// in 3 frames (56), marker RMSE <= 0.5 px (1.96), worst error <= 0.35 (0.71).
+TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
+    REQUIRE_RIG();
+    FACEBOX_SKIP_UNDER_SANITIZER();
+    const fs::path dir = freshDir("test_rig_targets");
+    ASSERT_EQ(runCli({"synth", "--rig", rigDir(), "--out", (dir / "s").string(), "-q",
+                      "--rest-frames", "8", "--ramp-frames", "5", "--hold-frames", "5",
+                      "--seconds", "6.5"}),
+              0);
+    const Figures fig = calibrateAndReplay(dir);
+    ASSERT_EQ(fig.frames, 391);
+    EXPECT_LE(fig.weight_rmse, 0.04);                // the issue's target
+    EXPECT_LE(fig.weight_rmse_other, 0.03);          // frames with every marker held
+    EXPECT_LE(fig.lost_visible, 80);                 // regression bounds, not the targets
+    EXPECT_LE(fig.captured_frames, 60);
+    EXPECT_LE(fig.marker_rmse, 2.5);
+    EXPECT_LE(fig.worst, 0.8);
+    fs::remove_all(dir);
+}
+
 // Helmet slip (issue 12 item 4): the same short clip with the helmet sliding +-8 px and
 // rotating +-2 degrees, the rig's two rigid dots marked: calibrated and solved without the
 // slip, the weights are as good as without it (within 10 %; the full recorded performance's
