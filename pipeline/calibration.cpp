@@ -8,6 +8,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 
 #include "pipeline/error.hpp"
@@ -231,6 +232,41 @@ void conditionWarning(const RegionView& v, const std::vector<char>& still,
 
 }  // namespace
 
+namespace {
+
+// A rigid marker that a pose moves is read as helmet slip in every frame of that expression
+// (and, with two rigid markers, spreads its motion over the slip's shift and rotation). On
+// the rig synth, forehead_c and nose_bridge move 2-2.5 px under the brow shapes and cost the
+// still clip 0.031 -> 0.036 weight RMSE; more than kRigidMotion px in a pose is worth a
+// warning. The poses are already without the slip (PoseAccumulator::addWithoutSlip).
+constexpr double kRigidMotion = 1.5;
+
+void rigidWarnings(const Layout& layout, const Profile& profile, QualityReport& report) {
+    for (std::size_t m = 0; m < layout.markers.size() && m < profile.rest.size(); ++m) {
+        if (!layout.markers[m].rigid) continue;
+        double worst = 0.0;
+        std::size_t worst_group = 0;
+        for (std::size_t g = 0; g < profile.poses.size(); ++g) {
+            if (m >= profile.poses[g].size()) continue;
+            const double d = std::hypot(profile.poses[g][m].x - profile.rest[m].x,
+                                        profile.poses[g][m].y - profile.rest[m].y);
+            if (d > worst) {
+                worst = d;
+                worst_group = g;
+            }
+        }
+        if (worst <= kRigidMotion) continue;
+        char moved[32];
+        std::snprintf(moved, sizeof moved, "%.1f", worst);
+        report.warnings.push_back("rigid marker " + quoted(layout.markers[m].name) + " moves " +
+                                  moved + " px in pose " + quoted(layout.groups[worst_group].name) +
+                                  ": it is read as helmet slip; paint rigid dots where no "
+                                  "expression moves the skin, or mark this one not rigid");
+    }
+}
+
+}  // namespace
+
 QualityReport assessQuality(const Layout& layout, const Profile& profile) {
     QualityReport report;
     for (std::size_t r = 0; r < layout.regions.size(); ++r) {
@@ -250,6 +286,7 @@ QualityReport assessQuality(const Layout& layout, const Profile& profile) {
         conditionWarning(view, still, partner, report);
         report.regions.push_back(std::move(q));
     }
+    rigidWarnings(layout, profile, report);
     return report;
 }
 

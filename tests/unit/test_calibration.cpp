@@ -355,6 +355,28 @@ TEST(CalibrationTest, MakeProfileToleratesLostMarkersOutsideTheGroupsRegion) {
     EXPECT_EQ(p.poses[1][1].y, 103.0F);
 }
 
+// A rigid marker a pose moves is named: it would read as helmet slip in that expression.
+TEST(CalibrationTest, ARigidMarkerThatMovesIsWarned) {
+    Layout l;
+    l.regions = {"face"};
+    l.markers = {{"forehead", MarkerColor::Blue, {100, 20}, 20, 20, 0},
+                 {"nose", MarkerColor::Green, {100, 120}, 20, 20, 0},
+                 {"brow", MarkerColor::Blue, {60, 40}, 20, 20, 0}};
+    l.markers[0].rigid = true;
+    l.markers[1].rigid = true;
+    l.groups = {{"brows_up", 0}};
+    l.blendshapes = {{"browInnerUp", 0, {1.0F, 1.0F, 1.0F}}};
+    const std::vector<Vec2> rest = {{100, 20}, {100, 120}, {60, 40}};
+    const Profile still = makeProfile(l, rest, {{{100, 20.5F}, {100, 120}, {60, 34}}});
+    for (const std::string& w : still.quality.warnings) EXPECT_FALSE(contains(w, "rigid")) << w;
+    const Profile moving = makeProfile(l, rest, {{{100, 17.6F}, {100, 120}, {60, 34}}});
+    bool named = false;
+    for (const std::string& w : moving.quality.warnings) {
+        named = named || contains(w, "rigid marker \"forehead\" moves 2.4 px in pose \"brows_up\"");
+    }
+    EXPECT_TRUE(named);
+}
+
 // Poses are averaged without the helmet's slip: a pose seen through a camera that moved
 // (rotated 2 degrees, shifted) after the rest pose is the same pose once the rigid markers'
 // similarity is undone; a frame with no rigid marker tracked is added as it is.
