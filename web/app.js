@@ -340,6 +340,7 @@ function renderCamera(s) {
     ['model', c.description],
     ['mode', c.width ? `${c.width}×${c.height} @ ${fixed(c.fps)} fps ${c.pixel_format || ''}` : ''],
     ['error', c.error],
+    ['lens', s.lens ? `${s.lens.model}, corrected (fx ${fixed(s.lens.fx)}, k1 ${s.lens.k1.toFixed(3)})` : 'none (positions as the picture gives them)'],
     ['camera frames', `${c.frames ?? 0} · bad ${c.bad_frames ?? 0} · dropped ${c.dropped ?? 0} · losses ${c.losses ?? 0}`],
   ];
   const u = c.usb;

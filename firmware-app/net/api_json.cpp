@@ -106,6 +106,27 @@ json calibrationJson(const CalibrationStatus& c, int capture_frames) {
             {"last_error", c.last_error}};
 }
 
+namespace {
+
+// [camera.lens] as configured (null: none, positions used as the picture gives them).
+json lensJson(const std::optional<LensConfig>& lens) {
+    if (!lens) return nullptr;
+    const bool fisheye = lens->model == LensConfig::Model::Fisheye;
+    json j = {{"model", fisheye ? "fisheye" : "pinhole"}, {"fx", lens->fx}, {"fy", lens->fy},
+              {"cx", lens->cx},  {"cy", lens->cy},  {"k1", lens->k1}, {"k2", lens->k2}};
+    if (fisheye) {
+        j["k3"] = lens->k3;
+        j["k4"] = lens->k4;
+    } else {
+        j["p1"] = lens->p1;
+        j["p2"] = lens->p2;
+        j["k3"] = lens->k3;
+    }
+    return j;
+}
+
+}  // namespace
+
 json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net) {
     const Layout& layout = config.layout;
     json markers = json::array();
@@ -150,6 +171,7 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
               {"smooth", us(s.latest.smooth_ns)},
               {"solve", us(s.latest.solve_ns)}}},
             {"camera", cameraJson(s.camera)},
+            {"lens", lensJson(config.camera.lens)},
             {"markers", markers},
             {"lost", s.latest.lost},
             {"solved", s.latest.solved},

@@ -35,6 +35,31 @@ TEST(ApiJson, FrameMessageKeepsConfigOrderAndCarriesEverything) {
     EXPECT_EQ(j["residuals"].size(), config.layout.regions.size());
 }
 
+// The status names the lens the tracked centres are undistorted with, or null.
+TEST(ApiJson, StatusShowsTheLens) {
+    Config config = defaultConfig();
+    const DaemonStatus status;
+    const NetStats net;
+    EXPECT_TRUE(statusJson(status, config, net)["lens"].is_null());
+    LensConfig lens;
+    lens.fx = 914.0;
+    lens.k1 = -0.25;
+    lens.p1 = 0.001;
+    config.camera.lens = lens;
+    nlohmann::json j = statusJson(status, config, net)["lens"];
+    EXPECT_EQ(j["model"], "pinhole");
+    EXPECT_DOUBLE_EQ(j["fx"].get<double>(), 914.0);
+    EXPECT_DOUBLE_EQ(j["k1"].get<double>(), -0.25);
+    EXPECT_DOUBLE_EQ(j["p1"].get<double>(), 0.001);
+    lens.model = LensConfig::Model::Fisheye;
+    lens.k4 = 0.01;
+    config.camera.lens = lens;
+    j = statusJson(status, config, net)["lens"];
+    EXPECT_EQ(j["model"], "fisheye");
+    EXPECT_DOUBLE_EQ(j["k4"].get<double>(), 0.01);
+    EXPECT_FALSE(j.contains("p1"));
+}
+
 TEST(ApiJson, LatencyPercentilesAndHistogram) {
     LatencyStats s;
     EXPECT_EQ(s.percentile(50), 0.0);
