@@ -58,6 +58,19 @@ std::uint8_t toByte(float v) {
     return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
 }
 
+// One YUYV pixel pair at byte `at`: p0 (even pixel) and p1, chroma from [1 2 1] / 4 over
+// left, p0, p1, plus the noise table's samples at offset + at (none if the table is empty).
+void storePair(std::span<std::uint8_t> dst, std::size_t at, Rgb left, Rgb p0, Rgb p1,
+               const std::vector<std::int8_t>& noise, std::size_t offset) {
+    const Rgb c = mix(mix(left, p1, 0.5F), p0, 0.5F);
+    const float values[4] = {lumaOf(p0), cbOf(c), lumaOf(p1), crOf(c)};
+    for (std::size_t b = 0; b < 4; ++b) {
+        int v = toByte(values[b]);
+        if (!noise.empty()) v += noise[(offset + at + b) & (kNoiseSize - 1)];
+        dst[at + b] = static_cast<std::uint8_t>(std::clamp(v, 0, 255));
+    }
+}
+
 // Low-contrast skin mottling: a few random plane waves (wavelengths 25..140 ref px).
 struct Texture {
     struct Wave {
@@ -325,14 +338,8 @@ void Renderer::drawDot(std::size_t index, std::span<const Vec2> centres,
         for (int x = box.x0; x < box.x1; x += 2) {
             const Rgb p0 = pixelAt(x, y, centres, nears, paints, eyes);
             const Rgb p1 = pixelAt(x + 1, y, centres, nears, paints, eyes);
-            const Rgb c = mix(mix(left, p1, 0.5F), p0, 0.5F);
-            const float values[4] = {lumaOf(p0), cbOf(c), lumaOf(p1), crOf(c)};
-            const std::size_t at = (static_cast<std::size_t>(y) * width_ + x) * 2;
-            for (int b = 0; b < 4; ++b) {
-                int v = toByte(values[b]);
-                if (!noise_.empty()) v += noise_[(offset + at + b) & (kNoiseSize - 1)];
-                dst[at + b] = static_cast<std::uint8_t>(std::clamp(v, 0, 255));
-            }
+            storePair(dst, (static_cast<std::size_t>(y) * width_ + x) * 2, left, p0, p1, noise_,
+                      offset);
             left = p1;
         }
     }
@@ -502,14 +509,8 @@ void Renderer::drawEye(const EyeBox& e, const EyeState& s, std::size_t offset,
         for (int x = e.box.x0; x < e.box.x1; x += 2) {
             const Rgb p0 = eyePixel(e, pose, x, y);
             const Rgb p1 = eyePixel(e, pose, x + 1, y);
-            const Rgb c = mix(mix(left, p1, 0.5F), p0, 0.5F);
-            const float values[4] = {lumaOf(p0), cbOf(c), lumaOf(p1), crOf(c)};
-            const std::size_t at = (static_cast<std::size_t>(y) * width_ + x) * 2;
-            for (int b = 0; b < 4; ++b) {
-                int v = toByte(values[b]);
-                if (!noise_.empty()) v += noise_[(offset + at + b) & (kNoiseSize - 1)];
-                dst[at + b] = static_cast<std::uint8_t>(std::clamp(v, 0, 255));
-            }
+            storePair(dst, (static_cast<std::size_t>(y) * width_ + x) * 2, left, p0, p1, noise_,
+                      offset);
             left = p1;
         }
     }
