@@ -291,7 +291,9 @@ TEST(Tracker, AdaptiveWindowsReadLessWhenSteady) {
             ASSERT_FALSE(out[k].lost);
             EXPECT_NEAR(out[k].pos.x, 30.0F + 40.0F * k + dx, 0.1F) << "frame " << i;
         }
-        if (i >= 5) EXPECT_LT(t.bytesRead(), configured / 2) << "frame " << i;
+        if (i >= 5) {
+            EXPECT_LT(t.bytesRead(), configured / 2) << "frame " << i;
+        }
     }
 }
 
