@@ -20,6 +20,7 @@
 #include "firmware-app/config/default_config.hpp"
 #include "hal/synth/rig_session.hpp"
 #include "pipeline/tracker.hpp"
+#include "../support/sanitizers.hpp"
 
 namespace facebox {
 namespace {
@@ -190,6 +191,7 @@ std::vector<LightCase> parseCases(const std::string& text) {
 // the same on a picture at half the light loses no dot (the thesis' key keys its dots with
 // about half their mass there) and is no less precise than the thesis' key on that picture.
 TEST(RigLighting, WindowLumaKeyHoldsUnderDriftAndDarkness) {
+    FACEBOX_SKIP_UNDER_SANITIZER();
     REQUIRE_RIG();
     LightCase base;
     base.frames = 150;
