@@ -31,11 +31,11 @@ constexpr float kErrDecay = 0.85F;
 constexpr float kCrowded = 1.3F;
 constexpr float kTwoDots = 1.3F;
 constexpr int kSplitIterations = 8;
-constexpr float kOneDotSpread = 0.95F;
+constexpr float kOneDotSpread = 0.95F;  // x radius: one disc's halves are 0.85 radius apart
 // Order: same-colour neighbours within this many windows at rest are checked for a swap; one
 // whose order along its rest direction has reversed by more than kFlipMargin px is swapped.
 constexpr float kOrderReach = 2.0F;
-constexpr float kFlipMargin = 2.0F;  // x radius: one disc's halves are 0.85 radius apart
+constexpr float kFlipMargin = 2.0F;
 // Re-acquisition keys its window in bands of this many rows: the kernel is most efficient on
 // whole rows, and a dot (about 10 px) then makes only 2 or 3 bands worth keying. (callgrind:
 // 40 % fewer instructions than 16x16-px tiles, whose many small kernel calls cost more than
