@@ -605,6 +605,9 @@ void Tracker::resolveTouching(const FrameView& frame, std::span<MarkerObservatio
                 place(j, cj, mj);
                 continue;
             }
+            // Not looked at (no mass: the box left the frame or outgrew the scratch buffer):
+            // both stay as they are.
+            if (mi + mj <= 0.0F) continue;
             // One dot (the other hidden behind it, or off the frame): it stays with the marker
             // whose motion predicted it better.
             const bool drop_i = dist2(out[i].pos, motion_[i]) > dist2(out[j].pos, motion_[j]);
