@@ -12,6 +12,21 @@
 
 namespace facebox::testing {
 
+// A YUYV frame held in `pixels` (width * height * 2 bytes), as the camera delivers it; frame
+// `sequence` at 30 fps.
+inline FrameView yuyvView(const std::vector<std::uint8_t>& pixels, int width, int height,
+                          std::uint64_t sequence = 0) {
+    FrameView f;
+    f.format = PixelFormat::Yuyv;
+    f.width = width;
+    f.height = height;
+    f.plane[0] = pixels.data();
+    f.stride[0] = width * 2;
+    f.sequence = sequence;
+    f.timestamp_ns = static_cast<std::int64_t>(sequence) * 33'333'333;
+    return f;
+}
+
 struct Rgb {
     double r, g, b;
 };

@@ -14,9 +14,12 @@
 #include "firmware-app/config/config.hpp"
 #include "hal/synth/session.hpp"
 #include "pipeline/pipeline.hpp"
+#include "test_frames.hpp"
 
 namespace facebox {
 namespace {
+
+using testing::yuyvView;
 
 synth::EyeSide synthSide(EyeSide s) {
     return s == EyeSide::Left ? synth::EyeSide::Left : synth::EyeSide::Right;
@@ -33,19 +36,6 @@ SynthOptions sessionOptions() {
     SynthOptions o;
     o.performance_frames = 240;
     return o;
-}
-
-FrameView yuyvView(const std::vector<std::uint8_t>& frame, int width, int height,
-                   std::uint64_t sequence) {
-    FrameView f;
-    f.format = PixelFormat::Yuyv;
-    f.width = width;
-    f.height = height;
-    f.plane[0] = frame.data();
-    f.stride[0] = width * 2;
-    f.sequence = sequence;
-    f.timestamp_ns = static_cast<std::int64_t>(sequence) * 33'333'333;
-    return f;
 }
 
 // The window Pipeline::process would place with every anchor at its true centre.

@@ -19,9 +19,12 @@
 #include "hal/frame_source.hpp"
 #include "hal/synth/session.hpp"
 #include "pipeline/chroma_key.hpp"
+#include "test_frames.hpp"
 
 namespace facebox {
 namespace {
+
+using testing::yuyvView;
 
 const Config& shippedConfig() {
     static const Config config = loadConfig(FACEBOX_SOURCE_DIR "/config/facebox.toml");
@@ -56,16 +59,6 @@ std::vector<std::uint8_t> renderFrame(SynthSession& s, int frame) {
     std::vector<std::uint8_t> buf(static_cast<std::size_t>(s.options().width) * s.options().height * 2);
     s.render(frame, buf);
     return buf;
-}
-
-FrameView yuyvView(const std::vector<std::uint8_t>& yuyv, int width, int height) {
-    FrameView f;
-    f.format = PixelFormat::Yuyv;
-    f.width = width;
-    f.height = height;
-    f.plane[0] = yuyv.data();
-    f.stride[0] = width * 2;
-    return f;
 }
 
 // Centroid of a colour's keyed weight around `at`, keyed by the pipeline's own keyWindow (so
