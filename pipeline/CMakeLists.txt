@@ -15,6 +15,7 @@ add_library(facebox_pipeline STATIC
   slip.cpp
   eye_runs.cpp
   eyes.cpp
+  eye_solver.cpp
 )
 target_include_directories(facebox_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_pipeline PUBLIC Eigen3::Eigen)

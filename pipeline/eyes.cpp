@@ -241,7 +241,9 @@ void EyeMeasurer::measureLids(const FrameView& frame, Rect window, Vec2 pupil, c
     const auto threshold = [&](int r) { return profile_[r] < lv.t_dark ? lv.t_dark : lv.t_sclera; };
     int start = std::clamp(static_cast<int>(std::lround(pupil.y)) - window.y0, 0, h - 1);
     if (skin(start)) {
-        const int reach = std::max(2, static_cast<int>(0.5F * iris_ref_));
+        // A closed eye's lash line sits up to about an iris radius from where the pupil was
+        // held (looking up or down before the blink): search that far, and a little more.
+        const int reach = std::max(2, static_cast<int>(1.5F * iris_ref_));
         int found = -1;
         for (int d = 1; d <= reach && found < 0; ++d) {
             if (start - d >= 0 && !skin(start - d))

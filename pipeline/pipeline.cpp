@@ -35,6 +35,7 @@ Pipeline::Pipeline(const Layout& layout, const PipelineParams& params, Lens* len
       trusted_(layout.markers.size()),
       rigid_use_(layout.markers.size()),
       stabilised_(layout.markers.size()),
+      eye_solver_(layout_, params.eyes),
       last_eyes_(layout.eyes.size()) {
     for (const MarkerDef& m : layout_.markers) has_rigid_ = has_rigid_ || m.rigid;
     eye_measurers_.reserve(layout_.eyes.size());
@@ -56,7 +57,18 @@ FrameResult makeFrameResult(const Layout& layout) {
     r.weights.assign(layout.blendshapes.size(), 0.0F);
     r.residuals.assign(layout.regions.size(), 0.0F);
     r.eyes.resize(layout.eyes.size());
+    r.eye_weights.assign(layout.eyes.size() * kEyeChannelsPerEye, 0.0F);
+    r.eye_angles.assign(layout.eyes.size() * kEyeAnglesPerEye, 0.0F);
     return r;
+}
+
+std::vector<std::string> outputChannelNames(const Layout& layout) {
+    std::vector<std::string> names;
+    for (const BlendshapeDef& b : layout.blendshapes) names.push_back(b.name);
+    for (const EyeDef& e : layout.eyes) {
+        for (int c = 0; c < kEyeChannelsPerEye; ++c) names.push_back(eyeChannelName(e.side, c));
+    }
+    return names;
 }
 
 FrameResult Pipeline::makeResult() const { return makeFrameResult(layout_); }
@@ -65,6 +77,8 @@ void Pipeline::setProfile(std::shared_ptr<const Profile> profile, bool reseed) {
     profile_ = std::move(profile);
     solver_.reset();
     if (profile_) solver_.emplace(layout_, params_.solver, *profile_);
+    eye_solver_.setProfile(profile_ ? std::span<const EyeProfile>(profile_->eyes)
+                                    : std::span<const EyeProfile>());
     if (reseed) reset();
 }
 
@@ -83,6 +97,7 @@ void Pipeline::reset() {
     last_slip_ = Similarity{};
     for (EyeMeasurer& m : eye_measurers_) m.reset();
     std::fill(last_eyes_.begin(), last_eyes_.end(), EyeObservation{});
+    eye_solver_.reset();
 }
 
 void Pipeline::toProfileSpace() {
@@ -218,8 +233,11 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
         out.solved = false;
     }
     const std::int64_t t3 = nowNs();
+    // The eye channels, with the slip the solve found (the identity without rigid markers).
+    eye_solver_.solve(out.eyes, out.slip, frame.timestamp_ns, out.eye_weights, out.eye_angles);
+    const std::int64_t t4 = nowNs();
     out.track_ns = t1 - t0;
-    out.eyes_ns = te - t1;
+    out.eyes_ns = (te - t1) + (t4 - t3);
     out.smooth_ns = t2 - te;
     out.solve_ns = t3 - t2;
 }

@@ -11,8 +11,10 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
+#include "pipeline/eye_solver.hpp"
 #include "pipeline/eyes.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/lens.hpp"
@@ -28,6 +30,7 @@ struct PipelineParams {
     TrackingParams tracking;
     SmoothingParams smoothing;
     SolverParams solver;
+    EyeParams eyes;
 };
 
 // Everything one frame produced. Sized once by Pipeline::makeResult() and reused.
@@ -50,14 +53,30 @@ struct FrameResult {
     // picture's). An eye none of whose anchors is tracked is not measured: found false,
     // confidence 0, the pupil and lids of the last frame it was.
     std::vector<EyeObservation> eyes;
+    // The eye channels (pipeline/eye_solver.hpp): kEyeChannelsPerEye per Layout::eyes entry
+    // (eyeBlink, eyeLookDown, eyeLookIn, eyeLookOut, eyeLookUp, eyeSquint, eyeWide), and each
+    // eye's yaw and pitch in radians; zeros without a profile that calibrated the eyes.
+    std::vector<float> eye_weights;
+    std::vector<float> eye_angles;
     // Time spent per stage, nanoseconds (steady clock), filled by process(); eyes_ns is the
-    // eye measurement, between tracking and smoothing (in none of the others).
+    // eye measurement, between tracking and smoothing, and the eye channels after the solve
+    // (in none of the others).
     std::int64_t track_ns = 0, smooth_ns = 0, solve_ns = 0, eyes_ns = 0;
 };
 
 // A result with every vector sized for `layout` (what a consumer's queue is filled with): the
 // layout alone decides the sizes, no Pipeline needed.
 FrameResult makeFrameResult(const Layout& layout);
+
+// Everything an output sends per frame, in one index space: the layout's blendshapes (the
+// weights), then the eye channels of each Layout::eyes entry ("eyeBlinkLeft", ...).
+std::vector<std::string> outputChannelNames(const Layout& layout);
+// Channel i of that list in a frame (0 past the end).
+inline float channelValue(const FrameResult& r, std::size_t i) {
+    if (i < r.weights.size()) return r.weights[i];
+    i -= r.weights.size();
+    return i < r.eye_weights.size() ? r.eye_weights[i] : 0.0F;
+}
 
 class Pipeline {
 public:
@@ -101,6 +120,7 @@ private:
     std::vector<char> rigid_use_;             // rigid and tracked this frame
     std::vector<Vec2> stabilised_;            // smoothed positions with the slip removed
     std::vector<EyeMeasurer> eye_measurers_;  // one per Layout::eyes
+    EyeSolver eye_solver_;
     std::vector<EyeObservation> last_eyes_;   // each eye's last measured observation
     bool has_rigid_ = false;
     Similarity last_slip_{};  // the previous frame's, for the model's predictions

@@ -3,9 +3,11 @@
 // firmware-app/storage/profile_io.cpp; this header is pure data.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
+#include "pipeline/layout.hpp"
 #include "pipeline/types.hpp"
 
 namespace facebox {
@@ -37,6 +39,26 @@ struct QualityReport {
     std::vector<std::string> warnings;
 };
 
+inline constexpr int kEyeStepCount = 7;  // pipeline/eye_solver.hpp names them
+
+// One eye's state as calibration captured it: medians over the captured frames, in the
+// picture's pixels with the slip undone.
+struct EyeSample {
+    Vec2 pupil;              // median over the frames the pupil was found in
+    float upper_lid = 0.0F;  // medians over all frames
+    float lower_lid = 0.0F;
+    float iris_radius = 0.0F;
+    float found = 0.0F;  // fraction of the frames the pupil was found in
+    int frames = 0;      // 0: not captured
+};
+
+// One Layout::eyes entry's calibration.
+struct EyeProfile {
+    EyeSide side = EyeSide::Left;
+    EyeSample rest;
+    std::array<EyeSample, kEyeStepCount> steps{};  // frames == 0 where not captured
+};
+
 struct Profile {
     std::string name;                       // e.g. actor name or file stem
     std::string created_utc;                // ISO 8601, set by whoever saves it
@@ -45,6 +67,9 @@ struct Profile {
     std::vector<std::string> groups;        // group names, layout order
     std::vector<Vec2> rest;                 // [marker]
     std::vector<std::vector<Vec2>> poses;   // [group][marker]
+    // One per Layout::eyes, in its order (pipeline/eye_solver.hpp); empty: made without eyes
+    // (a layout without [[eye]], or a profile older than them): the eye channels stay 0.
+    std::vector<EyeProfile> eyes;
     QualityReport quality;
 };
 

@@ -47,7 +47,8 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   # Eyes: the synth's eyes (hal/synth) and their measurement (pipeline/eyes) on its frames,
   # and in the pipeline with the shipped config's [[eye]] windows.
   facebox_test(eye_tests LABELS unit SOURCES unit/test_eyes.cpp unit/test_pipeline_eyes.cpp
-    LIBS facebox_hal facebox_config)
+            unit/test_eye_channels.cpp
+    LIBS facebox_app facebox_hal facebox_config)
   # hal/ cameras: V4L2 logic and the backend over a fake device, MJPEG decoding, the source
   # adapter's pacing, reconnects through the camera manager (real /dev/video*: the VM harness).
   facebox_test(camera_tests LABELS unit

@@ -9,6 +9,7 @@
 #include "firmware-app/cli/offline.hpp"
 #include "firmware-app/storage/profile_io.hpp"
 #include "pipeline/error.hpp"
+#include "pipeline/eye_solver.hpp"
 
 namespace facebox {
 namespace {
@@ -37,11 +38,27 @@ int runCalibrate(const CalibrateArgs& a) {
     const Layout& layout = config.layout;
     const FrameRange rest = parseFrameRange(a.rest, "--rest");
     std::map<std::string, FrameRange> given;
+    std::map<int, FrameRange> eye_given;
     for (const std::string& p : a.poses) {
         auto [group, range] = parsePoseArgument(p);
+        const int eye_step = eyeStepIndex(group);
+        if (eye_step >= 0) {
+            if (layout.eyes.empty()) {
+                throw Error("--pose " + p + ": the config has no [[eye]] to calibrate");
+            }
+            if (!eye_given.emplace(eye_step, range).second) {
+                throw Error("--pose " + p + ": eye step \"" + group + "\" given twice");
+            }
+            continue;
+        }
         if (layout.groupIndex(group) < 0) {
             std::string known;
             for (const GroupDef& g : layout.groups) known += (known.empty() ? "" : ", ") + g.name;
+            if (!layout.eyes.empty()) {
+                for (int k = 0; k < kEyeStepCount; ++k) {
+                    known += std::string(", ") + eyeStepName(static_cast<EyeStep>(k));
+                }
+            }
             throw Error("--pose " + p + ": unknown group \"" + group + "\" (groups: " + known + ")");
         }
         if (!given.emplace(group, range).second) {
@@ -59,12 +76,31 @@ int runCalibrate(const CalibrateArgs& a) {
         }
     }
     if (!missing.empty()) throw Error("no --pose for group(s): " + missing);
+    // The eye steps: all seven or none (then the eyes are calibrated from the rest alone).
+    std::vector<FrameRange> eye_ranges;
+    if (!eye_given.empty()) {
+        std::string eyes_missing;
+        for (int k = 0; k < kEyeStepCount; ++k) {
+            const auto it = eye_given.find(k);
+            if (it == eye_given.end()) {
+                eyes_missing += (eyes_missing.empty() ? "" : ", ") +
+                                std::string(eyeStepName(static_cast<EyeStep>(k)));
+            } else {
+                eye_ranges.push_back(it->second);
+            }
+        }
+        if (!eyes_missing.empty()) {
+            throw Error("no --pose for eye step(s): " + eyes_missing +
+                        " (give all seven eye steps, or none)");
+        }
+    }
 
     auto source = openOfflineInput(config, a.input);
     int last = rest.last;
     for (const FrameRange& r : ranges) last = std::max(last, r.last);
+    for (const FrameRange& r : eye_ranges) last = std::max(last, r.last);
     Progress progress("calibrate", last + 1, !a.quiet);
-    Profile profile = calibrateFromSource(config, *source, rest, ranges, &progress);
+    Profile profile = calibrateFromSource(config, *source, rest, ranges, eye_ranges, &progress);
     profile.name = a.name.empty() ? std::filesystem::path(a.out).stem().string() : a.name;
     profile.created_utc = utcNow();
     saveProfile(profile, a.out);
@@ -86,7 +122,10 @@ void addCalibrateCommand(CLI::App& app, int& exit_code) {
     cmd->add_option("--rest", args->rest, "frames of the rest pose, FIRST-LAST (inclusive)")
         ->required();
     cmd->add_option("--pose", args->poses,
-                    "GROUP=FIRST-LAST, once per group of the config")->required();
+                    "GROUP=FIRST-LAST, once per group of the config; with [[eye]]s also the "
+                    "eye steps eyes_look_left, eyes_look_right, eyes_look_up, eyes_look_down, "
+                    "eyes_closed, eyes_wide, eyes_squint (all seven, or none: the eyes are "
+                    "then calibrated from the rest alone)")->required();
     cmd->add_option("--out", args->out, "profile to write (JSON)")->required();
     cmd->add_option("--name", args->name, "profile name (default: the file name)");
     cmd->add_flag("--quiet,-q", args->quiet, "no progress on stderr");

@@ -60,7 +60,7 @@ int runReplay(const ReplayArgs& a) {
         }
         pipeline.process(frame, result);
         const double t = static_cast<double>(result.timestamp_ns) * 1e-9;
-        weights.weightsRow(result.frame, t, result.weights);
+        weights.weightsRow(result.frame, t, result);
         if (markers) markers->markersRow(result.frame, t, result.markers);
         lost_frames += result.lost > 0 ? 1 : 0;
         ++n;

@@ -60,7 +60,8 @@ std::shared_ptr<Profile> calibrateDemo(const Config& config) {
     auto source = openSource("demo:", sourceOptions(config, false));
     const SynthSchedule& schedule = demoSession(*source)->schedule();
     auto profile = std::make_shared<Profile>(
-        calibrateFromSource(config, *source, schedule.rest, schedule.groups, nullptr));
+        calibrateFromSource(config, *source, schedule.rest, schedule.groups,
+                            schedule.eye_steps, nullptr));
     profile->name = "demo";
     return profile;
 }

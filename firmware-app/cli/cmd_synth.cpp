@@ -44,6 +44,10 @@ nlohmann::json sessionJson(const SynthSession& session, const Layout& layout,
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         groups[layout.groups[g].name] = {s.groups[g].first, s.groups[g].last};
     }
+    nlohmann::json eye_steps = nlohmann::json::object();
+    for (std::size_t k = 0; k < s.eye_steps.size(); ++k) {
+        eye_steps[eyeStepName(static_cast<EyeStep>(k))] = {s.eye_steps[k].first, s.eye_steps[k].last};
+    }
     nlohmann::json blendshapes = nlohmann::json::array();
     for (const BlendshapeDef& b : layout.blendshapes) blendshapes.push_back(b.name);
     nlohmann::json markers = nlohmann::json::array();
@@ -59,7 +63,7 @@ nlohmann::json sessionJson(const SynthSession& session, const Layout& layout,
           {"hold_frames", o.hold_frames}}},
         {"schedule",
          {{"rest", {s.rest.first, s.rest.last}}, {"groups", groups},
-          {"performance_start", s.performance_start}, {"total_frames", s.total_frames}}},
+          {"eye_steps", eye_steps}, {"performance_start", s.performance_start}, {"total_frames", s.total_frames}}},
         {"frames_file", "frames.yuyv"},
         {"pixel_format", "YUYV"},
         {"blendshapes", blendshapes},
@@ -108,6 +112,10 @@ int runSynth(const SynthArgs& a) {
     options.fps = config.camera.fps;
     options.seed = parseSeed(a.seed);
     options.noise_sigma = parseSigma(a.noise);
+    // The eye steps look at the config's calibration marks.
+    options.look_side_deg = config.pipeline.eyes.look_side_deg;
+    options.look_up_deg = config.pipeline.eyes.look_up_deg;
+    options.look_down_deg = config.pipeline.eyes.look_down_deg;
     const int calibration = SynthSession::calibrationLength(layout, options);
     if (!a.frames.empty()) {
         const long long n = parseWhole(a.frames, "--frames", 1, 10'000'000);

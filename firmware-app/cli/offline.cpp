@@ -10,6 +10,7 @@
 #include "hal/lens.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
+#include "pipeline/eye_solver.hpp"
 #include "pipeline/pipeline.hpp"
 
 namespace facebox {
@@ -78,13 +79,21 @@ std::unique_ptr<FrameSource> openOfflineInput(const Config& config, const std::s
 }
 
 Profile calibrateFromSource(const Config& config, FrameSource& source, const FrameRange& rest,
-                            const std::vector<FrameRange>& group_ranges, Progress* progress) {
+                            const std::vector<FrameRange>& group_ranges,
+                            const std::vector<FrameRange>& eye_ranges, Progress* progress) {
     const Layout& layout = config.layout;
     if (group_ranges.size() != layout.groups.size()) {
         throw Error("calibration needs one range per group");
     }
+    const bool eye_steps = !layout.eyes.empty() && !eye_ranges.empty();
+    if (eye_steps && eye_ranges.size() != static_cast<std::size_t>(kEyeStepCount)) {
+        throw Error("eye calibration needs a range for each of the seven eye steps");
+    }
     int last = rest.last;
     for (const FrameRange& r : group_ranges) last = std::max(last, r.last);
+    if (eye_steps) {
+        for (const FrameRange& r : eye_ranges) last = std::max(last, r.last);
+    }
 
     const auto lens = makeLens(config.camera);
     Pipeline pipeline(layout, config.pipeline, lens.get());
@@ -98,6 +107,14 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
     const std::vector<char> rigid = rigidMarkers(layout);
     const bool deslip = std::find(rigid.begin(), rigid.end(), 1) != rigid.end();
     std::vector<std::pair<std::size_t, std::vector<MarkerObservation>>> kept;
+    // The eyes' observations of the rest and of each eye step, with the frame's markers (for
+    // the slip against the rest pose, known at the end).
+    struct EyeFrame {
+        int step;  // -1 rest
+        std::vector<EyeObservation> eyes;
+        std::vector<MarkerObservation> markers;
+    };
+    std::vector<EyeFrame> eye_frames;
     FrameView frame;
     int i = 0;
     for (; i <= last; ++i) {
@@ -113,7 +130,18 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
         if (st == ReadStatus::End) break;
         pipeline.process(frame, result);
         // The profile is in undistorted space (the same as the markers without a lens).
-        if (inRange(i, rest)) rest_acc.add(result.undistorted);
+        if (inRange(i, rest)) {
+            rest_acc.add(result.undistorted);
+            if (!layout.eyes.empty()) eye_frames.push_back({-1, result.eyes, {}});
+        }
+        if (eye_steps) {
+            for (int k = 0; k < kEyeStepCount; ++k) {
+                if (inRange(i, eye_ranges[static_cast<std::size_t>(k)])) {
+                    eye_frames.push_back({k, result.eyes, deslip ? result.undistorted
+                                                                 : std::vector<MarkerObservation>{}});
+                }
+            }
+        }
         for (std::size_t g = 0; g < group_ranges.size(); ++g) {
             if (!inRange(i, group_ranges[g])) continue;
             if (deslip) {
@@ -145,7 +173,34 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
         check(group_acc[g], group_ranges[g], "--pose " + layout.groups[g].name + "=");
         poses.push_back(group_acc[g].mean());
     }
-    return makeProfile(layout, rest_pose, std::move(poses));
+    Profile profile = makeProfile(layout, rest_pose, std::move(poses));
+    if (layout.eyes.empty()) return profile;
+    // The eyes: the rest sample, then each eye step's, its slip against the rest pose undone.
+    std::vector<EyeProfile> eyes(layout.eyes.size());
+    std::vector<Vec2> positions(layout.markers.size());
+    std::vector<char> use(layout.markers.size());
+    for (int step = -1; step < (eye_steps ? kEyeStepCount : 0); ++step) {
+        EyeAccumulator acc(layout.eyes.size(), 0);
+        for (const EyeFrame& f : eye_frames) {
+            if (f.step != step) continue;
+            Similarity slip;
+            if (!f.markers.empty()) {
+                for (std::size_t m = 0; m < positions.size(); ++m) {
+                    positions[m] = f.markers[m].pos;
+                    use[m] = rigid[m] != 0 && !f.markers[m].lost ? 1 : 0;
+                }
+                slip = estimateSimilarity(rest_pose, positions, use);
+            }
+            acc.add(f.eyes, slip);
+        }
+        for (std::size_t e = 0; e < eyes.size(); ++e) {
+            eyes[e].side = layout.eyes[e].side;
+            (step < 0 ? eyes[e].rest : eyes[e].steps[static_cast<std::size_t>(step)]) =
+                acc.sample(e);
+        }
+    }
+    attachEyes(profile, layout, std::move(eyes));
+    return profile;
 }
 
 std::string qualitySummary(const Profile& profile) {

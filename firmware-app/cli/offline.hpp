@@ -30,10 +30,13 @@ SourceOptions sourceOptions(const Config& config, bool live);
 std::unique_ptr<FrameSource> openOfflineInput(const Config& config, const std::string& spec);
 
 // Tracks `source` from its first frame and averages the rest range and each group's range
-// (group_ranges[g] for layout group g). Errors name the range and the marker when a marker is
-// never tracked inside a range, or when the source ends before a range does.
+// (group_ranges[g] for layout group g); with eye_ranges (kEyeStepCount of them, in EyeStep
+// order, for a layout with eyes) the eyes are calibrated too, else from the rest range alone.
+// Errors name the range and the marker when a marker is never tracked inside a range, or when
+// the source ends before a range does.
 Profile calibrateFromSource(const Config& config, FrameSource& source, const FrameRange& rest,
-                            const std::vector<FrameRange>& group_ranges, Progress* progress);
+                            const std::vector<FrameRange>& group_ranges,
+                            const std::vector<FrameRange>& eye_ranges, Progress* progress);
 
 // One line per quality finding, for the terminal.
 std::string qualitySummary(const Profile& profile);

@@ -17,6 +17,7 @@
 #include "firmware-app/cli/progress.hpp"
 #include "hal/synth/rig_session.hpp"
 #include "hal/synth/session.hpp"
+#include "pipeline/eye_solver.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/layout.hpp"
 
@@ -147,6 +148,11 @@ std::string calibrationArgs(const Session& session, const Layout& layout) {
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         text += "--pose " + layout.groups[g].name + "=" + std::to_string(s.groups[g].first) + "-" +
                 std::to_string(s.groups[g].last) + "\n";
+    }
+    for (std::size_t k = 0; k < s.eye_steps.size(); ++k) {
+        text += std::string("--pose ") + eyeStepName(static_cast<EyeStep>(k)) + "=" +
+                std::to_string(s.eye_steps[k].first) + "-" + std::to_string(s.eye_steps[k].last) +
+                "\n";
     }
     return text;
 }

@@ -192,6 +192,23 @@ void parseSmoothing(const TableReader& r, SmoothingParams& s) {
     if (auto v = r.numberIn("d_cutoff_hz", 0.0, 1000.0, true)) s.d_cutoff_hz = *v;
 }
 
+// [eyes]: how eye measurements become channels (pipeline/eye_solver.hpp); each [[eye]] is
+// the layout's.
+void parseEyes(const TableReader& r, EyeParams& e) {
+    r.allowOnly({"look_side_deg", "look_up_deg", "look_down_deg", "look_full_deg", "smoothing",
+                 "min_cutoff_hz", "beta", "d_cutoff_hz"});
+    if (auto v = r.numberIn("look_side_deg", 5.0, 60.0)) e.look_side_deg = static_cast<float>(*v);
+    if (auto v = r.numberIn("look_up_deg", 5.0, 60.0)) e.look_up_deg = static_cast<float>(*v);
+    if (auto v = r.numberIn("look_down_deg", 5.0, 60.0)) e.look_down_deg = static_cast<float>(*v);
+    if (auto v = r.numberIn("look_full_deg", 5.0, 90.0)) e.look_full_deg = static_cast<float>(*v);
+    if (auto v = r.choice<bool>("smoothing", {{"none", false}, {"one_euro", true}})) {
+        e.smoothing = *v;
+    }
+    if (auto v = r.numberIn("min_cutoff_hz", 0.0, 1000.0, true)) e.min_cutoff_hz = *v;
+    if (auto v = r.numberIn("beta", 0.0, 100.0)) e.beta = *v;
+    if (auto v = r.numberIn("d_cutoff_hz", 0.0, 1000.0, true)) e.d_cutoff_hz = *v;
+}
+
 void parseSolver(const TableReader& r, SolverParams& s) {
     r.allowOnly({"regularization"});
     if (auto v = r.numberIn("regularization", 0.0, 1.0)) s.regularization = *v;
@@ -338,7 +355,7 @@ std::vector<OutputConfig> parseOutputs(const std::string& file, const toml::tabl
 Config parseRoot(const std::string& file, const toml::table& root) {
     TableReader(file, root, "")
         .allowOnly({"camera", "tracking", "smoothing", "solver", "calibration", "marker", "group",
-                    "blendshape", "eye", "http", "output", "gpio", "recording"});
+                    "blendshape", "eye", "eyes", "http", "output", "gpio", "recording"});
     Config config;
     config.path = file;
     withSection(file, root, "camera", [&](const TableReader& r) { parseCamera(r, config.camera); });
@@ -350,6 +367,8 @@ Config parseRoot(const std::string& file, const toml::table& root) {
                 [&](const TableReader& r) { parseSolver(r, config.pipeline.solver); });
     withSection(file, root, "calibration",
                 [&](const TableReader& r) { parseCalibration(r, config.calibration); });
+    withSection(file, root, "eyes",
+                [&](const TableReader& r) { parseEyes(r, config.pipeline.eyes); });
     config.layout = config_detail::parseLayout(file, root, config.camera);
     withSection(file, root, "http", [&](const TableReader& r) { parseHttp(r, config.http); });
     config.outputs = parseOutputs(file, root);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "pipeline/eye_solver.hpp"
 #include "pipeline/limits.hpp"
 #include "pipeline/text.hpp"
 
@@ -348,6 +349,20 @@ Layout parseLayout(const std::string& file, const toml::table& root, const Camer
                           " eye, the first is on line " + std::to_string(first));
         }
         first = r.lineOf("side");
+    }
+    // An eye sends its own seven channels (pipeline/eye_solver.hpp): a blendshape of the same
+    // name would be sent twice with two values.
+    for (std::size_t j = 0; j < layout.blendshapes.size(); ++j) {
+        for (const EyeDef& e : layout.eyes) {
+            for (int c = 0; c < kEyeChannelsPerEye; ++c) {
+                if (layout.blendshapes[j].name != eyeChannelName(e.side, c)) continue;
+                fail(file, lineOf(*blendshapes[j]),
+                     "blendshape " + quoted(layout.blendshapes[j].name) +
+                         ": the " + eyeSideName(e.side) +
+                         " [[eye]] measures this channel itself; rename the blendshape or "
+                         "remove the [[eye]]");
+            }
+        }
     }
     return layout;
 }

@@ -19,14 +19,60 @@ CalibrationController::CalibrationController(const Layout& layout, int capture_f
       capture_frames_(std::max(1, capture_frames)),
       accumulator_(layout.markers.size()),
       rigid_(rigidMarkers(layout)),
-      poses_(layout.groups.size()) {}
+      poses_(layout.groups.size()),
+      eye_accumulator_(layout.eyes.size(), static_cast<std::size_t>(capture_frames_)),
+      eyes_(layout.eyes.size()),
+      positions_(layout.markers.size()),
+      rigid_use_(layout.markers.size()) {
+    for (std::size_t e = 0; e < layout.eyes.size(); ++e) eyes_[e].side = layout.eyes[e].side;
+}
+
+int CalibrationController::totalSteps() const {
+    return static_cast<int>(layout_.groups.size()) + 1 + (layout_.eyes.empty() ? 0 : kEyeStepCount);
+}
+
+int CalibrationController::eyeStep() const {
+    const int k = step_ - static_cast<int>(layout_.groups.size()) - 1;
+    return k >= 0 && k < kEyeStepCount && !layout_.eyes.empty() ? k : -1;
+}
+
+void CalibrationController::animateEyes(int eye_step, float level, FrameResult& result) const {
+    for (std::size_t e = 0; e < layout_.eyes.size(); ++e) {
+        const bool left = layout_.eyes[e].side == EyeSide::Left;
+        int channel = -1;
+        switch (static_cast<EyeStep>(eye_step)) {
+            case EyeStep::LookLeft:  // toward the actor's left: out for the left eye
+                channel = left ? LookOut : LookIn;
+                break;
+            case EyeStep::LookRight:
+                channel = left ? LookIn : LookOut;
+                break;
+            case EyeStep::LookUp:
+                channel = LookUp;
+                break;
+            case EyeStep::LookDown:
+                channel = LookDown;
+                break;
+            case EyeStep::Closed:
+                channel = Blink;
+                break;
+            case EyeStep::Wide:
+                channel = Wide;
+                break;
+            case EyeStep::Squint:
+                channel = Squint;
+                break;
+        }
+        const std::size_t at = e * kEyeChannelsPerEye + static_cast<std::size_t>(channel);
+        if (at < result.eye_weights.size()) result.eye_weights[at] = level;
+    }
+}
 
 CommandResult CalibrationController::apply(CalibrationAction action) {
     ++revision_;  // a refusal changes last_error in status() too
     if (capturing_ && action != CalibrationAction::Reset) {
         return refused("a pose is being captured; wait for it to finish");
     }
-    const int groups = static_cast<int>(layout_.groups.size());
     switch (action) {
         case CalibrationAction::Rest:
             // REST starts (or restarts) the sequence at the rest pose.
@@ -34,7 +80,7 @@ CommandResult CalibrationController::apply(CalibrationAction action) {
             finished_.reset();
             break;
         case CalibrationAction::Pose:
-            if (step_ < 1 || step_ > groups) {
+            if (step_ < 1 || step_ >= totalSteps()) {
                 return refused(step_ < 0 ? "not calibrating: press REST first (relaxed face)"
                                          : "the rest pose comes first: press REST");
             }
@@ -54,6 +100,7 @@ CommandResult CalibrationController::apply(CalibrationAction action) {
     }
     capturing_ = true;
     accumulator_.reset();
+    eye_accumulator_.reset();
     last_error_.clear();
     return CommandResult::done();
 }
@@ -72,22 +119,35 @@ bool CalibrationController::onFrame(FrameResult& result) {
     if (capturing_) {
         // Profile space (undistorted with a lens); a pose without the helmet's slip since
         // the rest pose, measured on the rigid markers.
-        if (step_ >= 1) {
+        const int eye_step = eyeStep();
+        if (eye_step >= 0) {
+            // The eyes, without the slip since the rest pose (the identity with nothing rigid).
+            for (std::size_t m = 0; m < positions_.size(); ++m) {
+                positions_[m] = result.undistorted[m].pos;
+                rigid_use_[m] = rigid_[m] != 0 && !result.undistorted[m].lost ? 1 : 0;
+            }
+            eye_accumulator_.add(result.eyes, estimateSimilarity(rest_, positions_, rigid_use_));
+            accumulator_.add(result.undistorted);  // counts the frames
+        } else if (step_ >= 1) {
             accumulator_.addWithoutSlip(result.undistorted, rest_, rigid_);
         } else {
             accumulator_.add(result.undistorted);
+            eye_accumulator_.add(result.eyes, Similarity{});
         }
         if (accumulator_.frames() >= capture_frames_) finishCapture();
     }
     if (step_ < 0) return false;  // the last capture finished the calibration
     if (step_start_ns_ < 0) step_start_ns_ = result.timestamp_ns;
     std::fill(result.weights.begin(), result.weights.end(), 0.0F);
+    std::fill(result.eye_weights.begin(), result.eye_weights.end(), 0.0F);
+    std::fill(result.eye_angles.begin(), result.eye_angles.end(), 0.0F);
     if (step_ >= 1) {
         const float level =
             animationLevel(static_cast<double>(result.timestamp_ns - step_start_ns_) * 1e-9);
         for (std::size_t j = 0; j < layout_.blendshapes.size(); ++j) {
             if (layout_.blendshapes[j].group == step_ - 1) result.weights[j] = level;
         }
+        if (eyeStep() >= 0) animateEyes(eyeStep(), level, result);
     }
     result.solved = false;
     return true;
@@ -96,6 +156,29 @@ bool CalibrationController::onFrame(FrameResult& result) {
 void CalibrationController::finishCapture() {
     ++revision_;
     capturing_ = false;
+    const int eye_step = eyeStep();
+    if (eye_step >= 0) {
+        const auto step = static_cast<EyeStep>(eye_step);
+        const bool look = eye_step <= static_cast<int>(EyeStep::LookDown);
+        for (std::size_t e = 0; e < eyes_.size(); ++e) {
+            const EyeSample s = eye_accumulator_.sample(e);
+            if (look && s.found < 0.2F) {
+                last_error_ = std::string(eyeSideName(eyes_[e].side)) +
+                              " eye: the pupil was found in only " +
+                              std::to_string(static_cast<int>(100.0F * s.found)) +
+                              " % of the frames; look at the mark with the eyes open and try again";
+                return;
+            }
+        }
+        for (std::size_t e = 0; e < eyes_.size(); ++e) {
+            eyes_[e].steps[static_cast<std::size_t>(step)] = eye_accumulator_.sample(e);
+        }
+        ++step_;
+        step_start_ns_ = -1;
+        if (step_ < totalSteps()) return;
+        finishProfile();
+        return;
+    }
     const int region = step_ == 0 ? -1 : layout_.groups[step_ - 1].region;
     for (std::size_t m = 0; m < layout_.markers.size(); ++m) {
         // A group's pose needs its own region's markers; the rest pose needs them all.
@@ -109,14 +192,24 @@ void CalibrationController::finishCapture() {
     const std::vector<Vec2> mean = accumulator_.mean();
     if (step_ == 0) {
         rest_ = mean;
+        for (std::size_t e = 0; e < eyes_.size(); ++e) {
+            eyes_[e] = EyeProfile{};
+            eyes_[e].side = layout_.eyes[e].side;
+            eyes_[e].rest = eye_accumulator_.sample(e);
+        }
     } else {
         poses_[step_ - 1] = mean;
     }
     ++step_;
     step_start_ns_ = -1;
-    if (step_ <= static_cast<int>(layout_.groups.size())) return;
+    if (step_ < totalSteps()) return;
+    finishProfile();
+}
+
+void CalibrationController::finishProfile() {
     try {
         finished_ = makeProfile(layout_, rest_, poses_);
+        attachEyes(*finished_, layout_, eyes_);
     } catch (const Error& e) {
         last_error_ = e.what();
     }
@@ -132,7 +225,11 @@ std::optional<Profile> CalibrationController::takeProfile() {
 std::string CalibrationController::instruction() const {
     if (step_ < 0) return "press REST with a relaxed face to start calibrating";
     if (capturing_) return "hold still: capturing";
-    if (step_ == 0) return "relax your face and press REST";
+    if (step_ == 0) return "relax your face, eyes open looking ahead, and press REST";
+    if (eyeStep() >= 0) {
+        return std::string(eyeStepInstruction(static_cast<EyeStep>(eyeStep()))) +
+               " and press POSE (hold POSE 2 s to redo the previous step, REST 3 s to abandon)";
+    }
     return "make the pose \"" + layout_.groups[step_ - 1].name +
            "\" and press POSE (hold POSE 2 s to redo the previous one, REST 3 s to abandon)";
 }
@@ -142,8 +239,16 @@ CalibrationStatus CalibrationController::status() const {
     s.active = step_ >= 0;
     s.capturing = capturing_;
     s.step = std::max(step_, 0);
-    s.steps = static_cast<int>(layout_.groups.size()) + 1;
-    if (step_ >= 1) {
+    s.steps = totalSteps();
+    if (eyeStep() >= 0) {
+        s.group = eyeStepName(static_cast<EyeStep>(eyeStep()));
+        FrameResult probe = makeFrameResult(layout_);
+        animateEyes(eyeStep(), 1.0F, probe);
+        const std::vector<std::string> names = outputChannelNames(layout_);
+        for (std::size_t i = 0; i < probe.eye_weights.size(); ++i) {
+            if (probe.eye_weights[i] > 0.0F) s.blendshapes.push_back(names[layout_.blendshapes.size() + i]);
+        }
+    } else if (step_ >= 1) {
         s.group = layout_.groups[step_ - 1].name;
         for (const BlendshapeDef& b : layout_.blendshapes) {
             if (b.group == step_ - 1) s.blendshapes.push_back(b.name);

@@ -142,6 +142,16 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
     for (std::size_t j = 0; j < layout.blendshapes.size() && j < s.latest.weights.size(); ++j) {
         shapes.push_back({{"name", layout.blendshapes[j].name}, {"value", s.latest.weights[j]}});
     }
+    // The eye channels after them, marked so the page can show them apart.
+    for (std::size_t e = 0; e < layout.eyes.size(); ++e) {
+        for (int c = 0; c < kEyeChannelsPerEye; ++c) {
+            const std::size_t i = e * kEyeChannelsPerEye + static_cast<std::size_t>(c);
+            if (i >= s.latest.eye_weights.size()) break;
+            shapes.push_back({{"name", eyeChannelName(layout.eyes[e].side, c)},
+                              {"value", s.latest.eye_weights[i]},
+                              {"eye", true}});
+        }
+    }
     json residuals = json::array();
     for (std::size_t r = 0; r < layout.regions.size() && r < s.latest.residuals.size(); ++r) {
         residuals.push_back({{"region", layout.regions[r]}, {"value", s.latest.residuals[r]}});
@@ -153,7 +163,12 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
                         {"found", o.found},
                         {"confidence", o.confidence},
                         {"pupil", {{"x", o.pupil.x}, {"y", o.pupil.y}}},
-                        {"aperture", o.aperture}});
+                        {"upper_lid", o.upper_lid},
+                        {"lower_lid", o.lower_lid},
+                        {"aperture", o.aperture},
+                        {"iris_radius", o.iris_radius},
+                        {"yaw", e * 2 < s.latest.eye_angles.size() ? s.latest.eye_angles[e * 2] : 0.0F},
+                        {"pitch", e * 2 + 1 < s.latest.eye_angles.size() ? s.latest.eye_angles[e * 2 + 1] : 0.0F}});
     }
     json outputs = json::array();
     for (const OutputStats& o : net.outputs) {
@@ -227,7 +242,25 @@ nlohmann::ordered_json weightsObject(const FrameResult& r, const Layout& layout)
     for (std::size_t j = 0; j < layout.blendshapes.size() && j < r.weights.size(); ++j) {
         w[layout.blendshapes[j].name] = r.weights[j];
     }
+    for (std::size_t e = 0; e < layout.eyes.size(); ++e) {
+        for (int c = 0; c < kEyeChannelsPerEye; ++c) {
+            const std::size_t i = e * kEyeChannelsPerEye + static_cast<std::size_t>(c);
+            if (i < r.eye_weights.size()) w[eyeChannelName(layout.eyes[e].side, c)] = r.eye_weights[i];
+        }
+    }
     return w;
+}
+
+// {"leftEyeYaw": radians, "leftEyePitch": ..., ...}: yaw > 0 toward the actor's left, pitch > 0 up.
+nlohmann::ordered_json eyeAnglesObject(const FrameResult& r, const Layout& layout) {
+    nlohmann::ordered_json a = nlohmann::ordered_json::object();
+    for (std::size_t e = 0; e < layout.eyes.size(); ++e) {
+        for (int k = 0; k < kEyeAnglesPerEye; ++k) {
+            const std::size_t i = e * kEyeAnglesPerEye + static_cast<std::size_t>(k);
+            if (i < r.eye_angles.size()) a[eyeAngleName(layout.eyes[e].side, k)] = r.eye_angles[i];
+        }
+    }
+    return a;
 }
 
 }  // namespace
@@ -239,6 +272,7 @@ nlohmann::ordered_json weightsJson(const FrameResult& r, const Layout& layout) {
     j["time_s"] = static_cast<double>(r.timestamp_ns) * 1e-9;
     j["solved"] = r.solved;
     j["weights"] = weightsObject(r, layout);
+    if (!layout.eyes.empty()) j["eye_angles"] = eyeAnglesObject(r, layout);
     return j;
 }
 
@@ -249,6 +283,7 @@ std::string frameMessage(const FrameResult& r, const Layout& layout) {
     j["timestamp_ns"] = r.timestamp_ns;
     j["solved"] = r.solved;
     j["weights"] = weightsObject(r, layout);
+    if (!layout.eyes.empty()) j["eye_angles"] = eyeAnglesObject(r, layout);
     nlohmann::ordered_json markers = nlohmann::ordered_json::array();
     for (std::size_t m = 0; m < layout.markers.size() && m < r.markers.size(); ++m) {
         nlohmann::ordered_json o = nlohmann::ordered_json::object();

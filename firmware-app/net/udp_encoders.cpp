@@ -80,15 +80,18 @@ constexpr std::array<std::string_view, 61> kLiveLinkNames = {
     "RightEyePitch",
     "RightEyeRoll",
 };
-constexpr int kLiveLinkShapes = 52;  // the blendshapes; the 9 rotations after them stay 0
+constexpr int kLiveLinkShapes = 52;  // the blendshapes; then the 9 rotations
+constexpr int kLeftEyeYaw = 55;       // LeftEyeYaw, LeftEyePitch, LeftEyeRoll
+constexpr int kRightEyeYaw = 58;      // RightEyeYaw, ...
 
 // NaN fails the comparison and becomes 0.
 float clampWeight(float w) {
     return w >= 0.F ? std::min(w, 1.F) : 0.F;
 }
 
+// Channel i: a blendshape's weight, or past them an eye channel (outputChannelNames()).
 float weightAt(const FrameResult& frame, std::size_t i) {
-    return i < frame.weights.size() ? clampWeight(frame.weights[i]) : 0.F;
+    return clampWeight(channelValue(frame, i));
 }
 
 bool endsWith(std::string_view s, std::string_view suffix) {
@@ -120,7 +123,7 @@ struct OscItem {
     Kind kind;
     std::string path;
     std::string name;       // NamedValue
-    std::size_t index = 0;  // Value, NamedValue: blendshape index in layout order
+    std::size_t index = 0;  // Value, NamedValue: channel index (outputChannelNames() order)
 };
 
 struct BundleDeleter {
@@ -216,9 +219,10 @@ std::unique_ptr<FrameEncoder> makeVmc(const OutputConfig& output, const Layout& 
     std::vector<OscItem> items;
     items.push_back({OscItem::Kind::Ok, "/VMC/Ext/OK", {}, 0});
     items.push_back({OscItem::Kind::Time, "/VMC/Ext/T", {}, 0});
-    for (std::size_t i = 0; i < layout.blendshapes.size(); ++i) {
+    const std::vector<std::string> names = outputChannelNames(layout);
+    for (std::size_t i = 0; i < names.size(); ++i) {
         items.push_back({OscItem::Kind::NamedValue, "/VMC/Ext/Blend/Val",
-                         styledName(layout.blendshapes[i].name, output.names), i});
+                         styledName(names[i], output.names), i});
     }
     items.push_back({OscItem::Kind::Apply, "/VMC/Ext/Blend/Apply", {}, 0});
     return std::make_unique<OscEncoder>(std::move(items));
@@ -228,11 +232,10 @@ std::unique_ptr<FrameEncoder> makeOsc(const OutputConfig& output, const Layout& 
     std::string prefix = output.prefix;
     while (!prefix.empty() && prefix.back() == '/') prefix.pop_back();
     std::vector<OscItem> items;
-    for (std::size_t i = 0; i < layout.blendshapes.size(); ++i) {
-        items.push_back({OscItem::Kind::Value,
-                         prefix + "/" + styledName(layout.blendshapes[i].name, output.names),
-                         {},
-                         i});
+    const std::vector<std::string> names = outputChannelNames(layout);
+    for (std::size_t i = 0; i < names.size(); ++i) {
+        items.push_back({OscItem::Kind::Value, prefix + "/" + styledName(names[i], output.names),
+                         {}, i});
     }
     // Last, like VMC's Apply: when it arrives, the frame's values have.
     items.push_back({OscItem::Kind::Frame, prefix + "/frame", {}, 0});
@@ -310,10 +313,19 @@ class LiveLinkEncoder final : public FrameEncoder {
         appendString(header_, deviceId());
         appendString(header_, output.subject);
         // Shapes the list lacks (a custom "browUpCenter") are not sent; unsolved ones stay 0.
-        for (const BlendshapeDef& b : layout.blendshapes) {
-            int j = liveLinkIndex(b.name);
+        // The eye channels are ARKit's names: they land in the eye slots like the others.
+        for (const std::string& name : outputChannelNames(layout)) {
+            int j = liveLinkIndex(name);
             if (j >= 0 && output.mirror) j = mirroredIndex(j);
             slots_.push_back(j);
+        }
+        // The eyes' yaw and pitch (roll stays 0), degrees / 180 as the app sends them.
+        // Mirrored: the other eye's slots, and a yaw toward the actor's left becomes one
+        // toward the character's right.
+        mirror_ = output.mirror;
+        for (const EyeDef& e : layout.eyes) {
+            const bool left = (e.side == EyeSide::Left) != output.mirror;
+            eye_slots_.push_back(left ? kLeftEyeYaw : kRightEyeYaw);
         }
     }
 
@@ -322,6 +334,15 @@ class LiveLinkEncoder final : public FrameEncoder {
         std::array<float, kLiveLinkNames.size()> values{};
         for (std::size_t i = 0; i < slots_.size(); ++i) {
             if (slots_[i] >= 0) values[static_cast<std::size_t>(slots_[i])] = weightAt(frame, i);
+        }
+        constexpr float kToHalfTurns = 1.0F / 3.14159265F;  // radians -> degrees / 180
+        for (std::size_t e = 0; e < eye_slots_.size(); ++e) {
+            if (2 * e + 1 >= frame.eye_angles.size()) break;
+            const float yaw = frame.eye_angles[2 * e] * kToHalfTurns;
+            const float pitch = frame.eye_angles[2 * e + 1] * kToHalfTurns;
+            const auto at = static_cast<std::size_t>(eye_slots_[e]);
+            values[at] = std::clamp(mirror_ ? -yaw : yaw, -1.0F, 1.0F);
+            values[at + 1] = std::clamp(pitch, -1.0F, 1.0F);
         }
         const auto [num, den] = liveLinkRate(fps);
 
@@ -344,7 +365,9 @@ class LiveLinkEncoder final : public FrameEncoder {
 
   private:
     std::vector<std::uint8_t> header_;  // version, device id, subject
-    std::vector<int> slots_;            // per layout blendshape: index of its value, or -1
+    std::vector<int> slots_;            // per channel (outputChannelNames()): its value, or -1
+    std::vector<int> eye_slots_;        // per Layout::eyes: the index of its yaw value
+    bool mirror_ = false;
 };
 
 }  // namespace

@@ -12,7 +12,10 @@ namespace facebox {
 
 std::vector<std::string> weightColumns(const Layout& layout) {
     std::vector<std::string> c{"frame", "time_s"};
-    for (const BlendshapeDef& b : layout.blendshapes) c.push_back(b.name);
+    for (const std::string& name : outputChannelNames(layout)) c.push_back(name);
+    for (const EyeDef& e : layout.eyes) {
+        for (int a = 0; a < kEyeAnglesPerEye; ++a) c.push_back(eyeAngleName(e.side, a));
+    }
     return c;
 }
 
@@ -80,6 +83,21 @@ void CsvWriter::weightsRow(std::uint64_t frame, double time_s, std::span<const f
     for (float w : weights) {
         append(",", 1);
         appendNumber(w, 5);
+    }
+    endRow();
+}
+
+void CsvWriter::weightsRow(std::uint64_t frame, double time_s, const FrameResult& result) {
+    begin(frame, time_s);
+    for (const auto* values : {&result.weights, &result.eye_weights}) {
+        for (float w : *values) {
+            append(",", 1);
+            appendNumber(w, 5);
+        }
+    }
+    for (float a : result.eye_angles) {
+        append(",", 1);
+        appendNumber(a, 5);
     }
     endRow();
 }

@@ -1,5 +1,7 @@
 // CSV outputs of replay and of takes (SPEC section 2):
-//   weights  frame,time_s,<blendshape>...          (layout order)
+//   weights  frame,time_s,<blendshape>...          (layout order), then with [[eye]]s each
+//            eye's seven channels (eyeBlinkLeft, ...) and its angles in radians
+//            (leftEyeYaw, leftEyePitch, ...; pipeline/eye_solver.hpp)
 //   markers  frame,time_s,<marker>_x,<marker>_y,... (layout order, tracked positions)
 // A writer formats rows into a preallocated buffer (no allocation per row once warm). In
 // atomic mode it writes PATH.partial and commit() fsyncs and renames it, so PATH exists only
@@ -13,6 +15,7 @@
 #include <vector>
 
 #include "pipeline/layout.hpp"
+#include "pipeline/pipeline.hpp"
 #include "pipeline/tracker.hpp"
 
 namespace facebox {
@@ -29,6 +32,8 @@ public:
 
     void header(std::span<const std::string> columns);
     void weightsRow(std::uint64_t frame, double time_s, std::span<const float> weights);
+    // A frame's row of weightColumns(): its weights, eye channels and eye angles.
+    void weightsRow(std::uint64_t frame, double time_s, const FrameResult& result);
     void markersRow(std::uint64_t frame, double time_s, std::span<const MarkerObservation> markers);
     void flush();   // to the kernel (fflush)
     void sync();    // flush and fdatasync: on the disk, survives a power cut

@@ -29,6 +29,7 @@
 #include "firmware-app/storage/io_error.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
+#include "pipeline/eye_solver.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/limits.hpp"
 #include "pipeline/text.hpp"
@@ -92,6 +93,32 @@ Json qualityToJson(const QualityReport& quality) {
                          {"kind", p.opposing() ? "opposing" : "parallel"}});
     }
     return {{"regions", regions}, {"pairs", pairs}, {"warnings", quality.warnings}};
+}
+
+Json eyeSampleToJson(const EyeSample& s) {
+    return {{"pupil", {tidy(s.pupil.x), tidy(s.pupil.y)}},
+            {"upper_lid", tidy(s.upper_lid)},
+            {"lower_lid", tidy(s.lower_lid)},
+            {"iris_radius", tidy(s.iris_radius)},
+            {"found", tidy(s.found)},
+            {"frames", s.frames}};
+}
+
+// "eyes": one object per Layout::eyes entry: its side, the rest sample and the captured steps
+// by name (a step not captured is left out).
+Json eyesToJson(const std::vector<EyeProfile>& eyes) {
+    Json out = Json::array();
+    for (const EyeProfile& e : eyes) {
+        Json steps = Json::object();
+        for (int k = 0; k < kEyeStepCount; ++k) {
+            const EyeSample& s = e.steps[static_cast<std::size_t>(k)];
+            if (s.frames > 0) steps[eyeStepName(static_cast<EyeStep>(k))] = eyeSampleToJson(s);
+        }
+        out.push_back({{"side", eyeSideName(e.side)},
+                       {"rest", eyeSampleToJson(e.rest)},
+                       {"steps", steps}});
+    }
+    return out;
 }
 
 std::string nowUtc() {
@@ -401,6 +428,59 @@ QualityReport parseQuality(const ProfileParser& in, const Json& root) {
 }
 
 // "a", "b", "c" (at most 8 names, then "and N more").
+EyeSample parseEyeSample(const ProfileParser& in, const Json& v, const std::string& where) {
+    in.expect(v, v.is_object(), where, "an object");
+    EyeSample s;
+    const Json& pupil = in.need(v, "pupil", where + ".");
+    const bool ok = pupil.is_array() && pupil.size() == 2 && pupil[0].is_number() &&
+                    pupil[1].is_number();
+    in.expect(pupil, ok, where + ".pupil", "[x, y] numbers");
+    const auto coordinate = [&](double x, const char* axis) {
+        if (!std::isfinite(x) || x < -kMaxFrameSide || x > kMaxFrameSide) {
+            in.fail(where + ".pupil " + axis + ": " + formatNumber(x) +
+                    " is not a position in a camera frame");
+        }
+        return static_cast<float>(x);
+    };
+    s.pupil = {coordinate(pupil[0].get<double>(), "x"), coordinate(pupil[1].get<double>(), "y")};
+    const std::string w = where + ".";
+    s.upper_lid = static_cast<float>(in.number(v, "upper_lid", w, -kMaxFrameSide, kMaxFrameSide));
+    s.lower_lid = static_cast<float>(in.number(v, "lower_lid", w, -kMaxFrameSide, kMaxFrameSide));
+    s.iris_radius = static_cast<float>(in.number(v, "iris_radius", w, 0.0, kMaxFrameSide));
+    s.found = static_cast<float>(in.number(v, "found", w, 0.0, 1.0));
+    s.frames = in.integer(v, "frames", w, 0, 1 << 30);
+    return s;
+}
+
+std::vector<EyeProfile> parseEyes(const ProfileParser& in, const Json& root) {
+    std::vector<EyeProfile> out;
+    const auto it = root.find("eyes");
+    if (it == root.end()) return out;  // a profile made before the eyes, or without them
+    in.expect(*it, it->is_array() && it->size() <= 2, "eyes", "an array of at most 2 eyes");
+    for (std::size_t i = 0; i < it->size(); ++i) {
+        const Json& e = (*it)[i];
+        const std::string where = "eyes[" + std::to_string(i) + "]";
+        in.expect(e, e.is_object(), where, "an object");
+        EyeProfile p;
+        const std::string side = in.string(e, "side", where + ".");
+        if (side != "left" && side != "right") {
+            in.fail(where + ".side: " + quote(side) + " is not \"left\" or \"right\"");
+        }
+        p.side = side == "left" ? EyeSide::Left : EyeSide::Right;
+        p.rest = parseEyeSample(in, in.need(e, "rest", where + "."), where + ".rest");
+        const Json& steps = in.need(e, "steps", where + ".");
+        in.expect(steps, steps.is_object(), where + ".steps", "an object");
+        for (auto s = steps.begin(); s != steps.end(); ++s) {
+            const int k = eyeStepIndex(s.key());
+            if (k < 0) in.fail(where + ".steps: " + quote(s.key()) + " is not an eye step");
+            p.steps[static_cast<std::size_t>(k)] =
+                parseEyeSample(in, s.value(), where + ".steps." + s.key());
+        }
+        out.push_back(p);
+    }
+    return out;
+}
+
 std::string nameList(const std::vector<std::string>& names) {
     std::string out;
     for (std::size_t i = 0; i < names.size() && i < 8; ++i) {
@@ -521,6 +601,7 @@ Profile profileFromJson(const std::string& text, const std::string& name) {
             }
         }
     }
+    p.eyes = parseEyes(in, root);
     p.quality = parseQuality(in, root);
     return p;
 }
@@ -594,8 +675,9 @@ std::string profileToJson(const Profile& profile) {
                  {"markers", profile.markers},
                  {"groups", profile.groups},
                  {"rest", pointsToJson(profile.rest, "rest")},
-                 {"poses", poses},
-                 {"quality", qualityToJson(profile.quality)}};
+                 {"poses", poses}};
+    if (!profile.eyes.empty()) root["eyes"] = eyesToJson(profile.eyes);
+    root["quality"] = qualityToJson(profile.quality);
     std::ostringstream out;
     writePretty(out, root, 0);
     out << "\n";

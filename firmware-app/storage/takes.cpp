@@ -203,7 +203,7 @@ void TakeWriter::add(const FrameResult& frame) {
     last_ts_ns_ = frame.timestamp_ns;
     // Time within the take, so every take starts at 0 whatever the camera clock says.
     const double t = static_cast<double>(frame.timestamp_ns - first_ts_ns_) * 1e-9;
-    weights_->weightsRow(frame.frame, t, frame.weights);
+    weights_->weightsRow(frame.frame, t, frame);
     markers_->markersRow(frame.frame, t, frame.markers);
     ++info_.frames;
     info_.duration_s = t;  // so status shows the take growing, not 0 until it is closed

@@ -156,12 +156,17 @@ struct SynthSession::Impl {
     Impl(const Layout& l, const SynthOptions& o);
     void buildSchedule();
     void calibrationWeights();
+    void calibrationEyes();
     void performanceWeights();
     void markerTruth();
     [[nodiscard]] Vec2 shake(int frame, Vec2 p, const double* phases) const;
 };
 
 namespace {
+
+int eyeStepsOf(const Layout& layout, const SynthOptions& o) {
+    return o.eye_calibration && !layout.eyes.empty() ? 7 : 0;
+}
 
 std::vector<MarkerColor> colorsOf(const Layout& layout) {
     std::vector<MarkerColor> colors;
@@ -203,6 +208,52 @@ SynthSession::Impl::Impl(const Layout& l, const SynthOptions& o)
     } else {
         eyes.frames.assign(static_cast<std::size_t>(schedule.total_frames), synth::EyePair{});
     }
+    calibrationEyes();
+}
+
+// The rest hold looks ahead (blinks stay: actors blink); each eye step blends from the
+// generated eyes (without their blinks) to its target and back, and holds the target.
+void SynthSession::Impl::calibrationEyes() {
+    if (options.eye_motion) {
+        for (int f = 0; f < options.rest_frames && f < schedule.total_frames; ++f) {
+            for (synth::EyeState& e : eyes.frames[static_cast<std::size_t>(f)].eye) {
+                e.yaw = e.pitch = e.squint = e.wide = 0.0F;
+            }
+        }
+    }
+    if (schedule.eye_steps.empty()) return;
+    constexpr float kDeg = 0.017453292F;
+    const int r = options.ramp_frames;
+    const int h = options.hold_frames;
+    const int first = options.rest_frames + static_cast<int>(layout.groups.size()) * (2 * r + h);
+    const int end = first + static_cast<int>(schedule.eye_steps.size()) * (2 * r + h);
+    for (std::size_t k = 0; k < schedule.eye_steps.size(); ++k) {
+        synth::EyeState target;
+        switch (k) {
+            case 0: target.yaw = options.look_side_deg * kDeg; break;   // the actor's left: +x
+            case 1: target.yaw = -options.look_side_deg * kDeg; break;
+            case 2: target.pitch = options.look_up_deg * kDeg; break;
+            case 3: target.pitch = -options.look_down_deg * kDeg; break;
+            case 4: target.blink = 1.0F; break;
+            case 5: target.wide = 1.0F; break;
+            default: target.squint = 1.0F; break;
+        }
+        const int start = first + static_cast<int>(k) * (2 * r + h);
+        for (int i = 0; i < 2 * r + h; ++i) {
+            double w = 1.0;
+            if (i < r) w = smoothstep(static_cast<double>(i + 1) / (r + 1));
+            if (i >= r + h) w = smoothstep(1.0 - static_cast<double>(i - r - h + 1) / (r + 1));
+            const auto a = static_cast<float>(w);
+            for (synth::EyeState& e : eyes.frames[static_cast<std::size_t>(start + i)].eye) {
+                e.yaw += a * (target.yaw - e.yaw);
+                e.pitch += a * (target.pitch - e.pitch);
+                e.blink = a * target.blink;  // the generated blinks are left out here
+                e.squint += a * (target.squint - e.squint);
+                e.wide += a * (target.wide - e.wide);
+            }
+        }
+    }
+    std::erase_if(eyes.blinks, [&](const synth::BlinkEvent& b) { return b.last >= first && b.first < end; });
 }
 
 void SynthSession::Impl::buildSchedule() {
@@ -212,6 +263,10 @@ void SynthSession::Impl::buildSchedule() {
     int start = options.rest_frames;
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         schedule.groups.push_back(holdRange(start + r, h));
+        start += 2 * r + h;
+    }
+    for (int k = 0; k < eyeStepsOf(layout, options); ++k) {
+        schedule.eye_steps.push_back(holdRange(start + r, h));
         start += 2 * r + h;
     }
     schedule.performance_start = start;
@@ -323,8 +378,8 @@ const SynthOptions& SynthSession::options() const { return impl_->options; }
 int SynthSession::frameCount() const { return impl_->schedule.total_frames; }
 
 int SynthSession::calibrationLength(const Layout& layout, const SynthOptions& options) {
-    return options.rest_frames +
-           static_cast<int>(layout.groups.size()) * (2 * options.ramp_frames + options.hold_frames);
+    return options.rest_frames + (static_cast<int>(layout.groups.size()) + eyeStepsOf(layout, options)) *
+                                     (2 * options.ramp_frames + options.hold_frames);
 }
 
 void SynthSession::truth(int frame, std::span<float> weights, std::span<Vec2> markers) const {

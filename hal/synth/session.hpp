@@ -44,6 +44,13 @@ struct SynthOptions {
     int hold_frames = 20;
     bool eye_motion = true;      // false: the eyes stay open, looking ahead
     bool eye_highlight = true;   // the corneal reflection of the helmet light
+    // With a layout that has [[eye]]s, the calibration segment ends with the seven eye steps
+    // (pipeline/eye_solver.hpp order: look left, right, up, down at these angles, closed, wide,
+    // squint; ramp, hold, ramp each), and the rest hold looks straight ahead.
+    bool eye_calibration = true;
+    float look_side_deg = 25.0F;
+    float look_up_deg = 15.0F;
+    float look_down_deg = 20.0F;
 };
 
 struct FrameRange {
@@ -58,6 +65,7 @@ FrameRange holdRange(int first, int n);
 struct SynthSchedule {
     FrameRange rest;                 // frames to average for the rest pose
     std::vector<FrameRange> groups;  // per layout group: frames of the held pose
+    std::vector<FrameRange> eye_steps;  // per eye step (EyeStep order), or none
     int performance_start = 0;       // first frame of the performance segment
     int total_frames = 0;
 };
@@ -73,7 +81,7 @@ public:
     [[nodiscard]] const SynthOptions& options() const;
     [[nodiscard]] int frameCount() const;
 
-    // Length of the calibration segment (rest, then every group) for a layout and options:
+    // Length of the calibration segment (rest, every group, the eye steps) for a layout and options:
     // the first performance frame. Does not render anything.
     [[nodiscard]] static int calibrationLength(const Layout& layout, const SynthOptions& options);
 

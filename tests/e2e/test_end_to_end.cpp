@@ -2,6 +2,7 @@
 //   facebox synth -> facebox calibrate -> facebox replay, compared with the truth CSVs.
 // Targets (issue 2): marker RMSE < 0.25 px, weight RMSE < 0.03 at noise sigma = 3.
 // And: a calibration in which two groups were posed almost identically names that pair.
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -53,7 +54,13 @@ TEST(EndToEnd, SynthCalibrateReplayMatchesTruth) {
     const Csv truth_m = readCsv(dir / "truth_markers.csv");
     const Csv w = readCsv(dir / "w.csv");
     const Csv m = readCsv(dir / "m.csv");
-    ASSERT_EQ(w.header, truth_w.header);
+    // The blendshapes as the truth has them, then the eyes' 14 channels and 4 angles.
+    ASSERT_EQ(w.header.size(), truth_w.header.size() + 18);
+    ASSERT_EQ(std::vector<std::string>(w.header.begin(),
+                                       w.header.begin() + static_cast<std::ptrdiff_t>(truth_w.header.size())),
+              truth_w.header);
+    EXPECT_EQ(w.header[truth_w.header.size()], "eyeBlinkLeft");
+    EXPECT_EQ(w.header.back(), "rightEyePitch");
     ASSERT_EQ(m.header, truth_m.header);
     ASSERT_EQ(w.rows.size(), 1100U);
     ASSERT_EQ(truth_w.rows.size(), 1100U);
@@ -80,7 +87,7 @@ TEST(EndToEnd, SynthCalibrateReplayMatchesTruth) {
     n = 0;
     double worst = 0;
     std::string worst_name;
-    for (std::size_t c = 2; c < w.header.size(); ++c) {
+    for (std::size_t c = 2; c < truth_w.header.size(); ++c) {
         double se_c = 0;
         for (std::size_t f = static_cast<std::size_t>(start); f < w.rows.size(); ++f) {
             const double d = w.rows[f][c] - truth_w.rows[f][c];
@@ -99,6 +106,41 @@ TEST(EndToEnd, SynthCalibrateReplayMatchesTruth) {
               << " (worst blendshape " << worst_name << " " << worst << ")\n";
     EXPECT_LT(marker_rmse, 0.25);
     EXPECT_LT(weight_rmse, 0.03);
+
+    // The eyes, calibrated by the eye steps of calibration.txt: the channels and angles of the
+    // replay's CSV against truth_eyes.csv, which names its columns the same.
+    const Csv truth_e = readCsv(dir / "truth_eyes.csv");
+    ASSERT_EQ(truth_e.rows.size(), w.rows.size());
+    double blink_se = 0, look_se = 0, angle_se = 0;
+    int blink_n = 0, look_n = 0, angle_n = 0;
+    for (std::size_t c = truth_w.header.size(); c < w.header.size(); ++c) {
+        const auto it = std::find(truth_e.header.begin(), truth_e.header.end(), w.header[c]);
+        ASSERT_NE(it, truth_e.header.end()) << w.header[c];
+        const auto tc = static_cast<std::size_t>(it - truth_e.header.begin());
+        const std::string& name = w.header[c];
+        for (std::size_t f = static_cast<std::size_t>(start); f < w.rows.size(); ++f) {
+            const double d = w.rows[f][c] - truth_e.rows[f][tc];
+            if (name.rfind("eyeBlink", 0) == 0) {
+                blink_se += d * d;
+                ++blink_n;
+            } else if (name.rfind("eyeLook", 0) == 0) {
+                look_se += d * d;
+                ++look_n;
+            } else if (name.find("EyeYaw") != std::string::npos ||
+                       name.find("EyePitch") != std::string::npos) {
+                angle_se += d * d;
+                ++angle_n;
+            }
+        }
+    }
+    const double blink_rmse = std::sqrt(blink_se / blink_n);
+    const double look_rmse = std::sqrt(look_se / look_n);
+    const double angle_rms_deg = std::sqrt(angle_se / angle_n) * 57.29578;
+    std::cout << "eyes: eyeBlink RMSE " << blink_rmse << ", eyeLook* RMSE " << look_rmse
+              << ", angles RMS " << angle_rms_deg << " deg\n";
+    EXPECT_LT(blink_rmse, 0.08);
+    EXPECT_LT(look_rmse, 0.05);
+    EXPECT_LT(angle_rms_deg, 2.5);  // blinks included: the gaze is held through them
 }
 
 // Footage in which the actor posed "funnel" exactly like "pucker": calibrate must name them.

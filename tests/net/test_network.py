@@ -239,7 +239,12 @@ class Outputs(unittest.TestCase):
         for v in values[:52]:
             self.assertGreaterEqual(v, 0.0)
             self.assertLessEqual(v, 1.0)
-        self.assertEqual(values[52:], (0.0,) * 9, "rotations are 0 (not solved)")
+        self.assertEqual(values[52:55], (0.0,) * 3, "head rotations are 0 (not measured)")
+        # The eyes' yaw and pitch (degrees / 180, the demo's calibrated eyes), roll 0.
+        for v in values[55:61]:
+            self.assertGreaterEqual(v, -0.5)
+            self.assertLessEqual(v, 0.5)
+        self.assertEqual((values[57], values[60]), (0.0, 0.0), "eye roll is not measured")
 
 
 class Stream(unittest.TestCase):

@@ -23,12 +23,18 @@ TEST(ApiJson, FrameMessageKeepsConfigOrderAndCarriesEverything) {
     EXPECT_EQ(j["type"], "frame");
     EXPECT_EQ(j["frame"], 42);
     EXPECT_EQ(j["timestamp_ns"], 1'500'000'000);
-    ASSERT_EQ(j["weights"].size(), config.layout.blendshapes.size());
+    // The blendshapes in config order, then each eye's seven channels.
+    const std::vector<std::string> names = outputChannelNames(config.layout);
+    ASSERT_EQ(j["weights"].size(), names.size());
     std::size_t i = 0;
     for (const auto& [name, value] : j["weights"].items()) {
-        EXPECT_EQ(name, config.layout.blendshapes[i].name) << "config order";
+        EXPECT_EQ(name, names[i]) << "config order";
         ++i;
     }
+    EXPECT_EQ(names[config.layout.blendshapes.size()], "eyeBlinkLeft");
+    ASSERT_EQ(j["eye_angles"].size(), 4U);
+    EXPECT_TRUE(j["eye_angles"].contains("leftEyeYaw"));
+    EXPECT_TRUE(j["eye_angles"].contains("rightEyePitch"));
     EXPECT_FLOAT_EQ(j["weights"][config.layout.blendshapes[0].name].get<float>(), 0.25F);
     ASSERT_EQ(j["markers"].size(), config.layout.markers.size());
     EXPECT_TRUE(j["markers"][1]["lost"].get<bool>());
@@ -119,7 +125,10 @@ TEST(ApiJson, StatusShowsEachEye) {
     EXPECT_FLOAT_EQ(left["pupil"]["x"].get<float>(), 750.25F);
     EXPECT_FLOAT_EQ(left["pupil"]["y"].get<float>(), 295.5F);
     EXPECT_FLOAT_EQ(left["aperture"].get<float>(), 26.0F);
-    EXPECT_EQ(left.size(), 5U) << "side, found, confidence, pupil, aperture: nothing more";
+    EXPECT_EQ(left.size(), 10U)
+        << "side, found, confidence, pupil, lids, aperture, iris, yaw, pitch: nothing more";
+    EXPECT_TRUE(left.contains("upper_lid"));
+    EXPECT_TRUE(left.contains("yaw"));
     EXPECT_EQ(j["eyes"][1]["side"], "right");
     EXPECT_FALSE(j["eyes"][1]["found"].get<bool>());
     EXPECT_DOUBLE_EQ(j["stages_us"]["eyes"].get<double>(), 12.0);

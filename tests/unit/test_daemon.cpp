@@ -193,6 +193,23 @@ void calibrateByButtons(Rig& rig) {
             2s))
             << "group " << g << ": " << d.status().calibration.last_error;
     }
+    // With [[eye]]s, the seven eye steps follow the groups.
+    for (std::size_t k = 0; k < schedule.eye_steps.size(); ++k) {
+        const int step = groups + 1 + static_cast<int>(k);
+        rig.show(holdFrame(schedule.eye_steps[k]));
+        rig.feed(2);
+        EXPECT_EQ(d.status().calibration.group, eyeStepName(static_cast<EyeStep>(k)));
+        rig.press(Button::Pose);
+        ASSERT_TRUE(waitFor([&] { return d.status().calibration.capturing; }, 2s)) << "eye step " << k;
+        rig.feed(capture + 1);
+        ASSERT_TRUE(waitFor(
+            [&] {
+                const auto s = d.status().calibration;
+                return !s.capturing && (s.step == step + 1 || !s.active);
+            },
+            2s))
+            << "eye step " << k << ": " << d.status().calibration.last_error;
+    }
     ASSERT_TRUE(waitFor([&] { return !d.status().profile_path.empty(); }, 3s))
         << d.status().profile_error;
 }
@@ -210,6 +227,16 @@ TEST(Daemon, LiveCalibrationByButtonsSavesAnActiveProfileLoadedAtTheNextStart) {
     ASSERT_TRUE(store.activePath());
     EXPECT_EQ(*store.activePath(), s.profile_path);
     EXPECT_EQ(loadProfile(s.profile_path).name, s.profile);
+    // The eyes were calibrated with the rest and the eye steps, and saved with the profile.
+    const Profile saved = loadProfile(s.profile_path);
+    ASSERT_EQ(saved.eyes.size(), rig.config().layout.eyes.size());
+    for (const EyeProfile& e : saved.eyes) {
+        EXPECT_GT(e.rest.frames, 0);
+        EXPECT_GT(e.rest.found, 0.9F);
+        for (const EyeSample& step : e.steps) EXPECT_GT(step.frames, 0);
+        // Looking left (the actor's) moved the pupil toward the picture's +x.
+        EXPECT_GT(e.steps[0].pupil.x - e.rest.pupil.x, 5.0F);
+    }
 
     // Active at once: a performance frame solves close to its true weights.
     const int frame = rig.session().schedule().performance_start + 200;

@@ -5,6 +5,7 @@
 // the lost set changing) after warm-up. Eigen allocates through malloc, so it is covered.
 // Own binary on purpose: the interposition must not leak into other tests. Skipped under
 // AddressSanitizer, which owns the allocator there.
+#include <array>
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -136,11 +137,30 @@ void expectNoAllocation(Lens* lens) {
         poses.push_back(p);
     }
     auto profile = std::make_shared<Profile>(makeProfile(layout, rest, poses));
+    // Calibrated eyes as well, so the eye channels are solved every frame.
+    for (const EyeDef& e : layout.eyes) {
+        EyeProfile eye;
+        eye.side = e.side;
+        Vec2 c{};
+        for (const int a : e.anchors) c = c + rest[static_cast<std::size_t>(a)];
+        c = (1.0F / static_cast<float>(e.anchors.size())) * c + e.offset;
+        eye.rest = {c, c.y - 12.0F, c.y + 10.0F, 8.0F, 1.0F, 10};
+        const std::array<Vec2, 4> look = {Vec2{9, 0}, Vec2{-9, 0}, Vec2{0, -6}, Vec2{0, 7}};
+        for (int k = 0; k < 4; ++k) {
+            eye.steps[static_cast<std::size_t>(k)] = eye.rest;
+            eye.steps[static_cast<std::size_t>(k)].pupil = c + look[static_cast<std::size_t>(k)];
+        }
+        eye.steps[4] = {c, c.y + 2.0F, c.y + 3.0F, 0.0F, 0.0F, 10};  // closed
+        eye.steps[5] = {c, c.y - 16.0F, c.y + 10.0F, 8.0F, 1.0F, 10};  // wide
+        eye.steps[6] = {c, c.y - 11.0F, c.y + 6.0F, 8.0F, 1.0F, 10};   // squint
+        profile->eyes.push_back(eye);
+    }
 
     for (SmoothingFilter filter :
          {SmoothingFilter::MovingAverage, SmoothingFilter::OneEuro, SmoothingFilter::None}) {
         PipelineParams params;
         params.smoothing.filter = filter;
+        params.eyes.smoothing = filter != SmoothingFilter::None;
         // The window-luma key too (its luma samples live on the stack).
         if (filter == SmoothingFilter::OneEuro) params.tracking.key = KeyMode::WindowLuma;
         Pipeline pipeline(layout, params, lens);
@@ -196,6 +216,8 @@ void expectNoAllocation(Lens* lens) {
         EXPECT_GT(eyes_found[1], 500);
         EXPECT_LT(eyes_found[1], 1000);
         EXPECT_TRUE(result.solved);
+        for (const float c : result.eye_weights) EXPECT_TRUE(c >= 0.0F && c <= 1.0F);
+        EXPECT_NE(result.eye_angles[0], 0.0F) << "the eyes were solved";
     }
 }
 

@@ -246,8 +246,9 @@ OutputConfig outputOf(OutputType type, NameStyle names = NameStyle::Camel) {
     return o;
 }
 
-// Checks one VMC frame: OK and T, one Val per blendshape with the styled name and the clamped
-// weight, in layout order, and exactly one Apply, the last message of the last datagram.
+// Checks one VMC frame: OK and T, one Val per channel (the blendshapes in layout order, then
+// the eyes' channels) with the styled name and the clamped value, and exactly one Apply, the
+// last message of the last datagram.
 void expectVmcFrame(const Datagrams& datagrams, const Layout& layout, const FrameResult& frame,
                     NameStyle style) {
     ASSERT_FALSE(datagrams.empty());
@@ -277,12 +278,14 @@ void expectVmcFrame(const Datagrams& datagrams, const Layout& layout, const Fram
     EXPECT_EQ(applies, 1);
     EXPECT_EQ(oks, 1);
     EXPECT_EQ(times, 1);
-    ASSERT_EQ(vals.size(), layout.blendshapes.size());
+    const std::vector<std::string> names = outputChannelNames(layout);
+    ASSERT_EQ(vals.size(), names.size());
+    ASSERT_EQ(names.size(), layout.blendshapes.size() + 7 * layout.eyes.size());
     for (std::size_t i = 0; i < vals.size(); ++i) {
         ASSERT_EQ(vals[i]->s.size(), 1U);
         ASSERT_EQ(vals[i]->f.size(), 1U);
-        EXPECT_EQ(vals[i]->s[0], styledName(layout.blendshapes[i].name, style));
-        EXPECT_EQ(vals[i]->f[0], clamped(frame.weights[i])) << layout.blendshapes[i].name;
+        EXPECT_EQ(vals[i]->s[0], styledName(names[i], style));
+        EXPECT_EQ(vals[i]->f[0], clamped(channelValue(frame, i))) << names[i];
     }
     // Apply only in the last datagram.
     for (std::size_t k = 0; k + 1 < datagrams.size(); ++k) {
