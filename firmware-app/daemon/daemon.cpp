@@ -119,7 +119,7 @@ Daemon::Daemon(DaemonOptions options)
     } else {
         spdlog::warn(
             "no calibration profile: tracking only, weights stay 0 until the actor is "
-            "calibrated (REST, then POSE for each group)");
+            "calibrated (REST, then POSE for each group and eye step)");
     }
 
     pipeline_ = std::make_unique<PipelineLoop>(

@@ -124,6 +124,7 @@ struct PreviewRenderer::Impl {
 
     cv::Mat toBgr(const FrameView& frame);
     void drawMarkers(cv::Mat& img, const FrameResult& result, double sx, double sy) const;
+    void drawEyes(cv::Mat& img, const FrameResult& result, double sx, double sy) const;
     void drawStatus(cv::Mat& img, const PreviewOverlay& overlay, const FrameResult* result) const;
     void drawCalibration(cv::Mat& img, const std::string& text) const;
     void drawRec(cv::Mat& img) const;
@@ -206,6 +207,35 @@ void PreviewRenderer::Impl::drawMarkers(cv::Mat& img, const FrameResult& result,
         } else {
             cv::circle(img, fixedPoint(cx, cy), static_cast<int>(std::lround(r * kOne)), colour,
                        thickness(), cv::LINE_AA, kShift);
+        }
+    }
+}
+
+// Each eye (pipeline/eyes.hpp): the iris as measured (a circle, yellow; grey while the pupil is
+// held: closed or not seen) with a cross at the pupil, and the two lids as short lines across
+// the pupil's column.
+void PreviewRenderer::Impl::drawEyes(cv::Mat& img, const FrameResult& result, double sx,
+                                     double sy) const {
+    const cv::Scalar kEye{40, 220, 250};
+    for (const EyeObservation& e : result.eyes) {
+        const double cx = (e.pupil.x + 0.5) * sx - 0.5;
+        const double cy = (e.pupil.y + 0.5) * sy - 0.5;
+        const cv::Scalar colour = e.found ? kEye : kGrey;
+        const double arm = 3.0 * k();
+        cv::line(img, fixedPoint(cx - arm, cy), fixedPoint(cx + arm, cy), colour, thickness(),
+                 cv::LINE_AA, kShift);
+        cv::line(img, fixedPoint(cx, cy - arm), fixedPoint(cx, cy + arm), colour, thickness(),
+                 cv::LINE_AA, kShift);
+        if (e.found && e.iris_radius > 0.0F) {
+            cv::circle(img, fixedPoint(cx, cy),
+                       static_cast<int>(std::lround(e.iris_radius * sx * kOne)), colour,
+                       thickness(), cv::LINE_AA, kShift);
+        }
+        const double half = std::max(6.0 * k(), 1.2 * e.iris_radius * sx);
+        for (const float lid : {e.upper_lid, e.lower_lid}) {
+            const double ly = (lid + 0.5) * sy - 0.5;
+            cv::line(img, fixedPoint(cx - half, ly), fixedPoint(cx + half, ly), colour,
+                     thickness(), cv::LINE_AA, kShift);
         }
     }
 }
@@ -328,6 +358,7 @@ void PreviewRenderer::render(const FrameView& frame, const FrameResult& result,
     const double sx = static_cast<double>(impl_->bgr.cols) / frame.width;
     const double sy = static_cast<double>(impl_->bgr.rows) / frame.height;
     impl_->drawMarkers(img, result, sx, sy);
+    impl_->drawEyes(img, result, sx, sy);
     impl_->drawStatus(img, overlay, &result);
     impl_->drawCalibration(img, overlay.calibration);
     impl_->encode(img, jpeg);

@@ -421,6 +421,33 @@ TEST(ConfigErrors, Eyes) {
     });
 }
 
+// [eyes]: the calibration marks' angles, the channels' full scale and the gaze's smoothing.
+TEST(Config, EyeSettings) {
+    const Config d = parseConfig(withLayout(""), "t.toml");
+    EXPECT_EQ(d.pipeline.eyes.look_side_deg, 25.0F);
+    EXPECT_TRUE(d.pipeline.eyes.smoothing);
+    const Config c = parseConfig(withLayout("[eyes]\nlook_side_deg = 30\nlook_up_deg = 12\n"
+                                            "look_down_deg = 18.5\nlook_full_deg = 35\n"
+                                            "smoothing = \"none\"\nbeta = 0.5\n"),
+                                 "t.toml");
+    EXPECT_EQ(c.pipeline.eyes.look_side_deg, 30.0F);
+    EXPECT_EQ(c.pipeline.eyes.look_up_deg, 12.0F);
+    EXPECT_EQ(c.pipeline.eyes.look_down_deg, 18.5F);
+    EXPECT_EQ(c.pipeline.eyes.look_full_deg, 35.0F);
+    EXPECT_FALSE(c.pipeline.eyes.smoothing);
+    EXPECT_EQ(c.pipeline.eyes.beta, 0.5);
+    expectErrors({
+        {"angle too large", withLayout("[eyes]\nlook_side_deg = 80\n"), "t.toml:2: [eyes] look_side_deg: must be at most 60, got 80"},
+        {"unknown key", withLayout("[eyes]\nlook_left = 20\n"), "t.toml:2: [eyes]: unknown key \"look_left\""},
+        {"bad smoothing", withLayout("[eyes]\nsmoothing = \"median\"\n"), "t.toml:2: [eyes] smoothing: expected \"none\" or \"one_euro\", got \"median\""},
+        // An eye measures its own channels: a blendshape of that name would be sent twice.
+        {"blendshape named like an eye channel",
+         withLayout("[[eye]]\nside = \"left\"\nanchors = [\"m1\"]\n[[blendshape]]\n"
+                    "name = \"eyeBlinkLeft\"\ngroup = \"g1\"\n"),
+         "t.toml:4: blendshape \"eyeBlinkLeft\": the left [[eye]] measures this channel itself"},
+    });
+}
+
 // [camera.lens] (issue 12 item 3): both models land in LensConfig, every mistake names its line.
 TEST(Config, LensPinholeAndFisheye) {
     const Config none = parseConfig(withLayout("[camera]\nwidth = 640\nheight = 480\n"), "t.toml");

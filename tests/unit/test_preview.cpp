@@ -213,6 +213,52 @@ TEST(Preview, SizeLostMarkerRedTrackedNot) {
     EXPECT_GT(sd[1], 10.0);
 }
 
+// The eye overlay: the measured iris and both lids in yellow where the pupil was found; a
+// held pupil (a closed eye) is only a grey cross.
+int yellowPixels(const cv::Mat& img, Vec2 p, int radius) {
+    int n = 0;
+    for (int y = static_cast<int>(p.y) - radius; y <= static_cast<int>(p.y) + radius; ++y) {
+        for (int x = static_cast<int>(p.x) - radius; x <= static_cast<int>(p.x) + radius; ++x) {
+            if (x < 0 || y < 0 || x >= img.cols || y >= img.rows) continue;
+            const cv::Vec3b c = img.at<cv::Vec3b>(y, x);  // BGR
+            if (c[1] > 180 && c[2] > 200 && c[0] + 80 < c[1]) ++n;
+        }
+    }
+    return n;
+}
+
+TEST(Preview, EyesShowTheirPupilAndLids) {
+    const Scene& s = scene();
+    ASSERT_EQ(s.layout.eyes.size(), 2U);
+    FrameResult r = s.result;
+    r.eyes.assign(2, EyeObservation{});
+    for (EyeObservation& e : r.eyes) {
+        e.found = true;
+        e.confidence = 1.0F;
+        e.iris_radius = 11.5F;
+        e.upper_lid = 280.0F;
+        e.lower_lid = 307.0F;
+    }
+    r.eyes[0].pupil = {750.0F, 295.0F};
+    r.eyes[1].pupil = {530.0F, 295.0F};
+    PreviewRenderer renderer(s.layout, 640);
+    std::vector<std::uint8_t> jpeg;
+    renderer.render(s.view(PixelFormat::Yuyv), r, calibratingOverlay(), jpeg);
+    const cv::Mat open = decode(jpeg);
+    keep("preview_eyes", jpeg, open);
+    r.eyes[0].found = false;  // closed: the held pupil
+    renderer.render(s.view(PixelFormat::Yuyv), r, calibratingOverlay(), jpeg);
+    const cv::Mat closed = decode(jpeg);
+    const double scale = 640.0 / kW;
+    const Vec2 left = toPreview(r.eyes[0].pupil, scale);
+    const Vec2 right = toPreview(r.eyes[1].pupil, scale);
+    const Vec2 upper = toPreview({750.0F, 280.0F}, scale);
+    EXPECT_GE(yellowPixels(open, left, 8), 15) << "the iris circle and cross";
+    EXPECT_GE(yellowPixels(open, upper, 2), 3) << "the upper lid's line";
+    EXPECT_LE(yellowPixels(closed, left, 8), 2) << "a held pupil is not drawn as found";
+    EXPECT_GE(yellowPixels(closed, right, 8), 15) << "the other eye still is";
+}
+
 TEST(Preview, EveryPixelFormatGivesTheSamePicture) {
     const Scene& s = scene();
     PreviewRenderer renderer(s.layout, 640);

@@ -17,6 +17,7 @@
 
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/storage/profile_io.hpp"
+#include "pipeline/eye_solver.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
 
@@ -266,6 +267,32 @@ TEST(ProfileIo, SaveIntoReadOnlyDirectoryKeepsOldProfile) {
     EXPECT_EQ(dir.entries(), std::vector<std::string>{"actor.json"});
 }
 
+// The eyes' calibration (issue 13 item 3) is saved with the profile and read back exactly;
+// a profile without it (older, or a layout without eyes) has none.
+TEST(ProfileIo, EyesRoundTripAndAreOptional) {
+    Profile p = testProfile(testLayout());
+    EyeProfile eye;
+    eye.side = EyeSide::Right;
+    eye.rest = {{530.25F, 295.5F}, 278.25F, 306.75F, 11.25F, 1.0F, 27};
+    eye.steps[0] = {{542.5F, 295.0F}, 279.0F, 306.0F, 10.25F, 0.75F, 17};
+    eye.steps[4] = {{530.0F, 298.0F}, 295.5F, 298.5F, 0.0F, 0.0F, 17};
+    p.eyes = {eye};
+    const std::string text = profileToJson(p);
+    const Json j = Json::parse(text);
+    EXPECT_EQ(j["eyes"][0]["side"], "right");
+    EXPECT_EQ(j["eyes"][0]["steps"].size(), 2U) << "steps not captured are left out";
+    EXPECT_TRUE(j["eyes"][0]["steps"].contains("eyes_closed"));
+    const Profile back = profileFromJson(text, "P.json");
+    ASSERT_EQ(back.eyes.size(), 1U);
+    EXPECT_EQ(back.eyes[0].side, EyeSide::Right);
+    EXPECT_EQ(back.eyes[0].rest.pupil.x, 530.25F);
+    EXPECT_EQ(back.eyes[0].rest.frames, 27);
+    EXPECT_EQ(back.eyes[0].steps[0].found, 0.75F);
+    EXPECT_EQ(back.eyes[0].steps[4].upper_lid, 295.5F);
+    EXPECT_EQ(back.eyes[0].steps[1].frames, 0);
+    EXPECT_TRUE(profileFromJson(profileToJson(testProfile(testLayout())), "P.json").eyes.empty());
+}
+
 std::string loadError(const std::string& text) {
     try {
         profileFromJson(text, "P.json");
@@ -282,6 +309,27 @@ std::string edited(const std::function<void(Json&)>& edit) {
     Json j = Json::parse(profileToJson(testProfile(testLayout())));
     edit(j);
     return j.dump();
+}
+
+TEST(ProfileIo, BadEyesAreNamed) {
+    const Json sample = {{"pupil", {1.0, 2.0}}, {"upper_lid", 1.0}, {"lower_lid", 2.0},
+                         {"iris_radius", 3.0}, {"found", 1.0}, {"frames", 5}};
+    const auto with = [&](const Json& eyes) {
+        return loadError(edited([&](Json& j) { j["eyes"] = eyes; }));
+    };
+    EXPECT_NE(with(Json::array({{{"side", "up"}, {"rest", sample}, {"steps", Json::object()}}}))
+                  .find("P.json: eyes[0].side: \"up\" is not \"left\" or \"right\""),
+              std::string::npos);
+    EXPECT_NE(with(Json::array({{{"side", "left"}, {"rest", sample},
+                                 {"steps", {{"eyes_sideways", sample}}}}}))
+                  .find("P.json: eyes[0].steps: \"eyes_sideways\" is not an eye step"),
+              std::string::npos);
+    Json bad = sample;
+    bad["found"] = 2.0;
+    EXPECT_NE(with(Json::array({{{"side", "left"}, {"rest", bad}, {"steps", Json::object()}}}))
+                  .find("P.json: eyes[0].rest.found: must be between 0 and 1, got 2"),
+              std::string::npos)
+        << with(Json::array({{{"side", "left"}, {"rest", bad}, {"steps", Json::object()}}}));
 }
 
 TEST(ProfileIoErrors, LoadErrorsNameFileAndField) {

@@ -54,6 +54,15 @@ try {
   });
   await check('#weights has bars', (timeout) => page.waitForFunction(
     () => document.querySelectorAll('#weights li').length > 0, null, { timeout }));
+  // The eyes' channels among the weights, and the demo actor blinks (15-20 a minute).
+  await check('#weights lists the eye channels', (timeout) => page.waitForFunction(
+    () => [...document.querySelectorAll('#weights li .name')].some((n) => n.textContent === 'eyeBlinkLeft'),
+    null, { timeout }));
+  await check('the demo blinks: eyeBlinkLeft passes 0.5', (timeout) => page.waitForFunction(() => {
+    const li = [...document.querySelectorAll('#weights li')]
+      .find((x) => x.querySelector('.name').textContent === 'eyeBlinkLeft');
+    return li && Number(li.querySelector('.val').textContent) > 0.5;
+  }, null, { timeout, polling: 20 }), 20000);
   await check('#markers lists the markers', (timeout) => page.waitForFunction(
     () => document.querySelectorAll('#markers tbody tr').length > 0, null, { timeout }));
   await check('#camera shows camera info', async () => {
