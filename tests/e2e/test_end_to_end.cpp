@@ -46,6 +46,18 @@ TEST(EndToEnd, SynthCalibrateReplayMatchesTruth) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     std::cout << r.out;
     EXPECT_EQ(r.out.find("PARALLEL"), std::string::npos) << "default layout poses are distinct";
+    EXPECT_EQ(r.out.find("eye"), std::string::npos) << "no eye warning: " << r.out;
+    // The eye steps come all seven or not at all.
+    {
+        const std::string args = oneLine(testing::slurp(dir / "calibration.txt"));
+        const std::string without_squint = args.substr(0, args.find("--pose eyes_squint"));
+        const CommandResult partial = testing::facebox("calibrate -q" + config + input + " " +
+                                                       without_squint + " --out " +
+                                                       (dir / "partial.json"));
+        EXPECT_EQ(partial.exit_code, 1);
+        EXPECT_NE(partial.err.find("no --pose for eye step(s): eyes_squint"), std::string::npos)
+            << partial.err;
+    }
     r = testing::facebox("replay -q" + config + " --profile " + (dir / "actor.json") + input +
                          " --out " + (dir / "w.csv") + " --markers " + (dir / "m.csv"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
