@@ -551,6 +551,42 @@ TEST(LiveLinkEncoder, PacketLayout) {
     for (std::size_t i = 52; i < 61; ++i) EXPECT_EQ(p.values[i], 0.F) << "rotation " << i;
 }
 
+// The eyes (issue 13): their channels land in the packet's eye slots by name, their yaw and
+// pitch in LeftEyeYaw/Pitch and RightEyeYaw/Pitch as degrees / 180 (roll 0); mirrored, the
+// eyes swap and the yaw changes sign. VMC sends the channels after the blendshapes.
+TEST(LiveLinkEncoder, EyeChannelsAndAngles) {
+    Layout layout = layoutOf({"jawOpen"});
+    layout.eyes.push_back(EyeDef{EyeSide::Left, {}, {}, 96, 64});
+    layout.eyes.push_back(EyeDef{EyeSide::Right, {}, {}, 96, 64});
+    FrameResult frame = frameFor(layout);
+    frame.eye_weights.assign(14, 0.0F);
+    frame.eye_weights[0] = 0.9F;       // eyeBlinkLeft
+    frame.eye_weights[7 + 2] = 0.4F;   // eyeLookInRight
+    frame.eye_angles = {0.5F, -0.25F, 0.45F, -0.2F};  // radians: left yaw, pitch, right ...
+    constexpr float kPi = 3.14159265F;
+    const LiveLinkPacket p = encodeLiveLink(layout, frame, 60.0);
+    EXPECT_EQ(p.values[17], clamped(frame.weights[0]));  // JawOpen
+    EXPECT_EQ(p.values[0], 0.9F);                        // EyeBlinkLeft
+    EXPECT_EQ(p.values[9], 0.4F);                        // EyeLookInRight
+    EXPECT_NEAR(p.values[55], 0.5F / kPi, 1e-6);         // LeftEyeYaw, degrees / 180
+    EXPECT_NEAR(p.values[56], -0.25F / kPi, 1e-6);
+    EXPECT_EQ(p.values[57], 0.0F);                       // roll
+    EXPECT_NEAR(p.values[58], 0.45F / kPi, 1e-6);
+    EXPECT_NEAR(p.values[59], -0.2F / kPi, 1e-6);
+    for (std::size_t i = 52; i < 55; ++i) EXPECT_EQ(p.values[i], 0.0F) << "head " << i;
+    const LiveLinkPacket m = encodeLiveLink(layout, frame, 60.0, true);
+    EXPECT_EQ(m.values[7], 0.9F);   // EyeBlinkRight
+    EXPECT_EQ(m.values[2], 0.4F);   // EyeLookInLeft
+    EXPECT_NEAR(m.values[58], -0.5F / kPi, 1e-6);  // the left eye, now the right, yaw negated
+    EXPECT_NEAR(m.values[59], -0.25F / kPi, 1e-6);
+    EXPECT_NEAR(m.values[55], -0.45F / kPi, 1e-6);
+
+    auto vmc = makeFrameEncoder(outputOf(OutputType::Vmc), layout);
+    Datagrams out;
+    vmc->encode(frame, 60.0, out);
+    expectVmcFrame(out, layout, frame, NameStyle::Camel);
+}
+
 TEST(LiveLinkEncoder, ByNameCaseInsensitiveUnknownIgnoredUnsolvedZero) {
     // Config order differs from Live Link order; one name is not ARKit's.
     const Layout layout = layoutOf({"browUpCenter", "JAWOPEN", "mouthSmileLeft", "tongueOut"});
