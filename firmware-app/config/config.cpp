@@ -515,6 +515,14 @@ std::string configSummary(const Config& config) {
     }
     if (eyes.empty()) eyes.emplace_back("none");
     appendWrapped(out, "eyes:", "  ", eyes);
+    if (!layout.eyes.empty()) {
+        const EyeParams& p = config.pipeline.eyes;
+        const auto n = [](float v) { return config_detail::formatNumber(v); };
+        out += "eye channels: 7 per eye after the blendshapes; calibration adds 7 eye steps (marks " +
+               n(p.look_side_deg) + " deg to each side, " + n(p.look_up_deg) + " up, " +
+               n(p.look_down_deg) + " down; eyeLook* full at " + n(p.look_full_deg) +
+               " deg; gaze smoothing " + (p.smoothing ? "one_euro" : "none") + ")\n";
+    }
     std::vector<std::string> outputs;
     for (const OutputConfig& o : config.outputs) {
         std::string item = std::string(outputTypeName(o.type)) + " " + o.target;

@@ -16,6 +16,7 @@
 #include "hal/synth/session.hpp"
 #include "pipeline/eye_solver.hpp"
 #include "pipeline/pipeline.hpp"
+#include "../support/sanitizers.hpp"
 #include "test_frames.hpp"
 
 namespace facebox {
@@ -168,6 +169,7 @@ Figures run(const Config& config, SynthSession& session, Profile* profile_out = 
 Config shippedConfig() { return loadConfig(FACEBOX_SOURCE_DIR "/config/facebox.toml"); }
 
 TEST(EyeChannels, CalibratedSynthMeetsTheBlinkAndGazeTargets) {
+    FACEBOX_SKIP_UNDER_SANITIZER();  // a minute of footage; the EyeSolver tests run there
     const Config config = shippedConfig();
     SynthOptions o;
     o.performance_frames = 1800;  // a minute at 30 fps: ~17 blinks
