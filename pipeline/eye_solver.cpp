@@ -13,6 +13,8 @@ constexpr float kDegree = 0.017453292F;
 // Without the look steps: the pupil's image moves this many iris radii per unit sine of the
 // gaze angle (an eyeball's centre of rotation sits about 1.8-2.5 iris radii behind the iris).
 constexpr float kTypicalDepth = 2.0F;
+// Gaze further than this many times the calibration marks' angles (their sines) is rejected.
+constexpr float kImplausible = 2.0F;
 
 float clamp01(float v) { return v > 0.0F ? std::min(v, 1.0F) : 0.0F; }
 
@@ -158,8 +160,28 @@ EyeSample EyeAccumulator::sample(std::size_t eye) const {
 std::vector<std::string> assessEyes(const Layout& layout, std::span<const EyeProfile> eyes) {
     std::vector<std::string> out;
     char buf[256];
-    for (const EyeProfile& p : eyes) {
+    for (std::size_t e = 0; e < eyes.size(); ++e) {
+        const EyeProfile& p = eyes[e];
         const char* side = eyeSideName(p.side);
+        // The rest pupil near the window's edge: the window sits off the eye (the measurement
+        // may have taken a brow or a shadow), or the eye will leave it when it looks away.
+        if (e < layout.eyes.size() && p.rest.frames > 0 && p.rest.found > 0.0F) {
+            const EyeDef& def = layout.eyes[e];
+            Vec2 centre{};
+            for (const int a : def.anchors) centre = centre + layout.markers[static_cast<std::size_t>(a)].at;
+            centre = (1.0F / static_cast<float>(std::max<std::size_t>(1, def.anchors.size()))) * centre +
+                     def.offset;
+            const float dx = p.rest.pupil.x - centre.x;
+            const float dy = p.rest.pupil.y - centre.y;
+            if (std::abs(dx) > 0.3F * static_cast<float>(def.window_w) ||
+                std::abs(dy) > 0.3F * static_cast<float>(def.window_h)) {
+                std::snprintf(buf, sizeof buf,
+                              "%s eye: at rest the pupil is %.0f, %.0f px from its window's "
+                              "centre: move the [[eye]] offset onto the eye",
+                              side, static_cast<double>(dx), static_cast<double>(dy));
+                out.emplace_back(buf);
+            }
+        }
         if (p.rest.frames > 0 && p.rest.found < 0.7F) {
             std::snprintf(buf, sizeof buf,
                           "%s eye: pupil not found in %.0f %% of the rest frames (check the "
@@ -224,7 +246,6 @@ std::vector<std::string> assessEyes(const Layout& layout, std::span<const EyePro
             }
         }
     }
-    (void)layout;
     return out;
 }
 
@@ -364,9 +385,14 @@ void EyeSolver::solve(std::span<const EyeObservation> eyes, const Similarity& sl
                     }
                 }
             }
-            const float pitch = std::asin(std::clamp(sp, -0.99F, 0.99F));
-            const float yaw = std::asin(std::clamp(sy / std::cos(pitch), -0.99F, 0.99F));
-            gaze_[e] = {yaw / kDegree, pitch / kDegree};
+            // A pupil further out than twice the calibrated marks in its quadrant is not a
+            // pupil (a brow, a lash line, a shadow the measurement took): the gaze holds.
+            if (best > -0.25F && std::abs(sy) <= kImplausible * std::abs(m.sines[0]) &&
+                std::abs(sp) <= kImplausible * std::max(m.sines[2], -m.sines[3])) {
+                const float pitch = std::asin(std::clamp(sp, -0.99F, 0.99F));
+                const float yaw = std::asin(std::clamp(sy / std::cos(pitch), -0.99F, 0.99F));
+                gaze_[e] = {yaw / kDegree, pitch / kDegree};
+            }
         }
         // Lids against where the open lids sit for this gaze.
         const float dy = p.y - m.rest.y;

@@ -32,7 +32,9 @@
 // it up, squint moves the lower lid up. Closing is taken toward where the closed step's lids
 // met, from where this gaze holds them open (the lids meet in the same place wherever the
 // eye looked before the blink). A closed eye (the pupil not found) holds its gaze.
-// Without the eye steps (a profile made from the rest pose alone) a typical eye is assumed
+// A pupil found further out than twice the marks' angles (a brow or a shadow taken for it)
+// leaves the gaze where it was. Without the eye steps (a profile made from the rest pose alone)
+// a typical eye is assumed
 // (gaze 2 iris radii per radian, lids closing to a tenth of the rest aperture).
 //
 // All of it is allocation-free per frame once constructed.

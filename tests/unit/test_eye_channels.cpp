@@ -192,10 +192,13 @@ TEST(EyeChannels, CalibratedSynthMeetsTheBlinkAndGazeTargets) {
 // ---------------------------------------------------------------------------------------------
 // The map on its own, from made-up calibrations.
 
+// Two eyes whose windows are centred on (100, 50), where tiltedEye() puts the pupil.
 Layout twoEyes() {
     Layout l;
-    l.eyes.push_back(EyeDef{EyeSide::Left, {0}, {}, 96, 64});
-    l.eyes.push_back(EyeDef{EyeSide::Right, {0}, {}, 96, 64});
+    l.markers.push_back(MarkerDef{});
+    l.markers[0].at = {100.0F, 20.0F};
+    l.eyes.push_back(EyeDef{EyeSide::Left, {0}, {0.0F, 30.0F}, 96, 64});
+    l.eyes.push_back(EyeDef{EyeSide::Right, {0}, {0.0F, 30.0F}, 96, 64});
     return l;
 }
 
@@ -318,6 +321,30 @@ TEST(EyeSolver, LidsSplitIntoBlinkWideAndSquintAndAClosedEyeHoldsItsGaze) {
     EXPECT_FLOAT_EQ(angles[1], pitch);
 }
 
+// A "pupil" four times further out than the look-left mark (a brow or a shadow the
+// measurement took for one) is not a gaze: the last one holds.
+TEST(EyeSolver, APupilFarOutsideTheCalibratedRangeHoldsTheGaze) {
+    const Layout layout = twoEyes();
+    EyeParams params;
+    params.smoothing = false;
+    EyeSolver solver(layout, params);
+    const std::vector<EyeProfile> eyes = {tiltedEye(EyeSide::Left), tiltedEye(EyeSide::Right)};
+    solver.setProfile(eyes);
+    std::vector<float> c(14), angles(4);
+    const Vec2 rest = eyes[0].rest.pupil;
+    const Vec2 half = rest + 0.5F * (eyes[0].steps[0].pupil - rest);
+    std::vector<EyeObservation> obs = {seen(half, 36.0F, 64.0F), seen(half, 36.0F, 64.0F)};
+    solver.solve(obs, Similarity{}, 0, c, angles);
+    const float yaw = angles[0];
+    EXPECT_GT(yaw, 0.15F);
+    obs[0] = seen(rest + 4.0F * (eyes[0].steps[0].pupil - rest), 36.0F, 64.0F);
+    solver.solve(obs, Similarity{}, 0, c, angles);
+    EXPECT_EQ(angles[0], yaw) << "held";
+    obs[0] = seen(rest + 1.5F * (eyes[0].steps[0].pupil - rest), 36.0F, 64.0F);
+    solver.solve(obs, Similarity{}, 0, c, angles);
+    EXPECT_GT(angles[0], 0.5F) << "beyond the mark, within reason: followed";
+}
+
 TEST(EyeSolver, WithoutEyeStepsATypicalEyeAndAWarningAndOtherEyesAreIgnored) {
     const Layout layout = twoEyes();
     EyeParams params;
@@ -364,6 +391,14 @@ TEST(EyeSolver, TheQualityReportNamesTheEyeStepsThatWentWrong) {
     EXPECT_TRUE(has("left eye: the look-right step moved the pupil only 1.0 px"));
     EXPECT_TRUE(has("left eye: closed, the lids are still"));
     EXPECT_EQ(w.size(), 3U) << "the right eye is fine";
+    // A window placed off the eye (on the brow, say).
+    Layout off = layout;
+    off.eyes[1].offset = {0.0F, 60.0F};
+    const std::vector<std::string> w2 = assessEyes(off, eyes);
+    EXPECT_TRUE(std::any_of(w2.begin(), w2.end(), [](const std::string& s) {
+        return s.find("right eye: at rest the pupil is 0, -30 px from its window's centre") !=
+               std::string::npos;
+    }));
 }
 
 TEST(EyeSolver, SmoothingKeepsASaccadeFastAndCalmsAFixation) {
