@@ -32,6 +32,12 @@ public:
         result_.weights.resize(l.blendshapes.size());
     }
     // One frame with every marker at `at` + offset (lost ones flagged).
+    // The eyes every following frame shows (the controller reads them on the rest and eye steps).
+    void setEyes(std::vector<EyeObservation> eyes) {
+        result_.eye_weights.assign(eyes.size() * kEyeChannelsPerEye, 0.0F);
+        result_.eye_angles.assign(eyes.size() * kEyeAnglesPerEye, 0.0F);
+        result_.eyes = std::move(eyes);
+    }
     FrameResult& frame(CalibrationController& c, Vec2 offset, std::vector<bool> lost = {}) {
         for (std::size_t m = 0; m < result_.markers.size(); ++m) {
             result_.markers[m].pos = Vec2{100.0F * static_cast<float>(m), 50.0F} + offset;
@@ -155,6 +161,85 @@ TEST(CalibrationController, AnimationCycle) {
     EXPECT_NEAR(CalibrationController::animationLevel(1.8), 0.5F, 1e-5F);
     EXPECT_FLOAT_EQ(CalibrationController::animationLevel(2.4), 0.0F);
     EXPECT_NEAR(CalibrationController::animationLevel(2.6 + 0.4), 0.5F, 1e-5F);  // loops
+}
+
+// With an [[eye]], the seven eye steps follow the groups: each captures the eye's medians, a
+// look step that never saw the pupil fails with the eye named and stays, and the eye steps
+// animate their channels on the outputs.
+TEST(CalibrationController, EyeStepsFollowTheGroupsAndNeedThePupilOnLooks) {
+    Layout l = testLayout();
+    l.eyes.push_back(EyeDef{EyeSide::Left, {1}, {0.0F, 30.0F}, 96, 64});  // centred on (100, 80)
+    CalibrationController c(l, 4);
+    Feeder f(l);
+    const auto eye = [&](Vec2 pupil, bool found, float upper, float lower) {
+        EyeObservation o;
+        o.pupil = pupil;
+        o.found = found;
+        o.confidence = found ? 1.0F : 0.0F;
+        o.upper_lid = upper;
+        o.lower_lid = lower;
+        o.iris_radius = found ? 10.0F : 0.0F;
+        f.setEyes({o});
+    };
+    eye({100, 80}, true, 66, 94);
+    ASSERT_TRUE(c.apply(CalibrationAction::Rest).ok());
+    for (int i = 0; i < 4; ++i) f.frame(c, {0, 0});
+    for (int g = 0; g < 3; ++g) {
+        ASSERT_TRUE(c.apply(CalibrationAction::Pose).ok());
+        for (int i = 0; i < 4; ++i) f.frame(c, {0, 0});
+    }
+    CalibrationStatus s = c.status();
+    EXPECT_EQ(s.steps, 11);
+    EXPECT_EQ(s.step, 4);
+    EXPECT_EQ(s.group, "eyes_look_left");
+    EXPECT_EQ(s.blendshapes, std::vector<std::string>{"eyeLookOutLeft"});
+    EXPECT_NE(s.instruction.find("LEFT"), std::string::npos) << s.instruction;
+    // The output shows the pose: eyeLookOutLeft animated, the blendshapes at 0.
+    FrameResult shown = makeFrameResult(l);
+    for (int i = 0; i < 30; ++i) shown = f.frame(c, {0, 0});
+    EXPECT_GT(shown.eye_weights[LookOut], 0.0F);
+    EXPECT_EQ(shown.eye_weights[LookIn], 0.0F);
+    EXPECT_FALSE(shown.solved);
+    // Eyes shut on a look step: refused, the step stays.
+    eye({100, 80}, false, 80, 82);
+    ASSERT_TRUE(c.apply(CalibrationAction::Pose).ok());
+    for (int i = 0; i < 4; ++i) f.frame(c, {0, 0});
+    s = c.status();
+    EXPECT_EQ(s.step, 4);
+    EXPECT_NE(s.last_error.find("left eye: the pupil was found in only 0 % of the frames"),
+              std::string::npos)
+        << s.last_error;
+    const Vec2 looks[] = {{112, 80}, {88, 80}, {100, 73}, {100, 89}};
+    for (const Vec2 at : looks) {
+        eye(at, true, 66, 94);
+        ASSERT_TRUE(c.apply(CalibrationAction::Pose).ok());
+        for (int i = 0; i < 4; ++i) f.frame(c, {0, 0});
+        EXPECT_TRUE(c.status().last_error.empty()) << c.status().last_error;
+    }
+    eye({100, 80}, false, 80, 82);  // closed: the pupil need not be seen
+    ASSERT_TRUE(c.apply(CalibrationAction::Pose).ok());
+    for (int i = 0; i < 4; ++i) f.frame(c, {0, 0});
+    EXPECT_TRUE(c.status().last_error.empty()) << c.status().last_error;
+    eye({100, 80}, true, 61, 94);  // wide
+    ASSERT_TRUE(c.apply(CalibrationAction::Pose).ok());
+    for (int i = 0; i < 4; ++i) f.frame(c, {0, 0});
+    eye({100, 80}, true, 68, 89);  // squint
+    ASSERT_TRUE(c.apply(CalibrationAction::Pose).ok());
+    for (int i = 0; i < 4; ++i) f.frame(c, {0, 0});
+    EXPECT_FALSE(c.active());
+    const std::optional<Profile> p = c.takeProfile();
+    ASSERT_TRUE(p.has_value());
+    ASSERT_EQ(p->eyes.size(), 1U);
+    EXPECT_EQ(p->eyes[0].rest.pupil.x, 100.0F);
+    EXPECT_EQ(p->eyes[0].rest.found, 1.0F);
+    EXPECT_EQ(p->eyes[0].steps[0].pupil.x, 112.0F);
+    EXPECT_EQ(p->eyes[0].steps[3].pupil.y, 89.0F);
+    EXPECT_EQ(p->eyes[0].steps[4].found, 0.0F);
+    EXPECT_EQ(p->eyes[0].steps[4].upper_lid, 80.0F);
+    EXPECT_EQ(p->eyes[0].steps[6].lower_lid, 89.0F);
+    for (const std::string& w : p->quality.warnings) {
+        EXPECT_EQ(w.find("eye"), std::string::npos) << "a clean eye calibration: " << w;
+    }
 }
 
 }  // namespace
