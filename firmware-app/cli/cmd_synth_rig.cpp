@@ -85,6 +85,16 @@ std::string layoutToml(const RigSession& session, bool rigid) {
             if (dot.rigid && d.name == dot.marker) t += "rigid = true\n";
         }
     }
+    for (const EyeDef& e : l.eyes) {
+        t += std::string("\n[[eye]]  # window centred on the rig's eye opening at rest\nside = \"") +
+             (e.side == EyeSide::Left ? "left" : "right") + "\"\nanchors = [";
+        for (std::size_t k = 0; k < e.anchors.size(); ++k) {
+            t += (k > 0 ? ", \"" : "\"") + l.markers[static_cast<std::size_t>(e.anchors[k])].name +
+                 "\"";
+        }
+        t += "]\noffset = [" + fmt(e.offset.x) + ", " + fmt(e.offset.y) + "]\nsize = [" +
+             std::to_string(e.window_w) + ", " + std::to_string(e.window_h) + "]\n";
+    }
     for (const GroupDef& g : l.groups) {
         t += "\n[[group]]\nname = \"" + g.name + "\"\nregion = \"" + l.regions[g.region] + "\"\n";
     }
@@ -223,6 +233,11 @@ nlohmann::json rigSessionJson(const RigSession& s) {
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         amplitudes[layout.groups[g].name] = s.calibrationAmplitudes()[g];
     }
+    nlohmann::json eye_steps = nlohmann::json::object();
+    for (std::size_t k = 0; k < sc.eye_steps.size(); ++k) {
+        eye_steps[eyeStepName(static_cast<EyeStep>(k))] = {sc.eye_steps[k].first,
+                                                           sc.eye_steps[k].last};
+    }
     nlohmann::json blendshapes = nlohmann::json::array();
     for (const BlendshapeDef& b : layout.blendshapes) blendshapes.push_back(b.name);
     nlohmann::json markers = nlohmann::json::array();
@@ -262,6 +277,7 @@ nlohmann::json rigSessionJson(const RigSession& s) {
         {"schedule",
          {{"rest", {sc.rest.first, sc.rest.last}},
           {"groups", groups},
+          {"eye_steps", eye_steps},
           {"performance_start", sc.performance_start},
           {"total_frames", sc.total_frames}}},
         {"calibration_amplitude", amplitudes},
@@ -287,9 +303,13 @@ std::string rigReadme(const RigSession& s) {
            " fps), facebox.toml, calibration.txt, truth_weights.csv,\n"
            "truth_markers.csv (pixel centres at integer coordinates, x right, y down; lens "
            "distortion and\n"
-           "slip included), truth_visible.csv (1 = the dot is seen), session.json (options, "
-           "schedule,\n"
-           "camera, the rig vertex of each dot).\n\n"
+           "slip included), truth_visible.csv (1 = the dot is seen), truth_eyes.csv (the 14 "
+           "ARKit eye channels\n"
+           "= the rig's eye targets' weights, each eye's yaw and pitch in radians, the pupil's "
+           "pixel; the lid\n"
+           "columns are NaN: not modelled), session.json (options, schedule, camera, the rig "
+           "vertex of each dot).\n"
+           "The rig has no eyeballs: a 12 mm sphere is rendered behind each eye opening.\n\n"
            "Camera (OpenCV pinhole): fx = fy = " +
            fmt(cam["fx"]) + ", cx = " + fmt(cam["cx"]) + ", cy = " + fmt(cam["cy"]) +
            "; distortion k1 = " + fmt(cam["k1"]) + ", k2 = " + fmt(cam["k2"]) +
@@ -307,6 +327,10 @@ int rigSynth(const SynthArgs& a) {
     RigSynthOptions options = rigOptions(a);
     options.width = config.camera.width;
     options.height = config.camera.height;
+    // The eye steps look at the config's calibration marks.
+    options.look_side_deg = config.pipeline.eyes.look_side_deg;
+    options.look_up_deg = config.pipeline.eyes.look_up_deg;
+    options.look_down_deg = config.pipeline.eyes.look_down_deg;
     RigSession session(config.layout, options);
     const int calibration = session.schedule().performance_start;
     if (!a.frames.empty()) {
@@ -341,6 +365,14 @@ int rigSynth(const SynthArgs& a) {
     out.close(out.weights, "truth_weights.csv");
     out.close(out.markers, "truth_markers.csv");
     out.close(out.visible, "truth_visible.csv");
+    std::FILE* eyes = openOut(dir / "truth_eyes.csv");
+    try {
+        writeEyeTruth(session, eyes);
+    } catch (...) {
+        std::fclose(eyes);
+        throw;
+    }
+    out.close(eyes, "truth_eyes.csv");
     std::printf(
         "wrote %d frames (%d calibration, %d performance) of the Face Cap rig to %s\n"
         "model: %s\n",

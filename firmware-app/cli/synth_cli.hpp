@@ -3,6 +3,7 @@
 // one-line facebox::Error naming the option), and the writers of the session files.
 #pragma once
 
+#include <array>
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
@@ -155,6 +156,44 @@ std::string calibrationArgs(const Session& session, const Layout& layout) {
                 "\n";
     }
     return text;
+}
+
+// truth_eyes.csv: per frame the 14 ARKit eye channels, each eye's yaw and pitch (radians; yaw
+// > 0 toward the picture's +x, the actor's left; pitch > 0 up) and where the renderer put each
+// pupil and lid (frame pixels; the upper lid's edge, below its lashes; NaN where the session
+// does not model it: the rig's lids). Left is the actor's. The channels: the built-in synth's
+// are synth::eyeChannels() of its state, the rig's its eye targets' weights.
+template <class Session>
+void writeEyeTruth(const Session& session, std::FILE* f) {
+    std::fputs("frame,time_s", f);
+    for (const char* name : synth::kEyeChannelNames) std::fprintf(f, ",%s", name);
+    std::fputs(",leftEyeYaw,leftEyePitch,rightEyeYaw,rightEyePitch", f);
+    for (const char* side : {"left", "right"}) {
+        std::fprintf(f, ",%s_pupil_x,%s_pupil_y,%s_upper_lid,%s_lower_lid", side, side, side, side);
+    }
+    std::fputs("\n", f);
+    const double fps = session.options().fps;
+    for (int i = 0; i < session.frameCount(); ++i) {
+        const synth::EyePair& eyes = session.eyes(i);
+        std::fprintf(f, "%d,%.6f", i, i / fps);
+        std::array<float, synth::kEyeChannelCount> channels{};
+        if constexpr (std::is_same_v<Session, RigSession>) {
+            channels = session.eyeChannels(i);
+        } else {
+            channels = synth::eyeChannels(eyes);
+        }
+        for (const float c : channels) std::fprintf(f, ",%.6f", static_cast<double>(c));
+        for (const synth::EyeState& e : eyes.eye) {
+            std::fprintf(f, ",%.6f,%.6f", static_cast<double>(e.yaw), static_cast<double>(e.pitch));
+        }
+        for (const synth::EyeSide side : {synth::EyeSide::Left, synth::EyeSide::Right}) {
+            const synth::EyeTruth t = session.eyeTruth(i, side);
+            std::fprintf(f, ",%.4f,%.4f,%.4f,%.4f", static_cast<double>(t.pupil.x),
+                         static_cast<double>(t.pupil.y), static_cast<double>(t.upper_lid),
+                         static_cast<double>(t.lower_lid));
+        }
+        std::fputs("\n", f);
+    }
 }
 
 // `--rig` and `--checkerboard` (cmd_synth_rig.cpp).

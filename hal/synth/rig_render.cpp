@@ -72,6 +72,46 @@ Vec2 RigCamera::project(const Eigen::Vector3f& cam) const {
     return {static_cast<float>(u), static_cast<float>(v)};
 }
 
+Eigen::Vector3f RigCamera::ray(Vec2 pixel) const {
+    double u = pixel.x;
+    double v = pixel.y;
+    if (slip_dx != 0.0 || slip_dy != 0.0 || slip_deg != 0.0) {
+        const double a = -slip_deg * kDegToRad;
+        const double du = u - slip_dx - cx();
+        const double dv = v - slip_dy - cy();
+        u = cx() + std::cos(a) * du - std::sin(a) * dv;
+        v = cy() + std::sin(a) * du + std::cos(a) * dv;
+    }
+    const double f = fx();
+    const double xd = (u - cx()) / f;
+    const double yd = (v - cy()) / f;
+    double x = xd;
+    double y = yd;
+    const auto [k1, k2, p1, p2, k3] = lens;
+    if (k1 != 0.0 || k2 != 0.0 || p1 != 0.0 || p2 != 0.0 || k3 != 0.0) {
+        for (int it = 0; it < 8; ++it) {
+            const double r2 = x * x + y * y;
+            const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+            const double dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+            const double dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+            x = (xd - dx) / radial;
+            y = (yd - dy) / radial;
+        }
+    }
+    return {static_cast<float>(x), static_cast<float>(y), 1.0F};
+}
+
+Eigen::Vector3f RigCamera::toWorldDirection(const Eigen::Vector3f& d) const {
+    const Eigen::Vector3f z = (target - position()).normalized();
+    const Eigen::Vector3f x(1.0F, 0.0F, 0.0F);
+    const Eigen::Vector3f y = z.cross(x);
+    return d.x() * x + d.y() * y + d.z() * z;
+}
+
+Eigen::Vector3f gazeDirection(float yaw, float pitch) {
+    return {std::sin(yaw) * std::cos(pitch), std::sin(pitch), std::cos(yaw) * std::cos(pitch)};
+}
+
 RigRenderer::RigRenderer(const Rig& rig, std::vector<int> dot_vertices,
                          std::vector<MarkerColor> colors, const RigRenderOptions& options,
                          int width, int height)
@@ -97,6 +137,8 @@ RigRenderer::RigRenderer(const Rig& rig, std::vector<int> dot_vertices,
     depth_.resize(pixels);
     shade_.resize(pixels);
     surface_.resize(pixels);
+    eye_mask_.resize(pixels);
+    eye_rgb_.resize(3 * pixels);
 }
 
 void RigRenderer::rasterise(const RigCamera& camera, std::span<const Eigen::Vector3f> verts) {
@@ -111,6 +153,7 @@ void RigRenderer::rasterise(const RigCamera& camera, std::span<const Eigen::Vect
         vshade_[v] = kAmbient + (1.0F - kAmbient) * lambert;
     }
     std::fill(depth_.begin(), depth_.end(), kInf);
+    std::fill(eye_mask_.begin(), eye_mask_.end(), std::uint8_t{0});
     for (const Eigen::Vector3i& t : rig_.triangles()) {
         const Eigen::Vector3f& a = screen_[t[0]];
         const Eigen::Vector3f& b = screen_[t[1]];
@@ -151,12 +194,170 @@ void RigRenderer::rasterise(const RigCamera& camera, std::span<const Eigen::Vect
     }
 }
 
+namespace {
+
+constexpr float kSclera[3] = {235.0F, 228.0F, 220.0F};
+constexpr float kIrisColor[2][3] = {{92.0F, 62.0F, 42.0F}, {78.0F, 96.0F, 112.0F}};
+constexpr float kPupilColor[3] = {14.0F, 11.0F, 11.0F};
+constexpr float kSocket[3] = {196.0F, 120.0F, 112.0F};
+constexpr float kSpecularColor = 255.0F;
+constexpr float kLash[3] = {40.0F, 25.0F, 22.0F};
+constexpr float kLashWidth = 0.0010F;   // metres at the middle of the upper lid
+constexpr float kLowerWidth = 0.0004F;  // the lower lid's line
+constexpr float kLowerDark = 0.3F;
+
+float edge01(float v) {
+    return std::clamp(v + 0.5F, 0.0F, 1.0F);
+}
+
+}  // namespace
+
+// Per pixel of each eye's box: the camera ray against the ball; where the ball is nearer than
+// the skin (or no skin is there) the pixel shows it; where no skin and no ball, the socket.
+void RigRenderer::castEyes(const RigCamera& camera) {
+    if (eyes_.empty()) return;
+    const Eigen::Vector3f o = camera.position();
+    const Eigen::Vector3f light = o + Eigen::Vector3f(0.0F, 0.06F, 0.0F);
+    const Eigen::Vector3f forward = (camera.target - o).normalized();
+    const Eigen::Vector3f ax = camera.toWorldDirection({1.0F, 0.0F, 0.0F});
+    const Eigen::Vector3f ay = camera.toWorldDirection({0.0F, 1.0F, 0.0F});
+    const auto f = static_cast<float>(camera.fx());
+    for (const RigEyeball& e : eyes_) {
+        const Eigen::Vector3f cc = camera.toCamera(e.centre);
+        if (cc.z() <= 0.02F) continue;
+        const Vec2 c = camera.project(cc);
+        // The opening is wider than the ball: 1.7 radii around its centre, plus lens margin.
+        const float r_px = f * e.radius / cc.z() * 1.7F + 6.0F;
+        const int x0 = std::max(0, static_cast<int>(std::floor(c.x - r_px)));
+        const int x1 = std::min(width_ - 1, static_cast<int>(std::ceil(c.x + r_px)));
+        const int y0 = std::max(0, static_cast<int>(std::floor(c.y - r_px)));
+        const int y1 = std::min(height_ - 1, static_cast<int>(std::ceil(c.y + r_px)));
+        const float r2 = e.radius * e.radius;
+        const float* iris = kIrisColor[std::clamp(e.iris, 0, 1)];
+        for (int y = y0; y <= y1; ++y) {
+            for (int x = x0; x <= x1; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
+                const Eigen::Vector3f cr =
+                    camera.ray({static_cast<float>(x), static_cast<float>(y)});
+                const Eigen::Vector3f d = (cr.x() * ax + cr.y() * ay + forward).normalized();
+                const Eigen::Vector3f oc = o - e.centre;
+                const float b = d.dot(oc);
+                const float disc = b * b - (oc.squaredNorm() - r2);
+                float* out = &eye_rgb_[3 * i];
+                if (disc < 0.0F) {
+                    if (depth_[i] == kInf && eye_mask_[i] == 0) {  // through the opening: socket
+                        eye_mask_[i] = 1;
+                        for (int k = 0; k < 3; ++k) out[k] = kSocket[k] * 0.62F;
+                    }
+                    continue;
+                }
+                const float t = -b - std::sqrt(disc);
+                const float z = t * d.dot(forward);  // camera depth of the hit
+                if (!(z < depth_[i])) continue;       // the skin (a lid) is in front
+                const Eigen::Vector3f p = o + t * d;
+                const Eigen::Vector3f n = (p - e.centre) / e.radius;
+                const Eigen::Vector3f l = (light - p).normalized();
+                const Eigen::Vector3f v = -d;
+                const float lambert = std::max(0.0F, n.dot(l));
+                const float shade = 0.40F + 0.60F * lambert;
+                // One pixel's angular size on the ball, at this point.
+                const float w = t / f / (e.radius * std::max(0.25F, n.dot(v)));
+                const float ang = std::acos(std::clamp(n.dot(e.gaze), -1.0F, 1.0F));
+                float col[3];
+                for (int k = 0; k < 3; ++k) col[k] = kSclera[k];
+                const float ia = edge01((kIrisAngle - ang) / w);
+                if (ia > 0.0F) {
+                    // The limbal ring: darker over the iris's outer fifth; fibres: a little
+                    // radial variation.
+                    const float ring = std::clamp((ang - 0.78F * kIrisAngle) / (0.22F * kIrisAngle),
+                                                  0.0F, 1.0F);
+                    const float dark = 1.0F - 0.45F * ring;
+                    const float pa = edge01((kPupilAngle - ang) / w);
+                    for (int k = 0; k < 3; ++k) {
+                        const float ir = iris[k] * dark;
+                        const float inner = ir + (kPupilColor[k] - ir) * pa;
+                        col[k] += (inner - col[k]) * ia;
+                    }
+                }
+                const Eigen::Vector3f h = (l + v).normalized();
+                const float spec = std::pow(std::max(0.0F, n.dot(h)), 900.0F);
+                for (int k = 0; k < 3; ++k) {
+                    out[k] = col[k] * shade + (kSpecularColor - col[k] * shade) * 0.95F * spec;
+                }
+                eye_mask_[i] = 1;
+            }
+        }
+        // Lashes: skin pixels within a lash's width (projected) of a margin's projection, on
+        // its outer side (above the upper lid's margin, below the lower's), anti-aliased over a
+        // pixel.
+        // This eye's edges (their projection inside its box), and the box they span.
+        lash_near_.clear();
+        int lx0 = x1 + 1, lx1 = x0 - 1, ly0 = y1 + 1, ly1 = y0 - 1;
+        for (const LashEdge& le : lashes_) {
+            const Eigen::Vector3f& a = screen_[static_cast<std::size_t>(le.a)];
+            const Eigen::Vector3f& b = screen_[static_cast<std::size_t>(le.b)];
+            if (!std::isfinite(a.x()) || !std::isfinite(b.x())) continue;
+            const float m = kLashWidth * f / std::min(a.z(), b.z()) + 2.0F;
+            const int ex0 = static_cast<int>(std::floor(std::min(a.x(), b.x()) - m));
+            const int ex1 = static_cast<int>(std::ceil(std::max(a.x(), b.x()) + m));
+            const int ey0 = static_cast<int>(std::floor(std::min(a.y(), b.y()) - m));
+            const int ey1 = static_cast<int>(std::ceil(std::max(a.y(), b.y()) + m));
+            if (ex1 < x0 || ex0 > x1 || ey1 < y0 || ey0 > y1) continue;
+            lash_near_.push_back({&le, ex0, ex1, ey0, ey1});
+            lx0 = std::min(lx0, ex0);
+            lx1 = std::max(lx1, ex1);
+            ly0 = std::min(ly0, ey0);
+            ly1 = std::max(ly1, ey1);
+        }
+        for (int y = std::max(y0, ly0); y <= std::min(y1, ly1); ++y) {
+            for (int x = std::max(x0, lx0); x <= std::min(x1, lx1); ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
+                if (eye_mask_[i] != 0 || depth_[i] == kInf) continue;
+                const auto px = static_cast<float>(x);
+                const auto py = static_cast<float>(y);
+                float cover = 0.0F;
+                for (const LashBox& lb : lash_near_) {
+                    if (x < lb.x0 || x > lb.x1 || y < lb.y0 || y > lb.y1) continue;
+                    const LashEdge& le = *lb.edge;
+                    const Eigen::Vector3f& a = screen_[static_cast<std::size_t>(le.a)];
+                    const Eigen::Vector3f& b = screen_[static_cast<std::size_t>(le.b)];
+                    const float abx = b.x() - a.x();
+                    const float aby = b.y() - a.y();
+                    const float u = std::clamp(((px - a.x()) * abx + (py - a.y()) * aby) /
+                                                   std::max(1e-6F, abx * abx + aby * aby),
+                                               0.0F, 1.0F);
+                    const float nx = a.x() + u * abx;
+                    const float ny = a.y() + u * aby;
+                    const float side = py - ny;  // image y is down
+                    if (le.upper ? side > 0.5F : side < -0.5F) continue;
+                    const float wgt = le.wa + (le.wb - le.wa) * u;
+                    const float z = a.z() + u * (b.z() - a.z());
+                    const float width =
+                        (le.upper ? kLashWidth : kLowerWidth) * (0.35F + 0.65F * wgt) * f / z;
+                    const float d = std::hypot(px - nx, py - ny);
+                    const float c = edge01(width - d) * (le.upper ? 0.95F : kLowerDark);
+                    cover = std::max(cover, c);
+                }
+                if (cover <= 0.0F) continue;
+                float* out = &eye_rgb_[3 * i];
+                for (int k = 0; k < 3; ++k) {
+                    const float skin = kSkin[k] * shade_[i];
+                    out[k] = skin + (kLash[k] * shade_[i] - skin) * cover;
+                }
+                eye_mask_[i] = 1;
+            }
+        }
+    }
+}
+
 void RigRenderer::compose(float share, std::span<float> rgb) const {
     for (int y = 0; y < height_; ++y) {
         for (int x = 0; x < width_; ++x) {
             const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
             float* o = &rgb[3 * i];
-            if (depth_[i] == kInf) {
+            if (eye_mask_[i] != 0) {
+                for (int k = 0; k < 3; ++k) o[k] += share * eye_rgb_[3 * i + k];
+            } else if (depth_[i] == kInf) {
                 const float fall =
                     1.0F - 0.3F * static_cast<float>(y) / static_cast<float>(height_);
                 for (int k = 0; k < 3; ++k) o[k] += share * kBackground[k] * fall;
@@ -213,7 +414,7 @@ void RigRenderer::paintDot(const RigCamera& camera, std::size_t dot, const Eigen
     for (int y = y0; y <= y1; ++y) {
         for (int x = x0; x <= x1; ++x) {
             const std::size_t i = static_cast<std::size_t>(y) * width_ + x;
-            if (depth_[i] == kInf) continue;
+            if (depth_[i] == kInf || eye_mask_[i] != 0) continue;
             // Pixels well inside or well outside the disc need no sub-samples.
             const float d = (surface_[i] - p).norm();
             const float margin =
@@ -250,7 +451,7 @@ bool RigRenderer::centreSeen(const RigCamera& camera, const Eigen::Vector3f& p) 
     const int iy = static_cast<int>(std::lround(c.y));
     if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) return false;
     const std::size_t i = static_cast<std::size_t>(iy) * width_ + ix;
-    return depth_[i] != kInf &&
+    return depth_[i] != kInf && eye_mask_[i] == 0 &&
            (surface_[i] - p).norm() < static_cast<float>(options_.dot_diameter_m / 2.0);
 }
 
@@ -267,6 +468,7 @@ void RigRenderer::visibility(const RigCamera& camera, std::span<const Eigen::Vec
 void RigRenderer::accumulate(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices,
                              float share, std::span<float> rgb, std::span<std::uint8_t> visible) {
     rasterise(camera, vertices);
+    castEyes(camera);
     compose(share, rgb);
     if (!visible.empty()) std::fill(visible.begin(), visible.end(), std::uint8_t{0});
     for (std::size_t d = 0; d < dots_.size(); ++d) {

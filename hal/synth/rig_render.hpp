@@ -19,6 +19,19 @@
 // Frames are accumulated in float RGB (several renders averaged make motion blur), then
 // converted once to BT.601 YUYV (chroma co-sited with the even pixel, [1 2 1] / 4) with a
 // gain, a white-balance shift and Gaussian sensor noise from a table.
+//
+// Eyes: the rig's mesh is skin only, its eye openings are holes. An eyeball (RigEyeball) is a
+// sphere behind each opening, ray-cast per pixel (the pixel's ray through the inverse of the
+// camera: slip undone, the lens undistorted) and shown where it is nearer than the skin in the
+// z-buffer, so the lids cover it as they close. Sclera (bright under the helmet light, softly
+// shaded), an iris as a cap of the sphere around the gaze (angular radius asin(6/12) = 30
+// degrees, a darker limbal ring), a pupil (12 degrees), the light's specular highlight where
+// the normal meets the half vector; the iris and pupil edges are anti-aliased analytically
+// (coverage from the angle's distance to the edge over one pixel's angular size). Through the
+// opening around the ball (the corners, wider than the ball): the socket, a dim pink. Lashes
+// (setLashes()): a dark band on the skin just above the upper lid's margin (0.9 mm at the
+// middle of the lid, thinner toward the corners) and a faint line under the lower one, so a
+// closed eye shows the dark line where the lids meet, as a real one does.
 #pragma once
 
 #include <Eigen/Core>
@@ -55,7 +68,26 @@ struct RigCamera {
     // Camera space (z > 0) -> pixel: pinhole, distortion, slip.
     [[nodiscard]] Vec2 project(const Eigen::Vector3f& cam) const;
     [[nodiscard]] Vec2 projectWorld(const Eigen::Vector3f& p) const { return project(toCamera(p)); }
+    // The inverse of project(): the camera-space ray (x, y, 1) through a pixel (slip undone,
+    // the distortion inverted by fixed-point iteration, as OpenCV's undistortPoints).
+    [[nodiscard]] Eigen::Vector3f ray(Vec2 pixel) const;
+    // A camera-space direction in rig space.
+    [[nodiscard]] Eigen::Vector3f toWorldDirection(const Eigen::Vector3f& d) const;
 };
+
+// An eyeball behind an eye opening, rig space (metres). gaze: unit, (sin yaw cos pitch,
+// sin pitch, cos yaw cos pitch): yaw > 0 toward the subject's left (+x), pitch > 0 up.
+struct RigEyeball {
+    Eigen::Vector3f centre{0.0F, 0.0F, 0.0F};
+    float radius = 0.012F;
+    Eigen::Vector3f gaze{0.0F, 0.0F, 1.0F};
+    // Irises of the two eyes: 0 brown, 1 blue-grey.
+    int iris = 0;
+};
+inline constexpr float kIrisAngle = 0.5235988F;   // asin(6 / 12): the iris cap's half angle
+inline constexpr float kPupilAngle = 0.2094395F;  // 12 degrees
+// The gaze direction of a yaw and a pitch (radians), rig space.
+Eigen::Vector3f gazeDirection(float yaw, float pitch);
 
 struct RigRenderOptions {
     double dot_diameter_m = 0.0035;
@@ -72,6 +104,16 @@ class RigRenderer {
     // pixel, 0..255). visible (optional, one per dot): the dot's centre is seen by the camera.
     void accumulate(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices, float share,
                     std::span<float> rgb, std::span<std::uint8_t> visible = {});
+    // The eyeballs drawn by the following accumulate() calls (none: no eyes).
+    void setEyes(std::span<const RigEyeball> eyes) { eyes_.assign(eyes.begin(), eyes.end()); }
+    // The lid margins (pairs of mesh vertices, the mesh's open boundary) and per vertex of
+    // them a weight 0..1 (the lash's thickness there, 1 at the middle of the lid).
+    struct LashEdge {
+        int a = 0, b = 0;
+        float wa = 1.0F, wb = 1.0F;
+        bool upper = true;  // the upper lid's lashes; false: the lower lid's faint line
+    };
+    void setLashes(std::vector<LashEdge> edges) { lashes_ = std::move(edges); }
     // Only which dots the camera sees (their centre pixel shows the dot's own surface).
     void visibility(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices,
                     std::span<std::uint8_t> visible);
@@ -85,6 +127,7 @@ class RigRenderer {
   private:
     void rasterise(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices);
     void compose(float share, std::span<float> rgb) const;
+    void castEyes(const RigCamera& camera);
     void paintDot(const RigCamera& camera, std::size_t dot, const Eigen::Vector3f& p,
                   const Eigen::Vector3f& n, float share, std::span<float> rgb,
                   std::span<std::uint8_t> visible) const;
@@ -105,6 +148,15 @@ class RigRenderer {
     std::vector<float> depth_;
     std::vector<float> shade_;
     std::vector<Eigen::Vector3f> surface_;
+    std::vector<RigEyeball> eyes_;
+    std::vector<LashEdge> lashes_;
+    struct LashBox {
+        const LashEdge* edge;
+        int x0, x1, y0, y1;
+    };
+    std::vector<LashBox> lash_near_;  // per eye: its edges and the pixels they may darken
+    std::vector<std::uint8_t> eye_mask_;  // 1: the pixel shows an eye (ball or socket)
+    std::vector<float> eye_rgb_;          // its colour there (3 per pixel)
 };
 
 }  // namespace facebox::synth

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "hal/synth/random.hpp"
@@ -20,6 +21,11 @@ using synth::RigCamera;
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kFadeInSeconds = 0.5;  // the recording starts from the rest pose
 constexpr double kGeneratedSeconds = 10.0;
+constexpr float kEyeRadius = 0.012F;
+constexpr float kInfF = std::numeric_limits<float>::infinity();
+constexpr float kEyeBehind = 0.0095F;  // ball centre behind the opening's centroid (-z)
+constexpr float kDegF = 0.017453292F;
+using EyeChannels = std::array<float, synth::kEyeChannelCount>;
 
 double smoothstep(double t) {
     t = std::clamp(t, 0.0, 1.0);
@@ -44,6 +50,7 @@ void validate(const RigSynthOptions& o) {
           "dot diameter must be from 0.5 to 20 mm");
     check(o.speed >= 0.1 && o.speed <= 10.0, "speed must be from 0.1 to 10");
     check(o.performance_seconds >= 0.0, "performance length must be >= 0");
+    check(o.performance_from_s >= 0.0, "performance start must be >= 0");
     check(o.rest_frames >= 1 && o.ramp_frames >= 0 && o.hold_frames >= 1, "bad calibration timing");
     check(o.exposure >= 0.0 && o.exposure <= 1.0, "exposure must be from 0 to 1 frame period");
     check(o.blur_samples >= 1 && o.blur_samples <= 64, "blur samples must be from 1 to 64");
@@ -87,9 +94,24 @@ struct RigSession::Impl {
     std::vector<float> amplitude;  // per layout group: the weight its calibration pose holds
     std::vector<std::vector<Eigen::Vector2i>>
         fans;  // per marker: the other two vertices of each triangle at its dot
+    // Eyes: the rig target of each of the 14 eye channels (synth order; -1: none); per side
+    // (synth::EyeSide) the opening's lid-margin vertices, its centroid, the ball's centre.
+    std::array<int, synth::kEyeChannelCount> eye_targets{};
+    std::array<std::vector<int>, 2> opening_verts;
+    std::array<Eigen::Vector3f, 2> opening{};
+    std::array<Eigen::Vector3f, 2> ball{};
+    std::vector<synth::EyePair> eye_state;  // per frame
+    std::vector<EyeChannels> eye_ch;        // per frame: the channels' truth
+    std::vector<synth::BlinkEvent> blinks;
+    std::vector<synth::RigRenderer::LashEdge> lash_edges;
 
     Impl(const Layout& l, const RigSynthOptions& options);
+    void findEyes();
     void buildLayout(const Layout& l);
+    void eyeWindows();
+    void pushEyes(std::span<float> row, const synth::EyePair& state);
+    void pushRecordedEyes(std::span<const float> row);
+    [[nodiscard]] synth::EyePair eyesAt(double frame_pos) const;
     void chooseAmplitudes();
     void buildCalibration();
     void buildPerformance();
@@ -110,6 +132,7 @@ RigSession::Impl::Impl(const Layout& l, const RigSynthOptions& options)
     camera.lens = o.lens;
     synth::Rng rng(synth::mix64(o.seed ^ 0x51F7ULL));
     for (double& p : phases) p = rng.uniform(0.0, kTwoPi);
+    findEyes();
     buildLayout(l);
     std::vector<MarkerColor> colors;
     for (const MarkerDef& m : layout.markers) colors.push_back(m.color);
@@ -118,11 +141,163 @@ RigSession::Impl::Impl(const Layout& l, const RigSynthOptions& options)
     ro.noise_sigma = o.noise_sigma;
     ro.seed = o.seed;
     renderer = std::make_unique<synth::RigRenderer>(rig, dots, colors, ro, o.width, o.height);
+    if (o.eyes) renderer->setLashes(lash_edges);
     rgb.resize(static_cast<std::size_t>(o.width) * o.height * 3);
     verts.resize(static_cast<std::size_t>(rig.vertexCount()));
     chooseAmplitudes();
     buildCalibration();
     buildPerformance();
+}
+
+// The openings: the lid margins are the mesh's open boundary (edges of one triangle) among the
+// vertices eyeBlink_L / _R move (by more than 1 mm); without such a boundary, all of them.
+void RigSession::Impl::findEyes() {
+    for (std::size_t c = 0; c < synth::kEyeChannelCount; ++c)
+        eye_targets[c] = rig.targetIndex(synth::kEyeChannelNames[c]);
+    const auto nv = static_cast<std::size_t>(rig.vertexCount());
+    std::vector<std::pair<int, int>> edges;
+    for (const Eigen::Vector3i& t : rig.triangles()) {
+        for (int k = 0; k < 3; ++k) {
+            const int a = t[k];
+            const int b = t[(k + 1) % 3];
+            edges.emplace_back(std::min(a, b), std::max(a, b));
+        }
+    }
+    std::sort(edges.begin(), edges.end());
+    std::vector<char> boundary(nv, 0);
+    for (std::size_t i = 0; i < edges.size();) {
+        std::size_t j = i;
+        while (j < edges.size() && edges[j] == edges[i]) ++j;
+        if (j - i == 1) boundary[edges[i].first] = boundary[edges[i].second] = 1;
+        i = j;
+    }
+    for (int side = 0; side < 2; ++side) {
+        const int blink = eye_targets[static_cast<std::size_t>(side) * 7];
+        opening_verts[side].clear();
+        opening[side] = ball[side] = Eigen::Vector3f::Zero();
+        if (blink < 0) continue;
+        std::vector<int> moved;
+        for (std::size_t v = 0; v < nv; ++v) {
+            if (rig.delta(blink)[v].norm() > 0.001F) moved.push_back(static_cast<int>(v));
+        }
+        for (const int v : moved) {
+            if (boundary[static_cast<std::size_t>(v)] != 0) opening_verts[side].push_back(v);
+        }
+        if (opening_verts[side].size() < 6) opening_verts[side] = moved;
+        Eigen::Vector3f c = Eigen::Vector3f::Zero();
+        for (const int v : opening_verts[side]) c += rig.neutral()[static_cast<std::size_t>(v)];
+        if (!opening_verts[side].empty()) c /= static_cast<float>(opening_verts[side].size());
+        opening[side] = c;
+        ball[side] = c - Eigen::Vector3f(0.0F, 0.0F, kEyeBehind);
+    }
+    // The lid margins for the lashes: the opening's boundary edges; a vertex the blink moves
+    // down by more than 2.5 mm is the upper lid's (its weight: that motion over the largest).
+    std::vector<synth::RigRenderer::LashEdge> lash;
+    for (int side = 0; side < 2; ++side) {
+        const int blink = eye_targets[static_cast<std::size_t>(side) * 7];
+        if (blink < 0 || opening_verts[side].empty()) continue;
+        std::vector<char> in(nv, 0);
+        float most = 1e-6F;
+        for (const int v : opening_verts[side]) {
+            in[static_cast<std::size_t>(v)] = 1;
+            most = std::max(most, -rig.delta(blink)[static_cast<std::size_t>(v)].y());
+        }
+        const auto weight = [&](int v) {
+            return std::clamp(-rig.delta(blink)[static_cast<std::size_t>(v)].y() / most, 0.0F, 1.0F);
+        };
+        const auto upper = [&](int v) {
+            return rig.delta(blink)[static_cast<std::size_t>(v)].y() < -0.0025F;
+        };
+        for (std::size_t i = 0; i < edges.size();) {
+            std::size_t j = i;
+            while (j < edges.size() && edges[j] == edges[i]) ++j;
+            const auto [a, b] = edges[i];
+            if (j - i == 1 && in[static_cast<std::size_t>(a)] != 0 &&
+                in[static_cast<std::size_t>(b)] != 0) {
+                const bool up = upper(a) && upper(b);
+                lash.push_back({a, b, up ? weight(a) : 1.0F, up ? weight(b) : 1.0F, up});
+            }
+            i = j;
+        }
+    }
+    lash_edges = std::move(lash);
+}
+
+// Each [[eye]]'s window: centred on its opening's projection at rest, 1.5 x the opening's
+// projected size (even), at least the given size; offset from the anchors' (re-projected) mean.
+void RigSession::Impl::eyeWindows() {
+    for (EyeDef& e : layout.eyes) {
+        const int side = e.side == EyeSide::Left ? 0 : 1;
+        if (opening_verts[side].empty() || e.anchors.empty()) continue;
+        float x0 = kInfF, x1 = -kInfF, y0 = kInfF, y1 = -kInfF;
+        for (const int v : opening_verts[side]) {
+            const Vec2 p = camera.projectWorld(rig.neutral()[static_cast<std::size_t>(v)]);
+            x0 = std::min(x0, p.x);
+            x1 = std::max(x1, p.x);
+            y0 = std::min(y0, p.y);
+            y1 = std::max(y1, p.y);
+        }
+        const Vec2 c = camera.projectWorld(opening[side]);
+        Vec2 mean{0.0F, 0.0F};
+        for (const int a : e.anchors) mean = mean + layout.markers[static_cast<std::size_t>(a)].at;
+        mean = (1.0F / static_cast<float>(e.anchors.size())) * mean;
+        e.offset = {std::round((c.x - mean.x) * 10.0F) / 10.0F,
+                    std::round((c.y - mean.y) * 10.0F) / 10.0F};
+        const auto even = [](float v) { return 2 * static_cast<int>(std::ceil(v / 2.0F)); };
+        e.window_w = std::max(e.window_w, even(1.5F * (x1 - x0)));
+        e.window_h = std::max(e.window_h, even(1.5F * (y1 - y0)));
+    }
+}
+
+// Appends a frame's eyes, driving the row's eye targets with the state's channels.
+void RigSession::Impl::pushEyes(std::span<float> row, const synth::EyePair& state) {
+    const EyeChannels ch = synth::eyeChannels(state);
+    for (std::size_t c = 0; c < ch.size(); ++c) {
+        if (eye_targets[c] >= 0) row[static_cast<std::size_t>(eye_targets[c])] = ch[c];
+    }
+    eye_state.push_back(state);
+    eye_ch.push_back(ch);
+}
+
+// Appends a recorded frame's eyes: the channels are its weights, the gaze from them.
+void RigSession::Impl::pushRecordedEyes(std::span<const float> row) {
+    EyeChannels ch{};
+    for (std::size_t c = 0; c < ch.size(); ++c) {
+        ch[c] = eye_targets[c] >= 0
+                    ? std::clamp(row[static_cast<std::size_t>(eye_targets[c])], 0.0F, 1.0F)
+                    : 0.0F;
+    }
+    synth::EyePair p;
+    for (int side = 0; side < 2; ++side) {
+        const float* c = &ch[static_cast<std::size_t>(side) * 7];
+        synth::EyeState& e = p.eye[side];
+        e.blink = c[0];
+        // Left: out is toward +x; right: in is toward +x (the nose is at x = 0).
+        e.yaw = (side == 0 ? c[3] - c[2] : c[2] - c[3]) * synth::kLookFullScale;
+        e.pitch = (c[4] - c[1]) * synth::kLookFullScale;
+        e.squint = c[5];
+        e.wide = c[6];
+    }
+    eye_state.push_back(p);
+    eye_ch.push_back(ch);
+}
+
+synth::EyePair RigSession::Impl::eyesAt(double pos) const {
+    pos = std::clamp(pos, 0.0, static_cast<double>(schedule.total_frames - 1));
+    const auto lo = static_cast<std::size_t>(std::floor(pos));
+    const std::size_t hi = std::min(lo + 1, static_cast<std::size_t>(schedule.total_frames - 1));
+    const auto a = static_cast<float>(pos - static_cast<double>(lo));
+    synth::EyePair out = eye_state[lo];
+    for (int s = 0; s < 2; ++s) {
+        const synth::EyeState& b = eye_state[hi].eye[s];
+        synth::EyeState& e = out.eye[s];
+        e.yaw += a * (b.yaw - e.yaw);
+        e.pitch += a * (b.pitch - e.pitch);
+        e.blink += a * (b.blink - e.blink);
+        e.squint += a * (b.squint - e.squint);
+        e.wide += a * (b.wide - e.wide);
+    }
+    return out;
 }
 
 // A pose that hides a dot cannot be calibrated (calibrate averages every marker over the
@@ -187,6 +362,7 @@ void RigSession::Impl::buildLayout(const Layout& l) {
         const Vec2 p = camera.projectWorld(dotAt(static_cast<int>(i), neutral));
         layout.markers[i].at = {std::round(p.x * 10.0F) / 10.0F, std::round(p.y * 10.0F) / 10.0F};
     }
+    eyeWindows();
     for (const BlendshapeDef& b : layout.blendshapes) {
         const int k = rig.targetIndex(b.name);
         if (k < 0)
@@ -235,6 +411,8 @@ void RigSession::Impl::buildCalibration() {
     schedule.rest = holdRange(0, o.rest_frames);
     int start = o.rest_frames;
     rig_w.assign(static_cast<std::size_t>(o.rest_frames) * nt, 0.0F);
+    eye_state.assign(static_cast<std::size_t>(o.rest_frames), synth::EyePair{});
+    eye_ch.assign(static_cast<std::size_t>(o.rest_frames), EyeChannels{});
     for (std::size_t g = 0; g < layout.groups.size(); ++g) {
         schedule.groups.push_back(holdRange(start + r, h));
         for (int k = 0; k < 2 * r + h; ++k) {
@@ -249,6 +427,41 @@ void RigSession::Impl::buildCalibration() {
                 }
             }
             rig_w.insert(rig_w.end(), row.begin(), row.end());
+            eye_state.emplace_back();
+            eye_ch.emplace_back();
+        }
+        start += 2 * r + h;
+    }
+    // The eye steps: from open eyes looking ahead to the target and back.
+    const int steps = o.eyes && o.eye_calibration && !layout.eyes.empty() ? 7 : 0;
+    for (int k = 0; k < steps; ++k) {
+        synth::EyeState target;
+        switch (k) {
+            case 0: target.yaw = o.look_side_deg * kDegF; break;  // the actor's left: +x
+            case 1: target.yaw = -o.look_side_deg * kDegF; break;
+            case 2: target.pitch = o.look_up_deg * kDegF; break;
+            case 3: target.pitch = -o.look_down_deg * kDegF; break;
+            case 4: target.blink = 1.0F; break;
+            case 5: target.wide = 1.0F; break;
+            default: target.squint = 1.0F; break;
+        }
+        schedule.eye_steps.push_back(holdRange(start + r, h));
+        for (int i = 0; i < 2 * r + h; ++i) {
+            double w = 1.0;
+            if (i < r) w = smoothstep(static_cast<double>(i + 1) / (r + 1));
+            if (i >= r + h) w = smoothstep(1.0 - static_cast<double>(i - r - h + 1) / (r + 1));
+            const auto a = static_cast<float>(w);
+            synth::EyePair p;
+            for (synth::EyeState& e : p.eye) {
+                e.yaw = a * target.yaw;
+                e.pitch = a * target.pitch;
+                e.blink = a * target.blink;
+                e.squint = a * target.squint;
+                e.wide = a * target.wide;
+            }
+            std::vector<float> row(nt, 0.0F);
+            pushEyes(row, p);
+            rig_w.insert(rig_w.end(), row.begin(), row.end());
         }
         start += 2 * r + h;
     }
@@ -262,14 +475,26 @@ void RigSession::Impl::buildPerformance() {
     if (o.performance == RigPerformanceKind::Recorded) {
         const auto perf = synth::RigPerformance::load(o.rig_dir + "/performance.csv", rig);
         const double seconds =
-            o.performance_seconds > 0.0 ? o.performance_seconds : perf.duration() / o.speed;
+            o.performance_seconds > 0.0 ? o.performance_seconds
+                                        : (perf.duration() - o.performance_from_s) / o.speed;
         const int n = static_cast<int>(std::floor(seconds * o.fps)) + 1;
         for (int f = 0; f < n; ++f) {
             const double t = f / o.fps;
-            perf.sample(std::fmod(t * o.speed, perf.duration() + 1e-9), row);
+            perf.sample(std::fmod(o.performance_from_s + t * o.speed, perf.duration() + 1e-9), row);
             const auto fade = static_cast<float>(smoothstep(t / kFadeInSeconds));
             for (float& w : row) w *= fade;
+            pushRecordedEyes(row);
             rig_w.insert(rig_w.end(), row.begin(), row.end());
+        }
+        // Blinks: runs where either eye's eyeBlink is 0.5 or more.
+        const int first = schedule.performance_start;
+        for (int f = first; f < static_cast<int>(eye_ch.size()); ++f) {
+            const EyeChannels& c = eye_ch[static_cast<std::size_t>(f)];
+            const float b = std::max(c[0], c[7]);
+            if (b < 0.5F) continue;
+            if (blinks.empty() || blinks.back().last != f - 1) blinks.push_back({f, f, 0.0F});
+            blinks.back().last = f;
+            blinks.back().peak = std::max(blinks.back().peak, b);
         }
     } else {
         // Generated, in performance time (scaled by speed).
@@ -328,6 +553,7 @@ void RigSession::Impl::buildPerformance() {
             }
         }
         const int n = static_cast<int>(std::floor(seconds * o.fps)) + 1;
+        const synth::EyeTimeline eyes = synth::generateEyeMotion(n, o.fps, o.seed);
         for (int f = 0; f < n; ++f) {
             const double t = f / o.fps * o.speed;
             std::fill(row.begin(), row.end(), 0.0F);
@@ -335,12 +561,21 @@ void RigSession::Impl::buildPerformance() {
                 auto& w = row[static_cast<std::size_t>(p.target)];
                 w = std::min(1.0F, w + static_cast<float>(p.at(t)));
             }
+            pushEyes(row, eyes.frames[static_cast<std::size_t>(f)]);
             rig_w.insert(rig_w.end(), row.begin(), row.end());
+        }
+        for (synth::BlinkEvent b : eyes.blinks) {
+            b.first += schedule.performance_start;
+            b.last += schedule.performance_start;
+            blinks.push_back(b);
         }
     }
     if (!o.all_targets) {
         std::vector<char> used(nt, 0);
         for (const int k : targets) used[static_cast<std::size_t>(k)] = 1;
+        for (const int k : eye_targets) {  // the eyes always move (their truth is apart)
+            if (k >= 0) used[static_cast<std::size_t>(k)] = 1;
+        }
         for (std::size_t i = static_cast<std::size_t>(schedule.performance_start) * nt;
              i < rig_w.size(); ++i) {
             if (used[i % nt] == 0) rig_w[i] = 0.0F;
@@ -436,6 +671,37 @@ void RigSession::truncate(int total) {
     impl_->rig_w.resize(static_cast<std::size_t>(total) *
                         static_cast<std::size_t>(impl_->rig.targetCount()));
     impl_->schedule.total_frames = total;
+    impl_->eye_state.resize(static_cast<std::size_t>(total));
+    impl_->eye_ch.resize(static_cast<std::size_t>(total));
+    auto& b = impl_->blinks;
+    std::erase_if(b, [&](const synth::BlinkEvent& e) { return e.first >= total; });
+    for (synth::BlinkEvent& e : b) e.last = std::min(e.last, total - 1);
+}
+
+const synth::EyePair& RigSession::eyes(int frame) const {
+    check(frame >= 0 && frame < frameCount(), "eyes: frame " + std::to_string(frame) + " out of range");
+    return impl_->eye_state[static_cast<std::size_t>(frame)];
+}
+
+std::array<float, synth::kEyeChannelCount> RigSession::eyeChannels(int frame) const {
+    check(frame >= 0 && frame < frameCount(),
+          "eye channels: frame " + std::to_string(frame) + " out of range");
+    return impl_->eye_ch[static_cast<std::size_t>(frame)];
+}
+
+synth::EyeTruth RigSession::eyeTruth(int frame, synth::EyeSide side) const {
+    const Impl& m = *impl_;
+    const synth::EyeState& e = eyes(frame)[side];
+    const auto s = static_cast<std::size_t>(side);
+    const Eigen::Vector3f front = m.ball[s] + kEyeRadius * synth::gazeDirection(e.yaw, e.pitch);
+    synth::EyeTruth t;
+    t.pupil = m.cameraAt(frame / m.o.fps).projectWorld(front);
+    t.upper_lid = t.lower_lid = t.upper_lash = std::numeric_limits<float>::quiet_NaN();
+    return t;
+}
+
+const std::vector<synth::BlinkEvent>& RigSession::blinks() const {
+    return impl_->blinks;
 }
 
 std::span<const float> RigSession::rigWeights(int frame) const {
@@ -478,6 +744,16 @@ void RigSession::render(int frame, std::span<std::uint8_t> dst, std::span<std::u
         const double pos = frame + m.o.exposure * ((s + 0.5) / samples - 0.5);
         m.weightsAt(pos, w);
         m.rig.deform(w, m.verts);
+        if (m.o.eyes) {
+            const synth::EyePair e = m.eyesAt(pos);
+            std::array<synth::RigEyeball, 2> balls;
+            for (int side = 0; side < 2; ++side) {
+                balls[side].centre = m.ball[side];
+                balls[side].radius = kEyeRadius;
+                balls[side].gaze = synth::gazeDirection(e.eye[side].yaw, e.eye[side].pitch);
+            }
+            m.renderer->setEyes(balls);
+        }
         const bool middle = s == samples / 2;
         m.renderer->accumulate(m.cameraAt(pos / m.o.fps), m.verts,
                                1.0F / static_cast<float>(samples), m.rgb,

@@ -19,6 +19,27 @@
 // projected rest position and, for groups of several blendshapes, influences that split each
 // marker's calibrated motion between them in proportion to the image motion each target gives
 // it alone at weight 1 (the shipped layout's hand-written shares are for the built-in face).
+//
+// Eyes: the rig's mesh has no eyeballs (its eye openings are holes), so the renderer puts a
+// sphere of 12 mm radius behind each opening (rig_render.hpp): the opening is the centroid of
+// the lid margins (the mesh's open boundary among the vertices eyeBlink_L / _R move), the
+// ball's centre 9.5 mm behind it (-z), so its front sits at the lid plane and the skin hides
+// it around the opening and when the lids close. Per frame an eye state (synth::EyeState):
+//  - the recorded performance drives the rig's 14 eye targets as recorded (the lids move as
+//    the actor's did), and the gaze comes from the same weights: left yaw = (eyeLookOutLeft -
+//    eyeLookInLeft) * 30 degrees, right yaw = (eyeLookInRight - eyeLookOutRight) * 30, pitch
+//    = (eyeLookUp - eyeLookDown) * 30 per eye; blink, squint, wide = the weights. The eye
+//    channels' truth is those weights (clamped 0..1): synth::eyeChannels() of the state gives
+//    the same wherever In and Out (Up and Down) are not both above 0 (the recording has them
+//    both at once for a few percent of its frames, by up to ~0.05: there the truth keeps both);
+//  - generated performances (fast, speech) take synth::generateEyeMotion() and drive the eye
+//    targets with synth::eyeChannels() of it;
+//  - the calibration segment looks ahead with open eyes (rest and groups), then holds the
+//    seven eye steps (pipeline/eye_solver.hpp order) like the groups, driving the eyeLook
+//    targets at angle / 30 degrees during the looks so the lids follow.
+// The returned layout's [[eye]] windows are centred on each opening's projection at rest
+// (offset from the re-projected anchors) and cover 1.5 x its projected size, at least the
+// given size.
 #pragma once
 
 #include <array>
@@ -53,6 +74,9 @@ struct RigSynthOptions {
     double speed = 1.0;  // performance time runs this much faster
     double performance_seconds =
         0.0;  // 0: the recording's length / speed (generated: 10 s / speed)
+    // Recorded: the performance starts this far into the recording (seconds; it fades in from
+    // the rest pose there as at 0).
+    double performance_from_s = 0.0;
     int rest_frames = 40;
     int ramp_frames = 16;
     int hold_frames = 24;
@@ -68,6 +92,14 @@ struct RigSynthOptions {
     // others stay 0), so a perfect tracker leaves only the linear model's own error; true: all
     // 52 (blinks, mouthClose, mouthPress... that the layout cannot explain, as on a real face).
     bool all_targets = false;
+    // Eyeballs behind the openings (false: the holes, as before the eyes).
+    bool eyes = true;
+    // With a layout that has [[eye]]s (and eyes): the seven eye steps after the groups, the
+    // looks at these angles (config [eyes] look_side_deg, look_up_deg, look_down_deg).
+    bool eye_calibration = true;
+    float look_side_deg = 25.0F;
+    float look_up_deg = 15.0F;
+    float look_down_deg = 20.0F;
 };
 
 class RigSession {
@@ -106,6 +138,17 @@ class RigSession {
     // Renders frame i as YUYV. visible (optional, one per marker): the dot is seen at the
     // middle of the exposure (not hidden by the lips, not turned away, inside the frame).
     void render(int frame, std::span<std::uint8_t> dst, std::span<std::uint8_t> visible = {});
+
+    // The eyes of frame i (see above), the truth of ARKit's 14 eye channels (synth order,
+    // kEyeChannelNames), and where the pupil is in the picture: the projection of the
+    // ball's front along the gaze (slip and lens included). The lids' rows are not modelled:
+    // upper_lid, lower_lid and upper_lash are NaN.
+    [[nodiscard]] const synth::EyePair& eyes(int frame) const;
+    [[nodiscard]] std::array<float, synth::kEyeChannelCount> eyeChannels(int frame) const;
+    [[nodiscard]] synth::EyeTruth eyeTruth(int frame, synth::EyeSide side) const;
+    // Blinks of the performance: recorded, the runs of frames where either eye's eyeBlink is
+    // 0.5 or more (peak: the larger eye's); generated, the generator's blinks.
+    [[nodiscard]] const std::vector<synth::BlinkEvent>& blinks() const;
 
     // Marker centres (as truth()) for rig-order weights through the camera at rest (no slip),
     // for tests.

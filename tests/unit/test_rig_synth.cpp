@@ -359,11 +359,14 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
         runCli({"synth", "--rig", rigDir(), "--out", out, "--rest-frames", "6", "--ramp-frames",
                 "2", "--hold-frames", "5", "--seconds", "0.05", "--performance", "fast", "-q"}),
         0);
-    // 6 rest + 14 groups x 9 = 132 calibration frames, then 0.05 s at 60 fps (4 frames).
+    // 6 rest + (14 groups + 7 eye steps) x 9 = 195 calibration frames, then 0.05 s at 60 fps
+    // (4 frames).
     const auto session = nlohmann::json::parse(slurp(dir / "s" / "session.json"));
-    EXPECT_EQ(session.at("schedule").at("performance_start"), 132);
+    EXPECT_EQ(session.at("schedule").at("performance_start"), 195);
+    EXPECT_EQ(session.at("schedule").at("eye_steps").at("eyes_squint"),
+              nlohmann::json::array({190, 191}));
     const int frames = session.at("schedule").at("total_frames").get<int>();
-    EXPECT_EQ(frames, 136);
+    EXPECT_EQ(frames, 199);
     EXPECT_EQ(fs::file_size(dir / "s" / "frames.yuyv"),
               static_cast<std::uintmax_t>(frames) * 1280 * 720 * 2);
     EXPECT_NE(slurp(dir / "s" / "README.md")
@@ -375,6 +378,18 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
     ASSERT_EQ(config.layout.markers.size(), defaultConfig().layout.markers.size());
     const std::string cal = slurp(dir / "s" / "calibration.txt");
     EXPECT_EQ(cal.rfind("--rest 2-4\n--pose brows_up=10-11\n", 0), 0U) << cal;
+    EXPECT_NE(cal.find("--pose eyes_look_left=136-137\n"), std::string::npos) << cal;
+    // The eyes: [[eye]] windows on the rig's openings; truth_eyes.csv with the built-in
+    // synth's columns (the lids NaN: not modelled).
+    ASSERT_EQ(config.layout.eyes.size(), 2U);
+    EXPECT_GE(config.layout.eyes[0].window_w, 112);
+    const Csv eyes = readCsv(dir / "s" / "truth_eyes.csv");
+    ASSERT_EQ(eyes.rows.size(), static_cast<std::size_t>(frames));
+    ASSERT_EQ(eyes.header.size(), 2U + 14U + 4U + 8U);
+    EXPECT_EQ(eyes.header[2], "eyeBlinkLeft");
+    EXPECT_EQ(eyes.header[20], "left_pupil_x");
+    EXPECT_EQ(eyes.rows[173][2], 1.0) << "eyes_closed's hold: eyeBlinkLeft 1";
+    EXPECT_GT(eyes.rows[137][20], eyes.rows[3][20] + 3.0) << "looking left: the pupil toward +x";
     const Csv w = readCsv(dir / "s" / "truth_weights.csv");
     const Csv m = readCsv(dir / "s" / "truth_markers.csv");
     const Csv v = readCsv(dir / "s" / "truth_visible.csv");
@@ -500,10 +515,18 @@ Figures calibrateAndReplay(const fs::path& dir) {
     for (int f = 0; source->read(frame) == ReadStatus::Ok; ++f) {
         pipeline.process(frame, result);
         const auto row = static_cast<std::size_t>(f);
+        // The columns: the blendshapes, then (the rig's layout has [[eye]]s) the eye channels
+        // and the eye angles.
+        const std::size_t nb = result.weights.size();
+        const std::size_t ne = result.eye_weights.size();
+        EXPECT_EQ(replayed.header.size(), 2 + nb + ne + result.eye_angles.size());
         for (std::size_t c = 2; c < replayed.header.size(); ++c) {
+            const std::size_t k = c - 2;
+            const float v = k < nb        ? result.weights[k]
+                            : k < nb + ne ? result.eye_weights[k - nb]
+                                          : result.eye_angles[k - nb - ne];
             EXPECT_TRUE(std::isfinite(replayed.rows[row][c]));
-            EXPECT_NEAR(replayed.rows[row][c], result.weights[c - 2], 1e-4)
-                << "replay = the pipeline";
+            EXPECT_NEAR(replayed.rows[row][c], v, 1e-4) << "replay = the pipeline, " << replayed.header[c];
         }
         if (f < start) continue;
         ++fig.frames;
