@@ -157,6 +157,59 @@ TEST(RigEyes, TruthChannelsAreTheEyeTargetsAndTheStateReproducesThem) {
     }
 }
 
+// The picture the eye measurement needs (pipeline/eyes.hpp: the sclera brighter than the skin
+// around the eye, the iris and pupil dark) and what the eyes cost to render.
+TEST(RigEyes, TheScleraIsBrighterThanTheSkinAndThePupilIsDark) {
+    REQUIRE_RIG();
+    const Config config = shippedConfig();
+    std::vector<double> ms;
+    for (const bool eyes : {false, true}) {
+        RigSynthOptions o = quickOptions(0.5);
+        o.eyes = eyes;
+        RigSession s(config.layout, o);
+        std::vector<std::uint8_t> frame(static_cast<std::size_t>(o.width) * o.height * 2);
+        const int rest = s.schedule().rest.first;
+        double best = 1e9;  // the quickest of 10 renders: the machine may be busy
+        for (int k = 0; k < 10; ++k) {
+            const auto t0 = std::chrono::steady_clock::now();
+            s.render(rest, frame);
+            best = std::min(best, 1000.0 * std::chrono::duration<double>(
+                                               std::chrono::steady_clock::now() - t0)
+                                               .count());
+        }
+        ms.push_back(best);
+        if (!eyes) continue;
+        const auto luma = [&](Vec2 p, int r) {  // mean over a (2r+1)^2 square
+            double sum = 0;
+            int n = 0;
+            for (int dy = -r; dy <= r; ++dy) {
+                for (int dx = -r; dx <= r; ++dx) {
+                    const int x = static_cast<int>(std::lround(p.x)) + dx;
+                    const int y = static_cast<int>(std::lround(p.y)) + dy;
+                    sum += frame[(static_cast<std::size_t>(y) * o.width + x) * 2];
+                    ++n;
+                }
+            }
+            return sum / n;
+        };
+        for (const synth::EyeSide side : {synth::EyeSide::Left, synth::EyeSide::Right}) {
+            const Vec2 pupil = s.eyeTruth(rest, side).pupil;
+            // The sclera between the iris and the corners: ~33 px either side at this framing;
+            // the skin 30 px below the pupil (the lower lid's cheek).
+            const double sclera = std::max(luma({pupil.x - 30.0F, pupil.y}, 1),
+                                           luma({pupil.x + 30.0F, pupil.y}, 1));
+            const double skin = luma({pupil.x, pupil.y + 30.0F}, 2);
+            const double dark = luma(pupil, 1);
+            std::printf("rig eyes: %s eye at rest: pupil luma %.0f, sclera %.0f, skin %.0f\n",
+                        side == synth::EyeSide::Left ? "left" : "right", dark, sclera, skin);
+            EXPECT_LT(dark, 40.0);
+            EXPECT_GT(sclera, skin + 20.0);
+        }
+    }
+    std::printf("rig eyes: render %.1f ms/frame without eyes, %.1f with (1280x720)\n", ms[0],
+                ms[1]);
+}
+
 struct Figures {
     int blinks = 0, found = 0, false_blinks = 0, gaze_frames = 0;
     double rest_found = 1.0, open_confidence = 0, blink_rmse = 0, yaw_rms = 0, pitch_rms = 0,
