@@ -306,8 +306,8 @@ std::string rigReadme(const RigSession& s) {
            "slip included), truth_visible.csv (1 = the dot is seen), truth_eyes.csv (the 14 "
            "ARKit eye channels\n"
            "= the rig's eye targets' weights, each eye's yaw and pitch in radians, the pupil's "
-           "pixel; the lid\n"
-           "columns are NaN: not modelled), session.json (options, schedule, camera, the rig "
+           "pixel and the lids\n"
+           "as rendered: the eyeball's rows in the pupil's column, NaN when closed), session.json (options, schedule, camera, the rig "
            "vertex of each dot).\n"
            "The rig has no eyeballs: a 12 mm sphere is rendered behind each eye opening.\n\n"
            "Camera (OpenCV pinhole): fx = fy = " +

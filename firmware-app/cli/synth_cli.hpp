@@ -161,7 +161,7 @@ std::string calibrationArgs(const Session& session, const Layout& layout) {
 // truth_eyes.csv: per frame the 14 ARKit eye channels, each eye's yaw and pitch (radians; yaw
 // > 0 toward the picture's +x, the actor's left; pitch > 0 up) and where the renderer put each
 // pupil and lid (frame pixels; the upper lid's edge, below its lashes; NaN where the session
-// does not model it: the rig's lids). Left is the actor's. The channels: the built-in synth's
+// does not know it: the rig's lids of a closed eye). Left is the actor's. The channels: the built-in synth's
 // are synth::eyeChannels() of its state, the rig's its eye targets' weights.
 template <class Session>
 void writeEyeTruth(const Session& session, std::FILE* f) {

@@ -284,7 +284,7 @@ void RigRenderer::castEyes(const RigCamera& camera) {
                 for (int k = 0; k < 3; ++k) {
                     out[k] = col[k] * shade + (kSpecularColor - col[k] * shade) * 0.95F * spec;
                 }
-                eye_mask_[i] = 1;
+                eye_mask_[i] = 2;
             }
         }
         // Lashes: skin pixels within a lash's width (projected) of a margin's projection, on
@@ -348,6 +348,26 @@ void RigRenderer::castEyes(const RigCamera& camera) {
             }
         }
     }
+}
+
+bool RigRenderer::ballRun(int x, int y, int reach, float& upper, float& lower) const {
+    if (x < 0 || x >= width_) return false;
+    const auto ball = [&](int r) {
+        return r >= 0 && r < height_ && eye_mask_[static_cast<std::size_t>(r) * width_ + x] == 2;
+    };
+    int at = -1;
+    for (int d = 0; d <= reach && at < 0; ++d) {
+        if (ball(y - d)) at = y - d;
+        else if (ball(y + d)) at = y + d;
+    }
+    if (at < 0) return false;
+    int top = at;
+    int bottom = at;
+    while (ball(top - 1)) --top;
+    while (ball(bottom + 1)) ++bottom;
+    upper = static_cast<float>(top) - 0.5F;
+    lower = static_cast<float>(bottom) + 0.5F;
+    return true;
 }
 
 void RigRenderer::compose(float share, std::span<float> rgb) const {

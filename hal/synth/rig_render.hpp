@@ -114,6 +114,10 @@ class RigRenderer {
         bool upper = true;  // the upper lid's lashes; false: the lower lid's faint line
     };
     void setLashes(std::vector<LashEdge> edges) { lashes_ = std::move(edges); }
+    // After accumulate(): the rows where the eyeball is seen in column x around row y (the
+    // last render): upper = its first row - 0.5, lower = its last + 0.5, the run of ball pixels
+    // through (or nearest to, within `reach` rows) row y. false: no ball there (closed).
+    [[nodiscard]] bool ballRun(int x, int y, int reach, float& upper, float& lower) const;
     // Only which dots the camera sees (their centre pixel shows the dot's own surface).
     void visibility(const RigCamera& camera, std::span<const Eigen::Vector3f> vertices,
                     std::span<std::uint8_t> visible);
@@ -155,7 +159,7 @@ class RigRenderer {
         int x0, x1, y0, y1;
     };
     std::vector<LashBox> lash_near_;  // per eye: its edges and the pixels they may darken
-    std::vector<std::uint8_t> eye_mask_;  // 1: the pixel shows an eye (ball or socket)
+    std::vector<std::uint8_t> eye_mask_;  // 1: the pixel shows socket or lashes, 2: the ball
     std::vector<float> eye_rgb_;          // its colour there (3 per pixel)
 };
 

@@ -104,6 +104,9 @@ struct RigSession::Impl {
     std::vector<EyeChannels> eye_ch;        // per frame: the channels' truth
     std::vector<synth::BlinkEvent> blinks;
     std::vector<synth::RigRenderer::LashEdge> lash_edges;
+    // Per frame, once rendered: each eye's (upper, lower) lid rows in the pupil's column.
+    std::vector<std::array<float, 4>> lids;
+    [[nodiscard]] Vec2 pupilAt(int side, const synth::EyeState& e, double t) const;
 
     Impl(const Layout& l, const RigSynthOptions& options);
     void findEyes();
@@ -280,6 +283,12 @@ void RigSession::Impl::pushRecordedEyes(std::span<const float> row) {
     }
     eye_state.push_back(p);
     eye_ch.push_back(ch);
+}
+
+Vec2 RigSession::Impl::pupilAt(int side, const synth::EyeState& e, double t) const {
+    const Eigen::Vector3f front =
+        ball[static_cast<std::size_t>(side)] + kEyeRadius * synth::gazeDirection(e.yaw, e.pitch);
+    return cameraAt(t).projectWorld(front);
 }
 
 synth::EyePair RigSession::Impl::eyesAt(double pos) const {
@@ -693,10 +702,12 @@ synth::EyeTruth RigSession::eyeTruth(int frame, synth::EyeSide side) const {
     const Impl& m = *impl_;
     const synth::EyeState& e = eyes(frame)[side];
     const auto s = static_cast<std::size_t>(side);
-    const Eigen::Vector3f front = m.ball[s] + kEyeRadius * synth::gazeDirection(e.yaw, e.pitch);
     synth::EyeTruth t;
-    t.pupil = m.cameraAt(frame / m.o.fps).projectWorld(front);
-    t.upper_lid = t.lower_lid = t.upper_lash = std::numeric_limits<float>::quiet_NaN();
+    t.pupil = m.pupilAt(static_cast<int>(s), e, frame / m.o.fps);
+    const auto f = static_cast<std::size_t>(frame);
+    t.upper_lid = f < m.lids.size() ? m.lids[f][2 * s] : std::numeric_limits<float>::quiet_NaN();
+    t.lower_lid = f < m.lids.size() ? m.lids[f][2 * s + 1] : std::numeric_limits<float>::quiet_NaN();
+    t.upper_lash = std::numeric_limits<float>::quiet_NaN();
     return t;
 }
 
@@ -758,6 +769,27 @@ void RigSession::render(int frame, std::span<std::uint8_t> dst, std::span<std::u
         m.renderer->accumulate(m.cameraAt(pos / m.o.fps), m.verts,
                                1.0F / static_cast<float>(samples), m.rgb,
                                middle ? visible : std::span<std::uint8_t>());
+        if (middle && m.o.eyes) {
+            // The lids as rendered: the rows of the ball in the pupil's column.
+            const synth::EyePair e = m.eyesAt(pos);
+            constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+            std::array<float, 4> lids{kNaN, kNaN, kNaN, kNaN};
+            for (int side = 0; side < 2; ++side) {
+                const Vec2 p = m.pupilAt(side, e.eye[side], pos / m.o.fps);
+                float up = 0.0F;
+                float lo = 0.0F;
+                if (m.renderer->ballRun(static_cast<int>(std::lround(p.x)),
+                                        static_cast<int>(std::lround(p.y)), 40, up, lo)) {
+                    lids[2 * side] = up;
+                    lids[2 * side + 1] = lo;
+                }
+            }
+            if (m.lids.size() < static_cast<std::size_t>(m.schedule.total_frames)) {
+                m.lids.resize(static_cast<std::size_t>(m.schedule.total_frames),
+                              {kNaN, kNaN, kNaN, kNaN});
+            }
+            m.lids[static_cast<std::size_t>(frame)] = lids;
+        }
     }
     const double t = frame / m.o.fps;
     const auto gain =

@@ -141,8 +141,10 @@ class RigSession {
 
     // The eyes of frame i (see above), the truth of ARKit's 14 eye channels (synth order,
     // kEyeChannelNames), and where the pupil is in the picture: the projection of the
-    // ball's front along the gaze (slip and lens included). The lids' rows are not modelled:
-    // upper_lid, lower_lid and upper_lash are NaN.
+    // ball's front along the gaze (slip and lens included). The lids: as rendered, the edges of
+    // the run of eyeball pixels in the pupil's column (upper_lid = its top row - 0.5, lower_lid
+    // = its bottom + 0.5, the lashes above upper_lid), known once frame i was rendered (NaN
+    // before, and when no eyeball shows within 40 rows of the pupil: closed). upper_lash: NaN.
     [[nodiscard]] const synth::EyePair& eyes(int frame) const;
     [[nodiscard]] std::array<float, synth::kEyeChannelCount> eyeChannels(int frame) const;
     [[nodiscard]] synth::EyeTruth eyeTruth(int frame, synth::EyeSide side) const;

@@ -254,7 +254,8 @@ TEST(RigEyes, CalibratedRigSessionFindsTheEyesTheBlinkAndTheGaze) {
     const int n = session.frameCount() - first;
     std::vector<std::vector<float>> blink(layout.eyes.size(), std::vector<float>(static_cast<std::size_t>(n)));
     double sb = 0, sy = 0, sp = 0, sl = 0, ss = 0, sw = 0, sc_open = 0, spx = 0;
-    int nb = 0, nl = 0, n_open = 0;
+    int nb = 0, nl = 0, n_open = 0, n_lid = 0;
+    double up_sum = 0, up_sq = 0, lo_sq = 0;
     for (int i = 0; i < n; ++i) {
         pipeline.process(frames.view(first + i), r);
         const auto truth = session.eyeChannels(first + i);
@@ -285,8 +286,17 @@ TEST(RigEyes, CalibratedRigSessionFindsTheEyesTheBlinkAndTheGaze) {
                 sy += std::pow((r.eye_angles[e * 2] - s.yaw) * kDeg, 2);
                 sp += std::pow((r.eye_angles[e * 2 + 1] - s.pitch) * kDeg, 2);
                 for (const int c : {1, 2, 3, 4}) sl += std::pow(m[c] - t[c], 2);
-                const Vec2 d = r.eyes[e].pupil - session.eyeTruth(first + i, side).pupil;
+                const synth::EyeTruth et = session.eyeTruth(first + i, side);
+                const Vec2 d = r.eyes[e].pupil - et.pupil;
                 spx += d.x * d.x + d.y * d.y;
+                if (std::isfinite(et.upper_lid) && r.eyes[e].found) {
+                    const double du = r.eyes[e].upper_lid - et.upper_lid;
+                    const double dl = r.eyes[e].lower_lid - et.lower_lid;
+                    up_sum += du;
+                    up_sq += du * du;
+                    lo_sq += dl * dl;
+                    ++n_lid;
+                }
                 ++nl;
             }
         }
@@ -301,6 +311,17 @@ TEST(RigEyes, CalibratedRigSessionFindsTheEyesTheBlinkAndTheGaze) {
     f.look_rmse = std::sqrt(sl / std::max(1, 4 * nl));
     f.pupil_rms_px = std::sqrt(spx / std::max(1, nl));
     f.gaze_frames = nl;
+    // The lids: the measurement's upper lid is the top of the lash line, the truth's the
+    // eyeball's edge below it.
+    const double up_mean = up_sum / std::max(1, n_lid);
+    const double up_sd = std::sqrt(std::max(0.0, up_sq / std::max(1, n_lid) - up_mean * up_mean));
+    const double lo_rms = std::sqrt(lo_sq / std::max(1, n_lid));
+    std::printf("rig eyes: lids over %d eye-frames: upper %.2f px from the ball's edge (sd %.2f), "
+                "lower RMS %.2f px\n",
+                n_lid, up_mean, up_sd, lo_rms);
+    EXPECT_GT(n_lid, 300);
+    EXPECT_LE(up_sd, 0.6);
+    EXPECT_LE(lo_rms, 1.8);
     // Blinks: each recorded blink, per eye whose own eyeBlink reaches 0.8 in it, is found when
     // the measured eyeBlink reaches 0.5 in it (or the frame after).
     std::vector<char> in_blink(static_cast<std::size_t>(n), 0);

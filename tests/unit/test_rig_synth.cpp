@@ -380,7 +380,7 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
     EXPECT_EQ(cal.rfind("--rest 2-4\n--pose brows_up=10-11\n", 0), 0U) << cal;
     EXPECT_NE(cal.find("--pose eyes_look_left=136-137\n"), std::string::npos) << cal;
     // The eyes: [[eye]] windows on the rig's openings; truth_eyes.csv with the built-in
-    // synth's columns (the lids NaN: not modelled).
+    // synth's columns.
     ASSERT_EQ(config.layout.eyes.size(), 2U);
     EXPECT_GE(config.layout.eyes[0].window_w, 112);
     const Csv eyes = readCsv(dir / "s" / "truth_eyes.csv");
@@ -390,6 +390,11 @@ TEST(RigSynthCommand, WritesTheSameFilesAsTheBuiltInSynth) {
     EXPECT_EQ(eyes.header[20], "left_pupil_x");
     EXPECT_EQ(eyes.rows[173][2], 1.0) << "eyes_closed's hold: eyeBlinkLeft 1";
     EXPECT_GT(eyes.rows[137][20], eyes.rows[3][20] + 3.0) << "looking left: the pupil toward +x";
+    // The lids as rendered: open at rest around the pupil, NaN when closed.
+    EXPECT_LT(eyes.rows[3][22], eyes.rows[3][21]) << "upper lid above the pupil";
+    EXPECT_GT(eyes.rows[3][23], eyes.rows[3][21]) << "lower lid below it";
+    EXPECT_GT(eyes.rows[3][23] - eyes.rows[3][22], 15.0);
+    EXPECT_TRUE(std::isnan(eyes.rows[173][22])) << "closed";
     const Csv w = readCsv(dir / "s" / "truth_weights.csv");
     const Csv m = readCsv(dir / "s" / "truth_markers.csv");
     const Csv v = readCsv(dir / "s" / "truth_visible.csv");
