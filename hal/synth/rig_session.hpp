@@ -92,7 +92,8 @@ struct RigSynthOptions {
     // others stay 0), so a perfect tracker leaves only the linear model's own error; true: all
     // 52 (blinks, mouthClose, mouthPress... that the layout cannot explain, as on a real face).
     bool all_targets = false;
-    // Eyeballs behind the openings (false: the holes, as before the eyes).
+    // Eyeballs and lashes rendered behind the openings (false: the holes; the eye targets and
+    // the eye truth are the same either way).
     bool eyes = true;
     // With a layout that has [[eye]]s (and eyes): the seven eye steps after the groups, the
     // looks at these angles (config [eyes] look_side_deg, look_up_deg, look_down_deg).
