@@ -23,6 +23,7 @@
 
 #include "firmware-app/cli/offline.hpp"
 #include "firmware-app/config/config.hpp"
+#include "hal/synth/rig_render.hpp"
 #include "hal/synth/rig_session.hpp"
 #include "pipeline/eye_solver.hpp"
 #include "pipeline/pipeline.hpp"
@@ -157,6 +158,23 @@ TEST(RigEyes, TruthChannelsAreTheEyeTargetsAndTheStateReproducesThem) {
     }
 }
 
+// The eyes are ray-cast: RigCamera::ray() inverts project() (slip, distortion, pinhole).
+TEST(RigEyes, TheCameraRayInvertsTheProjection) {
+    synth::RigCamera cam;
+    cam.tilt_deg = 12.0;
+    cam.lens = {-0.25, 0.08, 0.002, -0.001, 0.01};
+    cam.slip_dx = 9.0;
+    cam.slip_dy = -5.0;
+    cam.slip_deg = 3.0;
+    for (const Eigen::Vector3f& p :
+         {Eigen::Vector3f(0.037F, 0.024F, 0.04F), Eigen::Vector3f(-0.06F, -0.07F, 0.02F),
+          Eigen::Vector3f(0.0F, 0.1F, 0.0F)}) {
+        const Eigen::Vector3f d = cam.toWorldDirection(cam.ray(cam.projectWorld(p))).normalized();
+        const Eigen::Vector3f want = (p - cam.position()).normalized();
+        EXPECT_LT((d - want).norm(), 2e-5F) << p.transpose();
+    }
+}
+
 // The picture the eye measurement needs (pipeline/eyes.hpp: the sclera brighter than the skin
 // around the eye, the iris and pupil dark) and what the eyes cost to render.
 TEST(RigEyes, TheScleraIsBrighterThanTheSkinAndThePupilIsDark) {
@@ -208,6 +226,23 @@ TEST(RigEyes, TheScleraIsBrighterThanTheSkinAndThePupilIsDark) {
     }
     std::printf("rig eyes: render %.1f ms/frame without eyes, %.1f with (1280x720)\n", ms[0],
                 ms[1]);
+    // Through a distorting lens and a slipped helmet the ball is cast through the inverse of
+    // the same camera: the pupil is still where its truth says (looking left, to be off-axis).
+    RigSynthOptions o = quickOptions(0.5);
+    o.lens = {-0.25, 0.08, 0.002, -0.001, 0.0};
+    o.slip_px = 12.0;
+    o.slip_deg = 3.0;
+    RigSession s(config.layout, o);
+    std::vector<std::uint8_t> frame(static_cast<std::size_t>(o.width) * o.height * 2);
+    const int left = (s.schedule().eye_steps[0].first + s.schedule().eye_steps[0].last) / 2;
+    s.render(left, frame);
+    for (const synth::EyeSide side : {synth::EyeSide::Left, synth::EyeSide::Right}) {
+        const Vec2 p = s.eyeTruth(left, side).pupil;
+        const int v = frame[(static_cast<std::size_t>(std::lround(p.y)) * o.width +
+                             static_cast<std::size_t>(std::lround(p.x))) *
+                            2];
+        EXPECT_LT(v, 50) << "the pupil's truth pixel, lens and slip";
+    }
 }
 
 struct Figures {
