@@ -272,7 +272,11 @@ TEST(RigEyes, CalibratedRigSessionFindsTheEyesTheBlinkAndTheGaze) {
     const Profile profile =
         calibrateFromSource(config, frames, sc.rest, sc.groups, sc.eye_steps, nullptr);
     ASSERT_EQ(profile.eyes.size(), 2U);
-    for (const std::string& w : profile.quality.warnings) std::printf("warning: %s\n", w.c_str());
+    // No eye step went wrong (a closed step whose lids stay apart would say so).
+    for (const std::string& w : profile.quality.warnings) {
+        std::printf("warning: %s\n", w.c_str());
+        EXPECT_EQ(w.find(" eye: "), std::string::npos) << w;
+    }
     Figures f;
     for (const EyeProfile& e : profile.eyes) {
         std::printf("profile eye: rest up %.1f lo %.1f found %.2f; closed up %.1f lo %.1f found %.2f; "
@@ -405,17 +409,16 @@ TEST(RigEyes, CalibratedRigSessionFindsTheEyesTheBlinkAndTheGaze) {
         f.yaw_rms, f.pitch_rms, f.gaze_frames, f.look_rmse, f.pupil_rms_px, f.squint_rmse,
         f.wide_rmse, f.render_ms);
     // Regression bounds at today's figures (2026-12-18: rest found 1.00, confidence 0.97, 1/1
-    // blinks, 1 false, eyeBlink RMSE 0.063, yaw 0.42, pitch 0.63 deg, eyeLook 0.013, pupil
-    // 1.01 px). The false blink: after the wink the left eye stays a third closed (eyeBlink
-    // 0.2-0.3, looking down) and the measured eyeBlink creeps to 0.50-0.52 there.
+    // blinks, 0 false, eyeBlink RMSE 0.053, yaw 0.66, pitch 0.63 deg, eyeLook 0.015, pupil
+    // 1.05 px).
     EXPECT_GE(f.rest_found, 0.95);
     EXPECT_GE(f.open_confidence, 0.9);
     EXPECT_EQ(f.blinks, 1);
     EXPECT_EQ(f.found, f.blinks);
-    EXPECT_LE(f.false_blinks, 1);
-    EXPECT_LE(f.blink_rmse, 0.08);
-    EXPECT_LE(f.yaw_rms, 0.7);
-    EXPECT_LE(f.pitch_rms, 0.9);
+    EXPECT_EQ(f.false_blinks, 0);
+    EXPECT_LE(f.blink_rmse, 0.07);
+    EXPECT_LE(f.yaw_rms, 0.9);
+    EXPECT_LE(f.pitch_rms, 0.85);
     EXPECT_LE(f.look_rmse, 0.02);
     EXPECT_LE(f.pupil_rms_px, 1.4);
 }
