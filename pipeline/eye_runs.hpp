@@ -4,8 +4,8 @@
 //
 // Two forms with the same results: longestDarkRun walks one column (the scalar reference),
 // columnDarkRuns does every column of a buffer a row at a time, branch-free, so the compiler
-// vectorises it (SSE2 / NEON, 16-bit lanes); tests/unit/test_eye_measure.cpp compares them on
-// awkward sizes. Allocation-free given a ColumnRunState.
+// vectorises it (SSE2 / NEON: 8-bit lanes under 127 rows, the eye windows' buffers; 16-bit
+// lanes above); tests/unit/test_eye_measure.cpp compares them on awkward sizes. Allocation-free given a ColumnRunState.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +28,7 @@ struct DarkRun {
 struct ColumnRunState {
     explicit ColumnRunState(int max_width);  // heights up to 32767 (16-bit indices)
     std::vector<std::int16_t> start, last, best_first, best_last, best_len;
+    std::vector<std::int8_t> start8, last8, best_first8, best_last8, best_len8;  // under 127 rows
 };
 
 // The longest run (in pixels; the first of equals) of pixels darker than t_dark along `n`

@@ -39,17 +39,22 @@ TEST(EyeMeasure, ColumnRunsEqualTheScalarReference) {
     std::vector<DarkRun> out(kMaxWidth);
     int compared = 0;
     for (const int w : {1, 2, 3, 7, 16, 17, 33, 61, 70}) {
-        for (const int h : {1, 2, 5, 13, 31, 64}) {
-            for (int trial = 0; trial < 4; ++trial) {
+        // Both lane widths: 8-bit under 127 rows, 16-bit from 127.
+        for (const int h : {1, 2, 5, 13, 31, 64, 126, 127, 128, 200}) {
+            for (int trial = 0; trial < 7; ++trial) {
                 std::vector<std::uint8_t> buf(static_cast<std::size_t>(w) * h);
                 for (std::uint8_t& v : buf) {
                     const std::uint32_t k = next() % 10;
                     v = static_cast<std::uint8_t>(
                         k < 4 ? 20 + next() % 50 : (k < 8 ? 90 + next() % 80 : 200 + next() % 56));
                 }
-                const float t_dark = 70.0F + static_cast<float>(trial) * 10.5F;
-                const float t_spec = 215.0F + static_cast<float>(trial);
-                const int gap = 1 + trial;
+                // Then the ends of the scale: nothing dark / everything a highlight, everything
+                // dark, nothing a highlight.
+                const float t_dark = trial < 4 ? 70.0F + static_cast<float>(trial) * 10.5F
+                                               : (trial == 4 ? 0.0F : (trial == 5 ? 300.0F : 1.5F));
+                const float t_spec = trial < 4 ? 215.0F + static_cast<float>(trial)
+                                               : (trial == 4 ? -5.0F : (trial == 5 ? 254.5F : 300.0F));
+                const int gap = 1 + trial % 4;
                 columnDarkRuns(buf.data(), w, h, t_dark, t_spec, gap, state, out.data());
                 for (int c = 0; c < w; ++c) {
                     const DarkRun ref = longestDarkRun(buf.data() + c, h, w, t_dark, t_spec, gap);
