@@ -53,6 +53,7 @@ EyeMeasurer::EyeMeasurer(const EyeMeasurerOptions& options)
     profile_.resize(h);
     class_.resize(h);
     iris_ref_ = 0.0F;
+    sclera_ref_ = 0.0F;
     learned_ = false;
 }
 
@@ -86,6 +87,12 @@ EyeMeasurer::Levels EyeMeasurer::levels(int count) const {
     // Never within 12 levels of the skin: with the eye (nearly) closed there is no sclera, and
     // the lid's lighter patches must still read as skin.
     lv.t_sclera = std::max(lv.skin + 0.5F * (lv.bright - lv.skin), lv.skin + 12.0F);
+    // A closed eye has no sclera, so its window's bright level is the lit lid skin's: with
+    // the sclera's level learnt from clearly open frames, what is far below it is not sclera
+    // (a bright lid would otherwise read as white of the eye, the lids as apart).
+    if (sclera_ref_ > 0.0F) {
+        lv.t_sclera = std::max(lv.t_sclera, lv.skin + 0.5F * (sclera_ref_ - lv.skin));
+    }
     lv.t_spec = std::max(lv.bright + 0.5F * (255.0F - lv.bright), lv.bright + 20.0F);
     return lv;
 }
@@ -495,6 +502,9 @@ EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
             const float r = std::max(ax, by);  // the other one is foreshortened by the gaze
             iris_ref_ = learned_ ? iris_ref_ + 0.05F * (r - iris_ref_) : r;
             learned_ = true;
+            // The sclera's level, followed slowly (a brightness drift) from open eyes only.
+            sclera_ref_ = sclera_ref_ > 0.0F ? sclera_ref_ + 0.05F * (lv.bright - sclera_ref_)
+                                             : lv.bright;
         }
     }
     // 4. Lids, in the reported pupil's column.

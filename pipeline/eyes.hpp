@@ -12,7 +12,9 @@
 //     the skin level (median: a window is mostly skin) and the bright level (98th percentile:
 //     sclera). The dark threshold is halfway from dark to skin (at least 20
 //     levels under skin), the sclera threshold halfway from skin to bright (at least 12 above
-//     skin); pixels far above the bright level are the specular highlight.
+//     skin); pixels far above the bright level are the specular highlight. Once clearly open
+//     frames have shown the sclera's level, the sclera threshold is never below halfway from
+//     skin to it: a closed eye's window has no sclera, and its lit lid must not pass for one.
 //  2. The iris is found coarsely on the subsampled copy: per column the longest dark run (a
 //     highlight inside it does not cut it), and the run of neighbouring columns whose dark
 //     runs overlap with the largest sum of squared lengths: a disc, not the thin lash line.
@@ -111,6 +113,7 @@ class EyeMeasurer {
     Rect highlight_{};       // this frame's specular highlight, grown by 2 px (frame px)
     Rect fine_highlight_{};  // the same in fine_'s coordinates
     float iris_ref_ = 0.0F;
+    float sclera_ref_ = 0.0F;  // the bright level of clearly open frames (0: none yet)
     bool learned_ = false;  // iris_ref_ comes from a confident fit
     Vec2 held_{};
     bool have_held_ = false;

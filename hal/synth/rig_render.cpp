@@ -151,7 +151,6 @@ void RigRenderer::rasterise(const RigCamera& camera, std::span<const Eigen::Vect
         screen_[v] = {s.x, s.y, c.z()};
         const float lambert = std::max(0.0F, normals_[v].dot((light - verts[v]).normalized()));
         vshade_[v] = kAmbient + (1.0F - kAmbient) * lambert;
-        if (!tone_.empty()) vshade_[v] *= tone_[v];
     }
     std::fill(depth_.begin(), depth_.end(), kInf);
     std::fill(eye_mask_.begin(), eye_mask_.end(), std::uint8_t{0});

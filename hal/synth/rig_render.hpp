@@ -31,8 +31,7 @@
 // opening around the ball (the corners, wider than the ball): the socket, a dim pink. Lashes
 // (setLashes()): a dark band on the skin just above the upper lid's margin (0.9 mm at the
 // middle of the lid, thinner toward the corners) and a faint line under the lower one, so a
-// closed eye shows the dark line where the lids meet, as a real one does. setSkinTone(): a
-// per-vertex brightness factor (the session darkens the eyelids' thin skin by 5 %).
+// closed eye shows the dark line where the lids meet, as a real one does.
 #pragma once
 
 #include <Eigen/Core>
@@ -115,9 +114,6 @@ class RigRenderer {
         bool upper = true;  // the upper lid's lashes; false: the lower lid's faint line
     };
     void setLashes(std::vector<LashEdge> edges) { lashes_ = std::move(edges); }
-    // A per-vertex factor on the skin's brightness (empty: 1 everywhere): the eyelids' thin
-    // skin is a little darker than the cheek's and the brow's.
-    void setSkinTone(std::vector<float> per_vertex) { tone_ = std::move(per_vertex); }
     // After accumulate(): the rows where the eyeball is seen in column x around row y (the
     // last render): upper = its first row - 0.5, lower = its last + 0.5, the run of ball pixels
     // through (or nearest to, within `reach` rows) row y. false: no ball there (closed).
@@ -158,7 +154,6 @@ class RigRenderer {
     std::vector<Eigen::Vector3f> surface_;
     std::vector<RigEyeball> eyes_;
     std::vector<LashEdge> lashes_;
-    std::vector<float> tone_;
     struct LashBox {
         const LashEdge* edge;
         int x0, x1, y0, y1;

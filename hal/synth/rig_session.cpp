@@ -24,11 +24,6 @@ constexpr double kGeneratedSeconds = 10.0;
 constexpr float kEyeRadius = 0.012F;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 constexpr float kEyeBehind = 0.0095F;  // ball centre behind the opening's centroid (-z)
-// The eyelids' thin skin, 5 % darker than the skin around (the vertices eyeBlink moves by 3 mm
-// or more; less for less). Without it the lit skin of a closed upper lid is ~15 levels above
-// the eye window's median, which the measurement takes for sclera: the closed step's lids then
-// read 35 px apart and a third-closed eye reads as a blink.
-constexpr float kLidDarker = 0.05F;
 constexpr float kDegF = 0.017453292F;
 using EyeChannels = std::array<float, synth::kEyeChannelCount>;
 
@@ -151,17 +146,6 @@ RigSession::Impl::Impl(const Layout& l, const RigSynthOptions& options)
     renderer = std::make_unique<synth::RigRenderer>(rig, dots, colors, ro, o.width, o.height);
     if (o.eyes) {
         renderer->setLashes(lash_edges);
-        // The eyelids (what the blinks move) a little darker than the skin around them.
-        std::vector<float> tone(static_cast<std::size_t>(rig.vertexCount()), 1.0F);
-        for (int side = 0; side < 2; ++side) {
-            const int blink = eye_targets[static_cast<std::size_t>(side) * 7];
-            if (blink < 0) continue;
-            for (std::size_t v = 0; v < tone.size(); ++v) {
-                const float moved = std::clamp(rig.delta(blink)[v].norm() / 0.003F, 0.0F, 1.0F);
-                tone[v] = std::min(tone[v], 1.0F - kLidDarker * moved);
-            }
-        }
-        renderer->setSkinTone(std::move(tone));
     }
     rgb.resize(static_cast<std::size_t>(o.width) * o.height * 3);
     verts.resize(static_cast<std::size_t>(rig.vertexCount()));
