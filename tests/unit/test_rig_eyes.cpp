@@ -408,17 +408,17 @@ TEST(RigEyes, CalibratedRigSessionFindsTheEyesTheBlinkAndTheGaze) {
         f.rest_found, f.open_confidence, f.found, f.blinks, f.false_blinks, f.blink_rmse,
         f.yaw_rms, f.pitch_rms, f.gaze_frames, f.look_rmse, f.pupil_rms_px, f.squint_rmse,
         f.wide_rmse, f.render_ms);
-    // Regression bounds at today's figures (2026-12-18: rest found 1.00, confidence 0.97, 1/1
-    // blinks, 0 false, eyeBlink RMSE 0.053, yaw 0.66, pitch 0.63 deg, eyeLook 0.015, pupil
-    // 1.05 px).
+    // Regression bounds at today's figures (2026-12-18, with the learnt sclera level: rest
+    // found 1.00, confidence 0.97, 1/1 blinks, 0 false, eyeBlink RMSE 0.031, yaw 0.55, pitch
+    // 0.52 deg, eyeLook 0.013, pupil 1.02 px).
     EXPECT_GE(f.rest_found, 0.95);
     EXPECT_GE(f.open_confidence, 0.9);
     EXPECT_EQ(f.blinks, 1);
     EXPECT_EQ(f.found, f.blinks);
     EXPECT_EQ(f.false_blinks, 0);
-    EXPECT_LE(f.blink_rmse, 0.07);
-    EXPECT_LE(f.yaw_rms, 0.9);
-    EXPECT_LE(f.pitch_rms, 0.85);
+    EXPECT_LE(f.blink_rmse, 0.045);
+    EXPECT_LE(f.yaw_rms, 0.75);
+    EXPECT_LE(f.pitch_rms, 0.7);
     EXPECT_LE(f.look_rmse, 0.02);
     EXPECT_LE(f.pupil_rms_px, 1.4);
 }
