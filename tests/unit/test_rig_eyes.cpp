@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/sanitizers.hpp"
 #include "firmware-app/cli/offline.hpp"
 #include "firmware-app/config/config.hpp"
 #include "hal/synth/rig_render.hpp"
@@ -252,6 +253,7 @@ struct Figures {
 };
 
 TEST(RigEyes, CalibratedRigSessionFindsTheEyesTheBlinkAndTheGaze) {
+    FACEBOX_SKIP_UNDER_SANITIZER();  // ~700 rig frames; the other RigEyes tests run there
     REQUIRE_RIG();
     Config config = shippedConfig();
     // 3.0-7.0 s of the recording: its wide eyes, the wink at 6.5 s, the half-closed eye after.
