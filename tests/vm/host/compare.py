@@ -32,6 +32,15 @@ def main():
 
     names, take = read(a.take)
     tnames, truth = read(a.truth)
+    # A take's weights.csv carries the eyes' channels and angles after the blendshapes; the
+    # synth's truth_weights.csv has the blendshapes only: those are compared here.
+    eye_cols = [i for i, x in enumerate(names)
+                if x not in tnames and (x.startswith("eye") or x.endswith(("EyeYaw", "EyePitch")))]
+    if eye_cols:
+        print(f"compare: {len(eye_cols)} eye columns of the take not compared (not in the truth)")
+        keep = [i for i in range(len(names)) if i not in eye_cols]
+        names = [names[i] for i in keep]
+        take = [(fr, [vals[i] for i in keep]) for fr, vals in take]
     n = a.loop or len(truth)
     if len(truth) < n:
         sys.exit(f"compare.py: truth has {len(truth)} rows, loop is {n}")
