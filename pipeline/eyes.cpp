@@ -38,6 +38,19 @@ int lumaStep(const FrameView& f) {
     return f.format == PixelFormat::Yuyv ? 2 : 1;
 }
 
+// n luma bytes from src (every Step-th byte: 2 in YUYV) into dst; returns the largest. The
+// stride a constant, so the compiler vectorises the copy and the maximum.
+template <int Step>
+int copyLuma(const std::uint8_t* __restrict src, std::uint8_t* __restrict dst, int n) {
+    std::uint8_t m = 0;
+    for (int x = 0; x < n; ++x) {
+        const std::uint8_t v = src[x * Step];
+        dst[x] = v;
+        m = std::max(m, v);
+    }
+    return m;
+}
+
 }  // namespace
 
 EyeMeasurer::EyeMeasurer(const EyeMeasurerOptions& options)
@@ -340,11 +353,8 @@ Rect EyeMeasurer::finePass(const FrameView& frame, Rect window, Vec2 c, const Le
         const std::uint8_t* row =
             frame.plane[0] + static_cast<std::ptrdiff_t>(roi.y0 + r) * frame.stride[0];
         std::uint8_t* dst = &fine_[static_cast<std::size_t>(r) * fw];
-        int row_max = 0;
-        for (int x = 0; x < fw; ++x) {
-            dst[x] = row[(roi.x0 + x) * step];
-            row_max = std::max(row_max, static_cast<int>(dst[x]));
-        }
+        const std::uint8_t* src = row + static_cast<std::ptrdiff_t>(roi.x0) * step;
+        const int row_max = step == 2 ? copyLuma<2>(src, dst, fw) : copyLuma<1>(src, dst, fw);
         if (row_max <= spec_above) continue;
         for (int x = 0; x < fw; ++x) {
             if (dst[x] > spec_above) {
