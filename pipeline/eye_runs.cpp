@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 namespace facebox {
 namespace {
@@ -69,31 +70,27 @@ DarkRun longestDarkRun(const std::uint8_t* p, int n, int step, float t_dark, flo
 
 ColumnRunState::ColumnRunState(int max_width) {
     const auto n = static_cast<std::size_t>(std::max(max_width, 1));
-    start.resize(n);
-    last.resize(n);
-    best_first.resize(n);
-    best_last.resize(n);
-    best_len.resize(n);
-    start8.resize(n);
-    last8.resize(n);
-    best_first8.resize(n);
-    best_last8.resize(n);
-    best_len8.resize(n);
+    for (auto& v : narrow) v.resize(n);
+    for (auto& v : wide) v.resize(n);
 }
 
 namespace {
 
-// The same state machine in 8-bit lanes, for buffers under 127 rows (the eye windows' coarse
-// and fine buffers: 16 columns per SSE2 / NEON vector instead of 8). Row indices, run
-// lengths and the gap fit a signed byte; -1 is "none". The thresholds are turned into byte
-// comparisons that keep v < dark_below and v > spec_above exact for every byte value.
-void columnDarkRuns8(const std::uint8_t* buf, int w, int h, int dark_below, int spec_above,
-                     int gap, ColumnRunState& st, DarkRun* out, float t_dark) {
-    std::int8_t* __restrict start = st.start8.data();
-    std::int8_t* __restrict last = st.last8.data();
-    std::int8_t* __restrict bfirst = st.best_first8.data();
-    std::int8_t* __restrict blast = st.best_last8.data();
-    std::int8_t* __restrict blen = st.best_len8.data();
+// longestDarkRun's state machine for every column at once, a row at a time, written without
+// branches so that the compiler vectorises the inner loop (the column-wise scalar walk is
+// strided and mispredicts at every run end; it was 40 % of the measurement's time). Lane is
+// the state's width: int8_t for buffers under 127 rows (row indices, run lengths and the gap
+// fit a signed byte; 16 columns per SSE2 / NEON vector), int16_t above. -1 is "none". The
+// thresholds become byte comparisons that keep v < dark_below and v > spec_above exact for
+// every byte value.
+template <class Lane>
+void columnDarkRunsOf(const std::uint8_t* buf, int w, int h, float t_dark, float t_spec, int gap,
+                      std::vector<Lane>* state, DarkRun* out) {
+    Lane* __restrict start = state[0].data();
+    Lane* __restrict last = state[1].data();
+    Lane* __restrict bfirst = state[2].data();
+    Lane* __restrict blast = state[3].data();
+    Lane* __restrict blen = state[4].data();
     for (int c = 0; c < w; ++c) {
         start[c] = -1;
         last[c] = -1;
@@ -101,37 +98,37 @@ void columnDarkRuns8(const std::uint8_t* buf, int w, int h, int dark_below, int 
         blast[c] = -1;
         blen[c] = 0;
     }
-    // v < dark_below: all bytes when dark_below > 255, none when <= 0; v > spec_above: all when
-    // spec_above < 0, none when >= 255. As masks: v < d  <=>  min(v, d - 1) == v (d in 1..255).
+    // v < dark_below: every byte when dark_below > 255, none when <= 0, else v <= dark_below - 1;
+    // v > spec_above: every byte when spec_above < 0, none when >= 255, else v >= spec_above + 1.
+    const int dark_below = darkBelow(t_dark);
+    const int spec_above = specAbove(t_spec);
     const bool all_dark = dark_below > 255;
     const bool no_dark = dark_below <= 0;
     const auto d1 = static_cast<std::uint8_t>(std::clamp(dark_below - 1, 0, 255));
     const bool all_spec = spec_above < 0;
     const bool no_spec = spec_above >= 255;
     const auto s1 = static_cast<std::uint8_t>(std::clamp(spec_above + 1, 0, 255));
-    const auto g = static_cast<std::int8_t>(std::clamp(gap, -128, 127));
-    const auto pick = [](std::int8_t m, std::int8_t a, std::int8_t b) {
-        return static_cast<std::int8_t>(b ^ ((a ^ b) & m));
-    };
+    const auto g = static_cast<Lane>(std::clamp<int>(gap, std::numeric_limits<Lane>::min(),
+                                                     std::numeric_limits<Lane>::max()));
+    // Masks are 0 or -1 (all bits): pick(m, a, b) = m ? a : b without a branch.
+    const auto pick = [](Lane m, Lane a, Lane b) { return static_cast<Lane>(b ^ ((a ^ b) & m)); };
+    const auto mask = [](bool v) { return static_cast<Lane>(-static_cast<Lane>(v)); };
     for (int ri = 0; ri < h; ++ri) {
-        const auto r = static_cast<std::int8_t>(ri);
+        const auto r = static_cast<Lane>(ri);
         const std::uint8_t* __restrict row = buf + static_cast<std::ptrdiff_t>(ri) * w;
 #pragma GCC ivdep  // the five state arrays and the row never overlap
         for (int c = 0; c < w; ++c) {
             const std::uint8_t v = row[c];
-            const std::int8_t s = start[c];
-            const std::int8_t l = last[c];
-            const auto in = static_cast<std::int8_t>(-static_cast<std::int8_t>(s >= 0));
-            const bool is_dark = all_dark || (!no_dark && v <= d1);
-            const bool is_spec = all_spec || (!no_spec && v >= s1);
-            const auto dark = static_cast<std::int8_t>(-static_cast<std::int8_t>(is_dark));
-            const auto bridge = static_cast<std::int8_t>(
-                in & -static_cast<std::int8_t>(is_spec) &
-                -static_cast<std::int8_t>(static_cast<std::int8_t>(r - l) <= g));
-            const auto close = static_cast<std::int8_t>(in & ~dark & ~bridge);
-            const auto len = static_cast<std::int8_t>(l - s + 1);
-            const auto better =
-                static_cast<std::int8_t>(close & -static_cast<std::int8_t>(len > blen[c]));
+            const Lane s = start[c];
+            const Lane l = last[c];
+            const Lane in = mask(s >= 0);
+            const Lane dark = mask(all_dark || (!no_dark && v <= d1));
+            const bool spec = all_spec || (!no_spec && v >= s1);
+            const auto bridge =
+                static_cast<Lane>(in & mask(spec) & mask(static_cast<Lane>(r - l) <= g));
+            const auto close = static_cast<Lane>(in & ~dark & ~bridge);
+            const auto len = static_cast<Lane>(l - s + 1);
+            const auto better = static_cast<Lane>(close & mask(len > blen[c]));
             bfirst[c] = pick(better, s, bfirst[c]);
             blast[c] = pick(better, l, blast[c]);
             blen[c] = pick(better, len, blen[c]);
@@ -150,63 +147,12 @@ void columnDarkRuns8(const std::uint8_t* buf, int w, int h, int dark_below, int 
 
 }  // namespace
 
-// longestDarkRun's state machine for every column at once, a row at a time, written without
-// branches so that the compiler vectorises the inner loop (the column-wise scalar walk is
-// strided and mispredicts at every run end; it was 40 % of the measurement's time).
 void columnDarkRuns(const std::uint8_t* buf, int w, int h, float t_dark, float t_spec, int gap,
                     ColumnRunState& st, DarkRun* out) {
     if (h < 127) {
-        columnDarkRuns8(buf, w, h, darkBelow(t_dark), specAbove(t_spec), gap, st, out, t_dark);
-        return;
-    }
-    std::int16_t* __restrict start = st.start.data();
-    std::int16_t* __restrict last = st.last.data();
-    std::int16_t* __restrict bfirst = st.best_first.data();
-    std::int16_t* __restrict blast = st.best_last.data();
-    std::int16_t* __restrict blen = st.best_len.data();
-    for (int c = 0; c < w; ++c) {
-        start[c] = -1;
-        last[c] = -1;
-        bfirst[c] = -1;
-        blast[c] = -1;
-        blen[c] = 0;
-    }
-    const auto dark_below = static_cast<std::int16_t>(std::clamp(darkBelow(t_dark), -1, 256));
-    const auto spec_above = static_cast<std::int16_t>(std::clamp(specAbove(t_spec), -1, 256));
-    // Masks are 0 or -1 (all bits): pick(m, a, b) = m ? a : b without a branch.
-    const auto pick = [](std::int16_t m, std::int16_t a, std::int16_t b) {
-        return static_cast<std::int16_t>(b ^ ((a ^ b) & m));
-    };
-    for (int ri = 0; ri < h; ++ri) {
-        const auto r = static_cast<std::int16_t>(ri);
-        const std::uint8_t* __restrict row = buf + static_cast<std::ptrdiff_t>(ri) * w;
-#pragma GCC ivdep  // the five state arrays and the row never overlap
-        for (int c = 0; c < w; ++c) {
-            const std::int16_t v = row[c];  // 16-bit lanes: twice as many per vector as 32
-            const std::int16_t s = start[c];
-            const std::int16_t l = last[c];
-            const std::int16_t in = -static_cast<std::int16_t>(s >= 0);
-            const std::int16_t dark = -static_cast<std::int16_t>(v < dark_below);
-            const auto bridge =
-                static_cast<std::int16_t>(in & -static_cast<std::int16_t>(v > spec_above) &
-                                          -static_cast<std::int16_t>(r - l <= gap));
-            const auto close = static_cast<std::int16_t>(in & ~dark & ~bridge);
-            const auto len = static_cast<std::int16_t>(l - s + 1);
-            const auto better =
-                static_cast<std::int16_t>(close & -static_cast<std::int16_t>(len > blen[c]));
-            bfirst[c] = pick(better, s, bfirst[c]);
-            blast[c] = pick(better, l, blast[c]);
-            blen[c] = pick(better, len, blen[c]);
-            start[c] = pick(dark, pick(in, s, r), pick(close, -1, s));
-            last[c] = pick(dark, r, l);
-        }
-    }
-    for (int c = 0; c < w; ++c) {
-        if (start[c] >= 0 && last[c] - start[c] + 1 > blen[c]) {
-            bfirst[c] = start[c];
-            blast[c] = last[c];
-        }
-        out[c] = bfirst[c] < 0 ? DarkRun{} : runEnds(buf + c, h, w, bfirst[c], blast[c], t_dark);
+        columnDarkRunsOf(buf, w, h, t_dark, t_spec, gap, st.narrow.data(), out);
+    } else {
+        columnDarkRunsOf(buf, w, h, t_dark, t_spec, gap, st.wide.data(), out);
     }
 }
 

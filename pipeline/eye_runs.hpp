@@ -8,6 +8,7 @@
 // lanes above); tests/unit/test_eye_measure.cpp compares them on awkward sizes. Allocation-free given a ColumnRunState.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -27,8 +28,9 @@ struct DarkRun {
 // Scratch of columnDarkRuns: per column, the open run and the longest so far.
 struct ColumnRunState {
     explicit ColumnRunState(int max_width);  // heights up to 32767 (16-bit indices)
-    std::vector<std::int16_t> start, last, best_first, best_last, best_len;
-    std::vector<std::int8_t> start8, last8, best_first8, best_last8, best_len8;  // under 127 rows
+    // start, last, best first, best last, best length: 8-bit under 127 rows, 16-bit above.
+    std::array<std::vector<std::int8_t>, 5> narrow;
+    std::array<std::vector<std::int16_t>, 5> wide;
 };
 
 // The longest run (in pixels; the first of equals) of pixels darker than t_dark along `n`

@@ -116,14 +116,9 @@ int runSynth(const SynthArgs& a) {
     out.close(out.frames, "frames.yuyv");
     out.close(out.weights, "truth_weights.csv");
     out.close(out.markers, "truth_markers.csv");
-    std::FILE* eyes = openOut(dir / "truth_eyes.csv");
-    try {
-        writeEyeTruth(session, eyes);
-    } catch (...) {
-        std::fclose(eyes);
-        throw;
-    }
-    out.close(eyes, "truth_eyes.csv");
+    out.eyes = openOut(dir / "truth_eyes.csv");
+    writeEyeTruth(session, out.eyes);
+    out.close(out.eyes, "truth_eyes.csv");
     const std::string d = dir.string();
     const std::string input = "yuyv:" + (dir / "frames.yuyv").string() + "@" + size;
     std::printf("wrote %d frames (%d calibration, %d performance) to %s\n", session.frameCount(),

@@ -369,14 +369,9 @@ int rigSynth(const SynthArgs& a) {
     out.close(out.weights, "truth_weights.csv");
     out.close(out.markers, "truth_markers.csv");
     out.close(out.visible, "truth_visible.csv");
-    std::FILE* eyes = openOut(dir / "truth_eyes.csv");
-    try {
-        writeEyeTruth(session, eyes);
-    } catch (...) {
-        std::fclose(eyes);
-        throw;
-    }
-    out.close(eyes, "truth_eyes.csv");
+    out.eyes = openOut(dir / "truth_eyes.csv");
+    writeEyeTruth(session, out.eyes);
+    out.close(out.eyes, "truth_eyes.csv");
     std::printf(
         "wrote %d frames (%d calibration, %d performance) of the Face Cap rig to %s\n"
         "model: %s\n",

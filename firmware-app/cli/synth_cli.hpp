@@ -78,8 +78,9 @@ struct Outputs {
     std::FILE* weights = nullptr;
     std::FILE* markers = nullptr;
     std::FILE* visible = nullptr;
+    std::FILE* eyes = nullptr;  // truth_eyes.csv (writeEyeTruth)
     ~Outputs() {
-        for (std::FILE* f : {frames, weights, markers, visible}) {
+        for (std::FILE* f : {frames, weights, markers, visible, eyes}) {
             if (f != nullptr) std::fclose(f);
         }
     }

@@ -36,34 +36,36 @@ int CalibrationController::eyeStep() const {
     return k >= 0 && k < kEyeStepCount && !layout_.eyes.empty() ? k : -1;
 }
 
+namespace {
+
+// The channel an eye step trains on an eye of `side`.
+int stepChannel(int eye_step, EyeSide side) {
+    const bool left = side == EyeSide::Left;
+    switch (static_cast<EyeStep>(eye_step)) {
+        case EyeStep::LookLeft:  // toward the actor's left: out for the left eye
+            return left ? LookOut : LookIn;
+        case EyeStep::LookRight:
+            return left ? LookIn : LookOut;
+        case EyeStep::LookUp:
+            return LookUp;
+        case EyeStep::LookDown:
+            return LookDown;
+        case EyeStep::Closed:
+            return Blink;
+        case EyeStep::Wide:
+            return Wide;
+        case EyeStep::Squint:
+            break;
+    }
+    return Squint;
+}
+
+}  // namespace
+
 void CalibrationController::animateEyes(int eye_step, float level, FrameResult& result) const {
     for (std::size_t e = 0; e < layout_.eyes.size(); ++e) {
-        const bool left = layout_.eyes[e].side == EyeSide::Left;
-        int channel = -1;
-        switch (static_cast<EyeStep>(eye_step)) {
-            case EyeStep::LookLeft:  // toward the actor's left: out for the left eye
-                channel = left ? LookOut : LookIn;
-                break;
-            case EyeStep::LookRight:
-                channel = left ? LookIn : LookOut;
-                break;
-            case EyeStep::LookUp:
-                channel = LookUp;
-                break;
-            case EyeStep::LookDown:
-                channel = LookDown;
-                break;
-            case EyeStep::Closed:
-                channel = Blink;
-                break;
-            case EyeStep::Wide:
-                channel = Wide;
-                break;
-            case EyeStep::Squint:
-                channel = Squint;
-                break;
-        }
-        const std::size_t at = e * kEyeChannelsPerEye + static_cast<std::size_t>(channel);
+        const std::size_t at = e * kEyeChannelsPerEye +
+                               static_cast<std::size_t>(stepChannel(eye_step, layout_.eyes[e].side));
         if (at < result.eye_weights.size()) result.eye_weights[at] = level;
     }
 }
@@ -242,11 +244,8 @@ CalibrationStatus CalibrationController::status() const {
     s.steps = totalSteps();
     if (eyeStep() >= 0) {
         s.group = eyeStepName(static_cast<EyeStep>(eyeStep()));
-        FrameResult probe = makeFrameResult(layout_);
-        animateEyes(eyeStep(), 1.0F, probe);
-        const std::vector<std::string> names = outputChannelNames(layout_);
-        for (std::size_t i = 0; i < probe.eye_weights.size(); ++i) {
-            if (probe.eye_weights[i] > 0.0F) s.blendshapes.push_back(names[layout_.blendshapes.size() + i]);
+        for (const EyeDef& e : layout_.eyes) {
+            s.blendshapes.push_back(eyeChannelName(e.side, stepChannel(eyeStep(), e.side)));
         }
     } else if (step_ >= 1) {
         s.group = layout_.groups[step_ - 1].name;

@@ -163,6 +163,21 @@ std::array<float, kEyeChannelCount> eyeChannels(const EyePair& eyes) {
     return out;
 }
 
+EyeState eyeStepTarget(int k, float side_deg, float up_deg, float down_deg) {
+    constexpr float kDeg = 0.017453292F;
+    EyeState t;
+    switch (k) {
+        case 0: t.yaw = side_deg * kDeg; break;  // the actor's left: the picture's +x
+        case 1: t.yaw = -side_deg * kDeg; break;
+        case 2: t.pitch = up_deg * kDeg; break;
+        case 3: t.pitch = -down_deg * kDeg; break;
+        case 4: t.blink = 1.0F; break;
+        case 5: t.wide = 1.0F; break;
+        default: t.squint = 1.0F; break;
+    }
+    return t;
+}
+
 EyeGeometry eyeGeometry(EyeSide side) {
     EyeGeometry g;
     // The face's eyes sit 110 reference px either side of the midline (render.cpp).

@@ -52,6 +52,10 @@ extern const std::array<const char*, kEyeChannelCount> kEyeChannelNames;
 inline constexpr float kLookFullScale = 0.5235988F;
 std::array<float, kEyeChannelCount> eyeChannels(const EyePair& eyes);
 
+// The state both synths hold during calibration eye step k (pipeline/eye_solver.hpp's EyeStep
+// order: look left, right, up, down at the given angles in degrees, closed, wide, squint).
+EyeState eyeStepTarget(int k, float side_deg, float up_deg, float down_deg);
+
 // Geometry of one eye in reference pixels (1280x720 frame; render.cpp maps them to the frame).
 struct EyeGeometry {
     Vec2 centre;               // centre of the eyeball's projection

@@ -24,7 +24,6 @@ constexpr double kGeneratedSeconds = 10.0;
 constexpr float kEyeRadius = 0.012F;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 constexpr float kEyeBehind = 0.0095F;  // ball centre behind the opening's centroid (-z)
-constexpr float kDegF = 0.017453292F;
 using EyeChannels = std::array<float, synth::kEyeChannelCount>;
 
 double smoothstep(double t) {
@@ -446,16 +445,8 @@ void RigSession::Impl::buildCalibration() {
     // The eye steps: from open eyes looking ahead to the target and back.
     const int steps = o.eyes && o.eye_calibration && !layout.eyes.empty() ? 7 : 0;
     for (int k = 0; k < steps; ++k) {
-        synth::EyeState target;
-        switch (k) {
-            case 0: target.yaw = o.look_side_deg * kDegF; break;  // the actor's left: +x
-            case 1: target.yaw = -o.look_side_deg * kDegF; break;
-            case 2: target.pitch = o.look_up_deg * kDegF; break;
-            case 3: target.pitch = -o.look_down_deg * kDegF; break;
-            case 4: target.blink = 1.0F; break;
-            case 5: target.wide = 1.0F; break;
-            default: target.squint = 1.0F; break;
-        }
+        const synth::EyeState target =
+            synth::eyeStepTarget(k, o.look_side_deg, o.look_up_deg, o.look_down_deg);
         schedule.eye_steps.push_back(holdRange(start + r, h));
         for (int i = 0; i < 2 * r + h; ++i) {
             double w = 1.0;

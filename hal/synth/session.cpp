@@ -222,22 +222,14 @@ void SynthSession::Impl::calibrationEyes() {
         }
     }
     if (schedule.eye_steps.empty()) return;
-    constexpr float kDeg = 0.017453292F;
     const int r = options.ramp_frames;
     const int h = options.hold_frames;
     const int first = options.rest_frames + static_cast<int>(layout.groups.size()) * (2 * r + h);
     const int end = first + static_cast<int>(schedule.eye_steps.size()) * (2 * r + h);
     for (std::size_t k = 0; k < schedule.eye_steps.size(); ++k) {
-        synth::EyeState target;
-        switch (k) {
-            case 0: target.yaw = options.look_side_deg * kDeg; break;   // the actor's left: +x
-            case 1: target.yaw = -options.look_side_deg * kDeg; break;
-            case 2: target.pitch = options.look_up_deg * kDeg; break;
-            case 3: target.pitch = -options.look_down_deg * kDeg; break;
-            case 4: target.blink = 1.0F; break;
-            case 5: target.wide = 1.0F; break;
-            default: target.squint = 1.0F; break;
-        }
+        const synth::EyeState target =
+            synth::eyeStepTarget(static_cast<int>(k), options.look_side_deg, options.look_up_deg,
+                                 options.look_down_deg);
         const int start = first + static_cast<int>(k) * (2 * r + h);
         for (int i = 0; i < 2 * r + h; ++i) {
             double w = 1.0;

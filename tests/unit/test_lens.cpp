@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/rig_dir.hpp"
 #include "firmware-app/cli/commands.hpp"
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/config/default_config.hpp"
@@ -72,10 +73,7 @@ name = "browInnerUp"
 group = "g1"
 )";
 
-std::string rigDir() {
-    if (const char* d = std::getenv("FACEBOX_RIG_DIR")) return d;
-    return FACEBOX_SOURCE_DIR "/../shared/data/facecap";
-}
+using testing::rigDir;
 
 fs::path freshDir(const std::string& name) {
     const fs::path dir = fs::path(FACEBOX_BINARY_DIR) / name;
@@ -295,10 +293,10 @@ TEST(LensPipeline, WithoutALensNothingChanges) {
 }
 
 std::string captureLens(const std::vector<std::string>& args, int& code) {
-    testing::internal::CaptureStdout();
+    ::testing::internal::CaptureStdout();
     code = runCli(args);
     std::fflush(stdout);
-    return testing::internal::GetCapturedStdout();
+    return ::testing::internal::GetCapturedStdout();
 }
 
 // `facebox lens` on a rendered checkerboard recovers the lens it was rendered through, and

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/rig_dir.hpp"
 #include "../support/sanitizers.hpp"
 #include "firmware-app/cli/offline.hpp"
 #include "firmware-app/config/config.hpp"
@@ -38,15 +39,7 @@ using testing::yuyvView;
 
 constexpr double kDeg = 57.29577951308232;
 
-std::string rigDir() {
-    if (const char* d = std::getenv("FACEBOX_RIG_DIR")) return d;
-    return FACEBOX_SOURCE_DIR "/../shared/data/facecap";
-}
-
-#define REQUIRE_RIG()                                                                     \
-    do {                                                                                  \
-        if (!fs::exists(rigDir() + "/rig.bin")) GTEST_SKIP() << "no rig at " << rigDir(); \
-    } while (0)
+using testing::rigDir;
 
 Config shippedConfig() { return loadConfig(FACEBOX_SOURCE_DIR "/config/facebox.toml"); }
 

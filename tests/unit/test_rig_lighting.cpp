@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/rig_dir.hpp"
 #include "firmware-app/config/default_config.hpp"
 #include "hal/synth/rig_session.hpp"
 #include "pipeline/tracker.hpp"
@@ -25,17 +26,7 @@
 namespace facebox {
 namespace {
 
-std::string rigDir() {
-    if (const char* d = std::getenv("FACEBOX_RIG_DIR")) return d;
-    return FACEBOX_SOURCE_DIR "/../shared/data/facecap";
-}
-
-#define REQUIRE_RIG()                                                        \
-    do {                                                                     \
-        if (!std::filesystem::exists(rigDir() + "/rig.bin")) {               \
-            GTEST_SKIP() << "no rig at " << rigDir();                        \
-        }                                                                    \
-    } while (0)
+using testing::rigDir;
 
 struct LightCase {
     double gain = 1.0;

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/rig_dir.hpp"
 #include "firmware-app/cli/commands.hpp"
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/config/default_config.hpp"
@@ -46,15 +47,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string rigDir() {
-    if (const char* d = std::getenv("FACEBOX_RIG_DIR")) return d;
-    return FACEBOX_SOURCE_DIR "/../shared/data/facecap";
-}
-
-#define REQUIRE_RIG()                                                                     \
-    do {                                                                                  \
-        if (!fs::exists(rigDir() + "/rig.bin")) GTEST_SKIP() << "no rig at " << rigDir(); \
-    } while (0)
+using testing::rigDir;
 
 std::string slurp(const fs::path& p) {
     std::ifstream in(p, std::ios::binary);
