@@ -285,9 +285,17 @@ class Stream(unittest.TestCase):
             self.assertIn(key, first)
         self.assertIn("lost", first["markers"][0])
         self.assertGreater(fps, 5)
-        self.assertGreater(n / seconds, 0.8 * fps, "the reader keeps the frame rate (%d msgs, %.1f fps)"
+        # The stalled client does not hold the sender: the reader gets a stream, not a trickle
+        # (a stuck sender gives a handful of messages). The rate is not compared with the
+        # daemon's: on a loaded machine (CI runs Chromium beside this) the Python reader itself
+        # lags, which the kernel buffers absorb. What must hold whatever the load is that no
+        # frame is dropped for a client that reads: the frame numbers it got are consecutive.
+        self.assertGreater(n / seconds, 0.4 * fps, "the reader gets a stream (%d msgs, %.1f fps)"
                            % (n, fps))
         self.assertEqual(frames, sorted(frames), "frames arrive in order")
+        span = frames[-1] - frames[0] + 1
+        self.assertGreaterEqual(n, 0.95 * span,
+                                "no frame dropped for the reading client (%d of %d)" % (n, span))
         metrics = BOX.request("GET", "/metrics")[2].decode()
         self.assertIn("facebox_websocket_dropped_total", metrics)
 
