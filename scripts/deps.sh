@@ -29,6 +29,9 @@ packages=(
   libusb-1.0-0-dev
   liblo-dev
   libboost-dev
+  libltc-dev libasound2-dev
+  libavformat-dev libavcodec-dev libavutil-dev
+  libavahi-client-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 if [[ -n "$test_deps" ]]; then
@@ -52,6 +55,10 @@ if [[ -n "$test_deps" ]]; then
   packages+=(liblo-tools)
   # tests/net/test_network.py and tests/vm/host/compare.py: Debian's python3, its websockets
   packages+=(python3 python3-websockets)
+  # the stage tests (issue 14): ffprobe reads the reference video; a private avahi-daemon
+  # (with its own D-Bus system bus) that the box advertises to and `facebox discover` browses;
+  # liblo's oscsend is in liblo-tools
+  packages+=(ffmpeg avahi-daemon dbus)
   # tests/vm/: qemu under TCG; cpio, kmod (depmod), e2fsprogs (mke2fs -d) build the VM. The
   # guest's files all come from .debs it downloads (tests/vm/build.sh), none from the host.
   packages+=(qemu-system-x86 cpio kmod e2fsprogs xz-utils)
