@@ -16,6 +16,7 @@ add_library(facebox_pipeline STATIC
   eye_runs.cpp
   eyes.cpp
   eye_solver.cpp
+  timecode.cpp
 )
 target_include_directories(facebox_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_pipeline PUBLIC Eigen3::Eigen)

@@ -13,7 +13,7 @@ endfunction()
 facebox_test(pipeline_tests LABELS unit
   SOURCES unit/test_chroma_key.cpp unit/test_chroma_simd.cpp unit/test_tracker.cpp unit/test_recovery.cpp unit/test_slip.cpp unit/test_smoothing.cpp
           unit/test_nnls.cpp unit/test_solver.cpp unit/test_calibration.cpp
-          unit/test_eye_measure.cpp
+          unit/test_eye_measure.cpp unit/test_timecode.cpp
   LIBS facebox_pipeline)
 
 if(NOT FACEBOX_PIPELINE_ONLY)

@@ -14,6 +14,7 @@
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/config/config_reader.hpp"
 #include "hal/camera_source.hpp"
+#include "pipeline/timecode.hpp"
 
 namespace facebox {
 
@@ -266,10 +267,89 @@ void parseGpio(const TableReader& r, GpioConfig& g) {
     if (auto v = r.intIn("debounce_ms", 0, 1000)) g.debounce_ms = *v;
 }
 
+// A slate, take subject or box name ends up in file names and OSC strings: printable, no
+// path separators.
+bool isNameText(std::string_view s) {
+    return !s.empty() && s.size() <= 64 &&
+           std::none_of(s.begin(), s.end(), [](unsigned char c) {
+               return c < ' ' || c == 127 || c == '/' || c == '\\';
+           });
+}
+
 void parseRecording(const TableReader& r, RecordingConfig& rec) {
-    r.allowOnly({"dir", "min_free_mb"});
+    r.allowOnly({"dir", "min_free_mb", "livelink_csv", "slate", "video", "video_width",
+                 "video_quality"});
     if (auto v = r.text("dir")) rec.dir = *v;
     if (auto v = r.intIn("min_free_mb", 0, 1'000'000)) rec.min_free_mb = *v;
+    if (auto v = r.boolean("livelink_csv")) rec.livelink_csv = *v;
+    if (auto v = r.string("slate")) {
+        if (!isNameText(*v)) {
+            r.failKey("slate", "expected 1-64 printable characters without '/', got " + quoted(*v));
+        }
+        rec.slate = *v;
+    }
+    if (auto v = r.boolean("video")) rec.video = *v;
+    if (auto v = r.intIn("video_width", 64, 4096)) {
+        if (*v % 2 != 0) r.failKey("video_width", "must be even");
+        rec.video_width = *v;
+    }
+    if (auto v = r.intIn("video_quality", 10, 100)) rec.video_quality = *v;
+}
+
+void parseBox(const TableReader& r, BoxConfig& box) {
+    r.allowOnly({"name", "advertise"});
+    if (auto v = r.string("name")) {
+        if (!isNameText(*v)) {
+            r.failKey("name", "expected 1-64 printable characters without '/', got " + quoted(*v));
+        }
+        box.name = *v;
+    }
+    if (auto v = r.boolean("advertise")) box.advertise = *v;
+}
+
+void parseTimecode(const TableReader& r, TimecodeConfig& tc) {
+    r.allowOnly({"rate", "source", "ltc_device", "ltc_sample_rate"});
+    if (auto v = r.integer("rate")) {
+        if (!isTimecodeRate(static_cast<int>(*v)) || *v != static_cast<int>(*v)) {
+            r.failKey("rate", "expected 24, 25, 30, 50 or 60, got " + std::to_string(*v));
+        }
+        tc.rate = static_cast<int>(*v);
+    }
+    if (auto v = r.choice<TimecodeSource>(
+            "source", {{"clock", TimecodeSource::Clock}, {"ltc", TimecodeSource::Ltc}})) {
+        tc.source = *v;
+    }
+    if (auto v = r.text("ltc_device")) tc.ltc_device = *v;
+    if (auto v = r.intIn("ltc_sample_rate", 8000, 192000)) tc.ltc_sample_rate = *v;
+}
+
+void parseRemote(const TableReader& r, RemoteConfig& remote) {
+    r.allowOnly({"enabled", "listen", "allow"});
+    if (auto v = r.boolean("enabled")) remote.enabled = *v;
+    if (auto v = r.string("listen")) {
+        if (!config_detail::isHostPort(*v, true)) {
+            r.failKey("listen", "expected host:port (e.g. \"0.0.0.0:8000\"), got " + quoted(*v));
+        }
+        remote.listen = *v;
+    }
+    if (const toml::node* node = r.find("allow")) {
+        const auto* array = node->as_array();
+        if (array == nullptr) {
+            r.failKey("allow", "expected an array of networks (e.g. [\"192.168.1.0/24\"])");
+        }
+        remote.allow.clear();
+        for (const toml::node& item : *array) {
+            const auto* text = item.as_string();
+            std::optional<Ipv4Network> net;
+            if (text != nullptr) net = parseIpv4Network(text->get());
+            if (!net) {
+                fail(r.file(), config_detail::lineOf(item),
+                     r.context() + " allow: expected an IPv4 network such as \"192.168.1.0/24\"" +
+                         (text != nullptr ? ", got " + quoted(text->get()) : std::string()));
+            }
+            remote.allow.push_back(*net);
+        }
+    }
 }
 
 bool isOscAddress(std::string_view prefix) {
@@ -355,7 +435,8 @@ std::vector<OutputConfig> parseOutputs(const std::string& file, const toml::tabl
 Config parseRoot(const std::string& file, const toml::table& root) {
     TableReader(file, root, "")
         .allowOnly({"camera", "tracking", "smoothing", "solver", "calibration", "marker", "group",
-                    "blendshape", "eye", "eyes", "http", "output", "gpio", "recording"});
+                    "blendshape", "eye", "eyes", "http", "output", "gpio", "recording", "box",
+                    "timecode", "remote"});
     Config config;
     config.path = file;
     withSection(file, root, "camera", [&](const TableReader& r) { parseCamera(r, config.camera); });
@@ -378,10 +459,49 @@ Config parseRoot(const std::string& file, const toml::table& root) {
     });
     withSection(file, root, "recording",
                 [&](const TableReader& r) { parseRecording(r, config.recording); });
+    withSection(file, root, "box", [&](const TableReader& r) { parseBox(r, config.box); });
+    withSection(file, root, "timecode",
+                [&](const TableReader& r) { parseTimecode(r, config.timecode); });
+    withSection(file, root, "remote",
+                [&](const TableReader& r) { parseRemote(r, config.remote); });
     return config;
 }
 
 }  // namespace
+
+std::optional<Ipv4Network> parseIpv4Network(std::string_view text) {
+    std::uint32_t address = 0;
+    int parts = 0, prefix = 32;
+    std::size_t i = 0;
+    while (parts < 4) {
+        if (i >= text.size() || text[i] < '0' || text[i] > '9') return std::nullopt;
+        unsigned value = 0;
+        std::size_t digits = 0;
+        while (i < text.size() && text[i] >= '0' && text[i] <= '9' && digits < 4) {
+            value = value * 10 + static_cast<unsigned>(text[i++] - '0');
+            ++digits;
+        }
+        if (value > 255 || digits > 3) return std::nullopt;
+        address = address << 8 | value;
+        if (++parts < 4) {
+            if (i >= text.size() || text[i] != '.') return std::nullopt;
+            ++i;
+        }
+    }
+    if (i < text.size()) {
+        if (text[i] != '/' || i + 1 >= text.size() || text.size() - i > 3) return std::nullopt;
+        prefix = 0;
+        for (++i; i < text.size(); ++i) {
+            if (text[i] < '0' || text[i] > '9') return std::nullopt;
+            prefix = prefix * 10 + (text[i] - '0');
+        }
+        if (prefix > 32) return std::nullopt;
+    }
+    Ipv4Network net;
+    net.prefix = prefix;
+    net.address = address & (prefix == 0 ? 0u : ~0u << (32 - prefix));
+    return net;
+}
 
 Config parseConfig(const std::string& text, const std::string& name) {
     toml::table root;

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string_view>
 #include <string>
 #include <utility>
 #include <vector>
@@ -60,6 +61,55 @@ struct RecordingConfig {
     // A take is refused when less is free on the disk of `dir`; a running take is stopped
     // cleanly (state "failed", reason "disk nearly full") when free space falls below half of it.
     std::int64_t min_free_mb = 100;
+    // Each take also writes a Live Link Face CSV (<Slate>_<Take>_<Subject>.csv) that Unreal's
+    // importer reads.
+    bool livelink_csv = true;
+    std::string slate = "facebox";  // the slate until /Slate or a take name sets one
+    // Reference video: the camera picture scaled to video_width, MJPEG in a QuickTime .mov
+    // with a timecode track (off by default: it costs a core's share on a Pi).
+    bool video = false;
+    int video_width = 640;
+    int video_quality = 80;  // JPEG quality
+};
+
+// [box]: who this box is on a stage (issue 14).
+struct BoxConfig {
+    // The box's name: the Live Link subject, the take subject, the mDNS service name. "" (the
+    // default) = the host name, read at start.
+    std::string name;
+    bool advertise = true;  // advertise the page and the remote port through Avahi (mDNS)
+};
+
+enum class TimecodeSource { Clock, Ltc };
+
+// [timecode]: every frame's timecode (pipeline/timecode.hpp).
+struct TimecodeConfig {
+    int rate = 30;  // 24, 25, 30, 50 or 60 (timecode frames, whatever the camera's rate)
+    // "clock": the capture timestamp mapped to the system's real-time clock (local time of
+    // day), so boxes disciplined by chrony/NTP or linuxptp agree; "ltc": from LTC audio.
+    TimecodeSource source = TimecodeSource::Clock;
+    std::string ltc_device = "default";  // ALSA capture device carrying LTC ("hw:1", ...)
+    int ltc_sample_rate = 48000;
+};
+
+// An IPv4 network "192.168.1.0/24" (a bare address is /32).
+struct Ipv4Network {
+    std::uint32_t address = 0;  // host order, masked
+    int prefix = 32;
+    [[nodiscard]] bool contains(std::uint32_t host_order_address) const {
+        const std::uint32_t mask = prefix == 0 ? 0u : ~0u << (32 - prefix);
+        return (host_order_address & mask) == address;
+    }
+};
+std::optional<Ipv4Network> parseIpv4Network(std::string_view text);
+
+// [remote]: Live Link Face's OSC remote control (/RecordStart, /Slate, ...; docs/STAGE.md).
+struct RemoteConfig {
+    bool enabled = true;
+    std::string listen = "0.0.0.0:8000";  // UDP; the app's default port
+    // Source networks allowed to send (OSC has no authentication); empty = any. Refused
+    // datagrams are counted (status, /metrics).
+    std::vector<Ipv4Network> allow;
 };
 
 struct Config {
@@ -72,6 +122,9 @@ struct Config {
     std::vector<OutputConfig> outputs;
     std::optional<GpioConfig> gpio;  // absent section: no buttons
     RecordingConfig recording;
+    BoxConfig box;
+    TimecodeConfig timecode;
+    RemoteConfig remote;
 };
 
 // Parses and validates a config file. Throws ConfigError.

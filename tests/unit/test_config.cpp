@@ -956,3 +956,74 @@ TEST(Config, ShippedDefaultConfigParses) {
 
 }  // namespace
 }  // namespace facebox
+
+namespace facebox {
+namespace {
+
+// [box], [timecode], [remote] and the stage keys of [recording] (issue 14).
+TEST(Config, StageSections) {
+    const Config d = parseConfig(withLayout(""), "t.toml");
+    EXPECT_EQ(d.box.name, "");
+    EXPECT_TRUE(d.box.advertise);
+    EXPECT_EQ(d.timecode.rate, 30);
+    EXPECT_EQ(d.timecode.source, TimecodeSource::Clock);
+    EXPECT_TRUE(d.remote.enabled);
+    EXPECT_EQ(d.remote.listen, "0.0.0.0:8000");
+    EXPECT_TRUE(d.remote.allow.empty());
+    EXPECT_TRUE(d.recording.livelink_csv);
+    EXPECT_FALSE(d.recording.video);
+    const Config c = parseConfig(withLayout(R"([box]
+name = "actor-a"
+advertise = false
+[timecode]
+rate = 25
+source = "ltc"
+ltc_device = "hw:1"
+[remote]
+listen = "127.0.0.1:9000"
+allow = ["192.168.1.0/24", "10.0.0.7"]
+[recording]
+slate = "scene 4"
+video = true
+video_width = 320
+)"),
+                                 "t.toml");
+    EXPECT_EQ(c.box.name, "actor-a");
+    EXPECT_FALSE(c.box.advertise);
+    EXPECT_EQ(c.timecode.rate, 25);
+    EXPECT_EQ(c.timecode.source, TimecodeSource::Ltc);
+    EXPECT_EQ(c.timecode.ltc_device, "hw:1");
+    EXPECT_EQ(c.remote.listen, "127.0.0.1:9000");
+    ASSERT_EQ(c.remote.allow.size(), 2U);
+    EXPECT_TRUE(c.remote.allow[0].contains(0xC0A80142));   // 192.168.1.66
+    EXPECT_FALSE(c.remote.allow[0].contains(0xC0A80242));  // 192.168.2.66
+    EXPECT_TRUE(c.remote.allow[1].contains(0x0A000007));
+    EXPECT_FALSE(c.remote.allow[1].contains(0x0A000008));
+    EXPECT_EQ(c.recording.slate, "scene 4");
+    EXPECT_TRUE(c.recording.video);
+    EXPECT_EQ(c.recording.video_width, 320);
+}
+
+TEST(ConfigErrors, StageSections) {
+    expectErrors({
+        {"rate", withLayout("[timecode]\nrate = 29\n"),
+         "t.toml:2: [timecode] rate: expected 24, 25, 30, 50 or 60, got 29"},
+        {"source", withLayout("[timecode]\nsource = \"gps\"\n"), "t.toml:2: [timecode] source"},
+        {"allow not a network", withLayout("[remote]\nallow = [\"192.168.1/24\"]\n"),
+         "t.toml:2: [remote] allow: expected an IPv4 network such as \"192.168.1.0/24\", got "
+         "\"192.168.1/24\""},
+        {"allow prefix", withLayout("[remote]\nallow = [\"10.0.0.0/33\"]\n"), "t.toml:2: [remote] allow"},
+        {"allow not an array", withLayout("[remote]\nallow = \"10.0.0.0/8\"\n"),
+         "t.toml:2: [remote] allow: expected an array"},
+        {"remote listen", withLayout("[remote]\nlisten = \"nowhere\"\n"),
+         "t.toml:2: [remote] listen: expected host:port"},
+        {"box name slash", withLayout("[box]\nname = \"a/b\"\n"), "t.toml:2: [box] name: expected"},
+        {"slate", withLayout("[recording]\nslate = \"\"\n"), "t.toml:2: [recording] slate"},
+        {"odd video width", withLayout("[recording]\nvideo_width = 321\n"),
+         "t.toml:2: [recording] video_width: must be even"},
+        {"unknown key", withLayout("[box]\nnmae = \"x\"\n"), "t.toml:2: [box]: unknown key \"nmae\""},
+    });
+}
+
+}  // namespace
+}  // namespace facebox
