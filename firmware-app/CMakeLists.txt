@@ -41,6 +41,8 @@ add_library(facebox_files STATIC
   storage/profile_io.cpp
   storage/csv.cpp
   storage/takes.cpp
+  storage/livelink_values.cpp
+  storage/livelink_csv.cpp
 )
 target_include_directories(facebox_files PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_files PUBLIC facebox_pipeline nlohmann_json::nlohmann_json)

@@ -21,6 +21,7 @@
 #include "pipeline/profile.hpp"
 #include "pipeline/slip.hpp"
 #include "pipeline/smoothing.hpp"
+#include "pipeline/timecode.hpp"
 #include "pipeline/solver.hpp"
 #include "pipeline/tracker.hpp"
 
@@ -37,6 +38,9 @@ struct PipelineParams {
 struct FrameResult {
     std::uint64_t frame = 0;              // source sequence number
     std::int64_t timestamp_ns = 0;        // capture timestamp
+    // The frame's timecode (issue 14): stamped by the daemon from the capture timestamp
+    // (firmware-app/daemon/timecode_clock.hpp); 00:00:00:00 where nothing stamps it (replay).
+    Timecode timecode;
     std::vector<MarkerObservation> markers;  // tracked, unsmoothed, image space (the picture's)
     // The same observations undistorted (profile space: what calibration averages and the
     // smoother takes); a copy of `markers` without a lens.

@@ -40,13 +40,17 @@ std::string formatTimecode(const Timecode& tc) {
     return text;
 }
 
-std::string formatTimecodeMillis(const Timecode& tc) {
+int formatTimecodeMillis(const Timecode& tc, char* out, std::size_t size) {
     int millis = static_cast<int>(tc.subframe * 1000.0f);
     if (millis > 999) millis = 999;
     if (millis < 0) millis = 0;
+    return std::snprintf(out, size, "%02d:%02d:%02d:%02d.%03d", tc.hours, tc.minutes, tc.seconds,
+                         tc.frames, millis);
+}
+
+std::string formatTimecodeMillis(const Timecode& tc) {
     char text[40];
-    std::snprintf(text, sizeof text, "%02d:%02d:%02d:%02d.%03d", tc.hours, tc.minutes, tc.seconds,
-                  tc.frames, millis);
+    formatTimecodeMillis(tc, text, sizeof text);
     return text;
 }
 

@@ -4,6 +4,7 @@
 // daemon's business (firmware-app/daemon/timecode_clock.hpp).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -41,6 +42,8 @@ std::int64_t nsOfDay(const Timecode& tc);
 std::string formatTimecode(const Timecode& tc);
 // Live Link Face's CSV form, "hh:mm:ss:ff.mmm": the sub-frame in thousandths of a frame.
 std::string formatTimecodeMillis(const Timecode& tc);
+// The same into `out` (at least 16 bytes; allocation-free, for per-frame rows); its length.
+int formatTimecodeMillis(const Timecode& tc, char* out, std::size_t size);
 // Parses either form (frames < rate, the fields in range); nullopt otherwise.
 std::optional<Timecode> parseTimecode(std::string_view text, int rate);
 

@@ -1,6 +1,8 @@
 // The capture daemon: its services wired together (see daemon.hpp, docs/ARCHITECTURE.md).
 #include "firmware-app/daemon/daemon.hpp"
 
+#include <unistd.h>
+
 #include <pthread.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
@@ -79,13 +81,19 @@ Daemon::Daemon(DaemonOptions options)
         pthread_sigmask(SIG_BLOCK, &mask, nullptr);
     }
     const Config& config = options_.config;
+    box_name_ = config.box.name;
+    if (box_name_.empty()) {
+        char host[256] = {};
+        box_name_ = gethostname(host, sizeof host - 1) == 0 && host[0] != '\0' ? host : "facebox";
+    }
     profiles_ = std::make_unique<ProfileBoard>();
     preview_ = std::make_unique<PreviewTap>(makeFrameResult(config.layout));
     camera_ = std::make_unique<CameraService>(config, options_.camera_factory,
                                               options_.camera_options, frames_);
     takes_ = std::make_unique<TakeRecorder>(config, options_.config_hash, [this] {
         const CameraStatus cam = camera_->status();
-        return TakeRecorder::Meta{cam.info.description, cam.info.fps, profiles_->get().name};
+        return TakeRecorder::Meta{cam.info.description, cam.info.fps, profiles_->get().name,
+                                  box_name_};
     });
     // Takes a crash or power cut left open are closed and listed before anything records.
     takes_->recover();

@@ -175,6 +175,7 @@ class Daemon {
     std::unique_ptr<PreviewTap> preview_;
     std::unique_ptr<CameraService> camera_;
     std::unique_ptr<TakeRecorder> takes_;
+    std::string box_name_;  // [box] name, or the host name (the takes' subject)
     std::unique_ptr<PipelineLoop> pipeline_;
     std::unique_ptr<ControlLoop> control_;
     std::unique_ptr<Printer> printer_;

@@ -24,7 +24,9 @@ TakeRecorder::TakeRecorder(const Config& config, std::string config_hash, std::f
       config_hash_(std::move(config_hash)),
       meta_(std::move(meta)),
       queue_(std::make_shared<DropOldestQueue<FrameResult>>(kTakeQueueFrames,
-                                                            makeFrameResult(config.layout))) {}
+                                                            makeFrameResult(config.layout))) {
+    status_.slate = config.recording.slate;
+}
 
 TakeRecorder::~TakeRecorder() {
     requestStop();
@@ -67,11 +69,25 @@ void TakeRecorder::join() {
 }
 
 void TakeRecorder::startTake(const std::string& name, CommandDone done) {
+    startTake(TakeRequest{name, {}, -1}, std::move(done));
+}
+
+void TakeRecorder::startTake(TakeRequest request, CommandDone done) {
     {
         std::lock_guard lock(mutex_);
-        commands_.push_back(Command{true, name, std::move(done)});
+        commands_.push_back(Command{true, std::move(request), std::move(done)});
     }
     wake_.notify_all();
+}
+
+void TakeRecorder::setSlate(const std::string& slate) {
+    std::lock_guard lock(status_mutex_);
+    if (!slate.empty()) status_.slate = slate;
+}
+
+void TakeRecorder::setTakeNumber(int take) {
+    std::lock_guard lock(status_mutex_);
+    if (take >= 0) status_.next_take = take;
 }
 
 void TakeRecorder::stopTake(CommandDone done) {
@@ -132,7 +148,7 @@ void TakeRecorder::loop() {
         take.reset();
         publish(info, false);
     };
-    auto startTake = [&](const std::string& name) -> CommandResult {
+    auto startTake = [&](const TakeRequest& request) -> CommandResult {
         bool read_only = false;
         const std::int64_t free = freeBytes(config.recording.dir, &read_only);
         if (read_only || (min_free > 0 && free >= 0 && free < min_free)) {
@@ -149,7 +165,18 @@ void TakeRecorder::loop() {
         }
         const Meta m = meta_ ? meta_() : Meta{};
         TakeMeta meta;
-        meta.name = name;
+        {
+            std::lock_guard lock(status_mutex_);
+            if (!request.slate.empty()) status_.slate = request.slate;
+            if (request.take >= 0) status_.next_take = request.take;
+            meta.slate = status_.slate;
+            meta.take_number = status_.next_take;
+        }
+        meta.name = !request.name.empty()
+                        ? request.name
+                        : meta.slate + "_" + std::to_string(meta.take_number);
+        meta.subject = m.subject.empty() ? std::string("facebox") : m.subject;
+        meta.livelink_csv = config.recording.livelink_csv;
         meta.config_hash = config_hash_;
         meta.camera = m.camera;
         meta.fps = m.fps > 0 ? m.fps : config.camera.fps;
@@ -173,6 +200,7 @@ void TakeRecorder::loop() {
         status_.current = take->info();
         status_.last_error.clear();
         status_.failed = false;
+        status_.next_take = meta.take_number + 1;
         return CommandResult::done();
     };
 
@@ -197,7 +225,7 @@ void TakeRecorder::loop() {
                                              "already recording " + take->info().id));
                 continue;
             }
-            c.done(startTake(c.name));
+            c.done(startTake(c.request));
         }
         commands.clear();
         if (stopping_) break;

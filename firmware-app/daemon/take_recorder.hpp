@@ -32,6 +32,17 @@ struct TakeStatus {
     bool failed = false;              // the last take failed (LED) until the next one starts
     std::vector<TakeInfo> recovered;  // closed at start after a crash
     std::uint64_t dropped = 0;        // frames the take queue dropped (a disk too slow)
+    std::string slate;                // the next take's slate and number (docs/STAGE.md)
+    int next_take = 1;
+};
+
+// What a take is started with. Empty slate: the current one; take < 0: the next number. A
+// start with a slate or a number makes them current (Live Link Face's /RecordStart slate take);
+// after each take that started, the next number is one more.
+struct TakeRequest {
+    std::string name;   // the operator's name (the take directory's suffix); "" = slate_take
+    std::string slate;
+    int take = -1;
 };
 
 class TakeRecorder {
@@ -40,6 +51,7 @@ class TakeRecorder {
         std::string camera;
         double fps = 0.0;
         std::string profile;
+        std::string subject;  // the box name: the Live Link Face CSV's subject
     };
     // `meta` tells, when a take starts, what the sidecar should name (camera, profile).
     TakeRecorder(const Config& config, std::string config_hash, std::function<Meta()> meta);
@@ -57,7 +69,11 @@ class TakeRecorder {
 
     // Thread-safe commands; `done` is called by the take thread.
     void startTake(const std::string& name, CommandDone done);
+    void startTake(TakeRequest request, CommandDone done);
     void stopTake(CommandDone done);
+    // Thread-safe: the slate and the next take number (Live Link Face's /Slate, /Take).
+    void setSlate(const std::string& slate);
+    void setTakeNumber(int take);
 
     // Pipeline thread, per result: queued only while a take records.
     void push(const FrameResult& result) {
@@ -70,7 +86,7 @@ class TakeRecorder {
   private:
     struct Command {
         bool start = true;
-        std::string name;
+        TakeRequest request;
         CommandDone done;
     };
     void loop();

@@ -2,6 +2,7 @@
 #include "firmware-app/storage/csv.hpp"
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <fcntl.h>
 #include <unistd.h>
@@ -10,21 +11,23 @@
 
 namespace facebox {
 
-std::vector<std::string> weightColumns(const Layout& layout) {
+std::vector<std::string> weightColumns(const Layout& layout, bool with_timecode) {
     std::vector<std::string> c{"frame", "time_s"};
     for (const std::string& name : outputChannelNames(layout)) c.push_back(name);
     for (const EyeDef& e : layout.eyes) {
         for (int a = 0; a < kEyeAnglesPerEye; ++a) c.push_back(eyeAngleName(e.side, a));
     }
+    if (with_timecode) c.emplace_back("timecode");
     return c;
 }
 
-std::vector<std::string> markerColumns(const Layout& layout) {
+std::vector<std::string> markerColumns(const Layout& layout, bool with_timecode) {
     std::vector<std::string> c{"frame", "time_s"};
     for (const MarkerDef& m : layout.markers) {
         c.push_back(m.name + "_x");
         c.push_back(m.name + "_y");
     }
+    if (with_timecode) c.emplace_back("timecode");
     return c;
 }
 
@@ -98,6 +101,43 @@ void CsvWriter::weightsRow(std::uint64_t frame, double time_s, const FrameResult
     for (float a : result.eye_angles) {
         append(",", 1);
         appendNumber(a, 5);
+    }
+    if (timecode_column_) {
+        append(",", 1);
+        appendTimecode(result.timecode);
+    }
+    endRow();
+}
+
+void CsvWriter::markersRow(std::uint64_t frame, double time_s, const FrameResult& result) {
+    begin(frame, time_s);
+    for (const MarkerObservation& m : result.markers) {
+        append(",", 1);
+        appendNumber(m.pos.x, 3);
+        append(",", 1);
+        appendNumber(m.pos.y, 3);
+    }
+    if (timecode_column_) {
+        append(",", 1);
+        appendTimecode(result.timecode);
+    }
+    endRow();
+}
+
+void CsvWriter::appendTimecode(const Timecode& tc) {
+    char buf[40];
+    const int n = formatTimecodeMillis(tc, buf, sizeof buf);
+    append(buf, static_cast<std::size_t>(n));
+}
+
+void CsvWriter::liveLinkRow(const Timecode& tc, std::span<const float> values) {
+    appendTimecode(tc);
+    char buf[16];
+    const int n = std::snprintf(buf, sizeof buf, ",%zu", values.size());
+    append(buf, static_cast<std::size_t>(n));
+    for (float v : values) {
+        append(",", 1);
+        appendNumber(v, 5);
     }
     endRow();
 }

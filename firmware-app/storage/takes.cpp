@@ -123,16 +123,22 @@ void restoreHeader(const fs::path& p, const std::vector<std::string>& columns) {
     writeFileAtomically(p.string(), header);
 }
 
-// Cuts both CSVs of a take to the frames both hold whole; returns that number of rows.
-std::int64_t cutToCommonRows(const fs::path& dir) {
-    const std::int64_t weight_rows = truncateToLastLine(dir / "weights.csv") - 1;
-    const std::int64_t marker_rows = truncateToLastLine(dir / "markers.csv") - 1;
-    // The two files are written row by row, so a crash can leave one a row ahead: cut the
-    // longer one to the frames both have, and the take is consistent.
-    const std::int64_t rows = std::max<std::int64_t>(0, std::min(weight_rows, marker_rows));
-    if (weight_rows > rows) truncateToLastLine(dir / "weights.csv", rows + 1);
-    if (marker_rows > rows) truncateToLastLine(dir / "markers.csv", rows + 1);
-    return rows;
+// Cuts the CSVs of a take (weights, markers and the Live Link Face CSV `livelink`, when there
+// is one) to the frames all hold whole; returns that number of rows.
+std::int64_t cutToCommonRows(const fs::path& dir, const std::string& livelink = "") {
+    std::vector<fs::path> files{dir / "weights.csv", dir / "markers.csv"};
+    std::error_code ec;
+    if (!livelink.empty() && fs::exists(dir / livelink, ec)) files.push_back(dir / livelink);
+    // The files are written row by row, so a crash can leave one a row ahead: cut the longer
+    // ones to the frames all have, and the take is consistent.
+    std::vector<std::int64_t> rows;
+    for (const fs::path& f : files) rows.push_back(truncateToLastLine(f) - 1);
+    const std::int64_t common =
+        std::max<std::int64_t>(0, *std::min_element(rows.begin(), rows.end()));
+    for (std::size_t i = 0; i < files.size(); ++i) {
+        if (rows[i] > common) truncateToLastLine(files[i], common + 1);
+    }
+    return common;
 }
 
 std::optional<Json> readSidecar(const fs::path& dir) {
@@ -155,6 +161,14 @@ TakeInfo infoFrom(const fs::path& dir, const Json& j) {
     t.frames = j.value("frames", std::int64_t{0});
     t.duration_s = j.value("duration_s", 0.0);
     t.error = j.value("error", "");
+    t.slate = j.value("slate", "");
+    t.take_number = j.value("take_number", 0);
+    t.subject = j.value("subject", "");
+    t.livelink_csv = j.value("livelink_csv", "");
+    t.video = j.value("video", "");
+    t.timecode_start = j.value("timecode_start", "");
+    t.video_frames = j.value("video_frames", std::int64_t{0});
+    t.video_dropped = j.value("video_dropped", std::int64_t{0});
     return t;
 }
 
@@ -176,16 +190,26 @@ TakeWriter::TakeWriter(const std::string& root, const Layout& layout, const Take
     info_.name = meta.name;
     info_.state = "recording";
     info_.started_utc = utcStamp("%Y-%m-%dT%H:%M:%SZ");
+    info_.slate = meta.slate;
+    info_.take_number = meta.take_number;
+    info_.subject = meta.subject;
     // The take directory itself must survive a power cut: its entry in root is synced.
     syncDir(root);
     weights_.emplace((dir / "weights.csv").string(), false);
-    weights_->header(weightColumns(layout));
+    weights_->header(weightColumns(layout, true));
+    weights_->setTimecodeColumn(true);
     markers_.emplace((dir / "markers.csv").string(), false);
-    markers_->header(markerColumns(layout));
+    markers_->header(markerColumns(layout, true));
+    markers_->setTimecodeColumn(true);
+    if (meta.livelink_csv) {
+        info_.livelink_csv = liveLinkCsvName(meta.slate, meta.take_number, meta.subject);
+        livelink_.emplace((dir / info_.livelink_csv).string(), layout);
+    }
     // Headers on the disk from the start: a take cut off in its first half second is still a
     // readable (empty) take, not a 0-byte file.
     weights_->sync();
     markers_->sync();
+    if (livelink_) livelink_->sync();
     writeSidecar();
 }
 
@@ -199,12 +223,16 @@ TakeWriter::~TakeWriter() {
 
 void TakeWriter::add(const FrameResult& frame) {
     if (closed_) return;
-    if (first_ts_ns_ < 0) first_ts_ns_ = frame.timestamp_ns;
+    if (first_ts_ns_ < 0) {
+        first_ts_ns_ = frame.timestamp_ns;
+        info_.timecode_start = formatTimecode(frame.timecode);
+    }
     last_ts_ns_ = frame.timestamp_ns;
     // Time within the take, so every take starts at 0 whatever the camera clock says.
     const double t = static_cast<double>(frame.timestamp_ns - first_ts_ns_) * 1e-9;
     weights_->weightsRow(frame.frame, t, frame);
-    markers_->markersRow(frame.frame, t, frame.markers);
+    markers_->markersRow(frame.frame, t, frame);
+    if (livelink_) livelink_->add(frame);
     ++info_.frames;
     info_.duration_s = t;  // so status shows the take growing, not 0 until it is closed
 }
@@ -218,6 +246,7 @@ void TakeWriter::sync() {
     const auto start = std::chrono::steady_clock::now();
     weights_->sync();
     markers_->sync();
+    if (livelink_) livelink_->sync();
     last_sync_ = start;  // the interval runs from the start of a sync, not its end
 }
 
@@ -226,6 +255,7 @@ void TakeWriter::close() {
     closed_ = true;
     weights_->commit();
     markers_->commit();
+    if (livelink_) livelink_->commit();
     info_.state = "complete";
     info_.duration_s =
         first_ts_ns_ < 0 ? 0.0 : static_cast<double>(last_ts_ns_ - first_ts_ns_) * 1e-9;
@@ -237,8 +267,9 @@ void TakeWriter::fail(const std::string& reason) {
     closed_ = true;
     weights_.reset();  // closes without throwing (and without a final flush: the disk refused)
     markers_.reset();
+    livelink_.reset();
     try {
-        info_.frames = cutToCommonRows(info_.path);
+        info_.frames = cutToCommonRows(info_.path, info_.livelink_csv);
         info_.duration_s = lastRowTime(fs::path(info_.path) / "weights.csv");
     } catch (const std::exception&) {
         // Left as they were: recovery cuts them at the next start.
@@ -260,7 +291,19 @@ void TakeWriter::writeSidecar() {
                     {"started_utc", info_.started_utc},
                     {"started_monotonic_ns", mono_start_ns_},
                     {"frames", info_.frames},        {"duration_s", info_.duration_s},
+                    {"slate", info_.slate},          {"take_number", info_.take_number},
+                    {"subject", info_.subject},      {"timecode_start", info_.timecode_start},
                     {"files", {"weights.csv", "markers.csv"}}};
+    if (!info_.livelink_csv.empty()) {
+        j["livelink_csv"] = info_.livelink_csv;
+        j["files"].push_back(info_.livelink_csv);
+    }
+    if (!info_.video.empty()) {
+        j["video"] = info_.video;
+        j["files"].push_back(info_.video);
+        j["video_frames"] = info_.video_frames;
+        j["video_dropped"] = info_.video_dropped;
+    }
     if (!info_.error.empty()) j["error"] = info_.error;
     writeFileAtomically((fs::path(info_.path) / "take.json").string(), j.dump(1) + "\n");
 }
@@ -288,7 +331,8 @@ std::vector<TakeInfo> recoverTakes(const std::string& root, const Layout* layout
         removeStaleTempFiles(entry.path().string());  // a sidecar rewrite the cut interrupted
         if (layout != nullptr && !config_hash.empty() && j->value("config_hash", "") == config_hash) {
             const std::pair<const char*, std::vector<std::string>> files[] = {
-                {"weights.csv", weightColumns(*layout)}, {"markers.csv", markerColumns(*layout)}};
+                {"weights.csv", weightColumns(*layout, true)},
+                {"markers.csv", markerColumns(*layout, true)}};
             for (const auto& [file, columns] : files) {
                 try {
                     if (truncateToLastLine(entry.path() / file) == 0) {
@@ -300,7 +344,8 @@ std::vector<TakeInfo> recoverTakes(const std::string& root, const Layout* layout
             }
         }
         try {
-            const std::int64_t rows = cutToCommonRows(entry.path());
+            const std::int64_t rows =
+                cutToCommonRows(entry.path(), j->value("livelink_csv", std::string()));
             (*j)["state"] = "recovered";
             (*j)["frames"] = rows;
             (*j)["duration_s"] = rows > 0 ? lastRowTime(entry.path() / "weights.csv") : 0.0;

@@ -1,6 +1,7 @@
 // Takes (SPEC section 2 CSV formats, issue 3): a recording in `recording.dir/<id>/` of
-//   weights.csv   frame,time_s,<blendshape>...
-//   markers.csv   frame,time_s,<marker>_x,<marker>_y,...
+//   weights.csv   frame,time_s,<blendshape>...,timecode
+//   markers.csv   frame,time_s,<marker>_x,<marker>_y,...,timecode
+//   <Slate>_<Take>_<Subject>.csv   the Live Link Face CSV Unreal imports (storage/livelink_csv)
 //   take.json     sidecar: name, profile, config hash, wall-clock and monotonic start, fps,
 //                 camera, state ("recording" | "complete" | "recovered" | "failed"), frames,
 //                 duration, and for a failed take the error.
@@ -26,6 +27,7 @@
 #include <vector>
 
 #include "firmware-app/storage/csv.hpp"
+#include "firmware-app/storage/livelink_csv.hpp"
 #include "pipeline/layout.hpp"
 #include "pipeline/pipeline.hpp"
 
@@ -37,6 +39,12 @@ struct TakeMeta {
     std::string config_hash;   // fingerprint of the config the take was made with
     std::string camera;        // camera description
     double fps = 0.0;
+    // The stage (issue 14, docs/STAGE.md): the take's slate, number and subject (the box
+    // name) name its Live Link Face CSV, <Slate>_<Take>_<Subject>.csv, when livelink_csv.
+    std::string slate = "facebox";
+    int take_number = 1;
+    std::string subject = "facebox";
+    bool livelink_csv = true;
 };
 
 struct TakeInfo {
@@ -48,6 +56,13 @@ struct TakeInfo {
     std::int64_t frames = 0;
     double duration_s = 0.0;
     std::string error;         // why a "failed" take stopped
+    std::string slate;
+    int take_number = 0;
+    std::string subject;
+    std::string livelink_csv;  // its file name in the take directory ("" without one)
+    std::string video;         // the reference video's file name ("" without one)
+    std::string timecode_start;  // the first row's timecode, hh:mm:ss:ff ("" before one)
+    std::int64_t video_frames = 0, video_dropped = 0;
 };
 
 class TakeWriter {
@@ -83,6 +98,7 @@ private:
     std::int64_t last_ts_ns_ = 0;
     std::optional<CsvWriter> weights_;
     std::optional<CsvWriter> markers_;
+    std::optional<LiveLinkCsvWriter> livelink_;
     std::chrono::steady_clock::time_point last_sync_;
     bool closed_ = false;
 };

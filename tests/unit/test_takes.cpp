@@ -32,6 +32,8 @@ FrameResult frameAt(int i) {
     r.timestamp_ns = 5'000'000'000LL + static_cast<std::int64_t>(i) * 33'333'333;
     r.markers = {{{10.0F + i, 10.0F}, 20.0F, false}, {{30.0F, 10.0F + i}, 20.0F, false}};
     r.weights = {0.01F * static_cast<float>(i % 100)};
+    // 10:00:00:00 at 30 fps, one timecode frame a camera frame.
+    r.timecode = timecodeOfDay(36'000LL * 1'000'000'000LL + i * 33'333'334LL, 30);
     return r;
 }
 
@@ -61,13 +63,13 @@ TEST(Takes, WritesRowsAndACompleteSidecar) {
     }
     const auto weights = lines(dir + "/weights.csv");
     ASSERT_EQ(weights.size(), 11U);
-    EXPECT_EQ(weights[0], "frame,time_s,jawOpen");
-    EXPECT_EQ(weights[1], "1000,0.000000,0.00000");
-    EXPECT_EQ(weights[10], "1009,0.300000,0.09000");
+    EXPECT_EQ(weights[0], "frame,time_s,jawOpen,timecode");
+    EXPECT_EQ(weights[1], "1000,0.000000,0.00000,10:00:00:00.000");
+    EXPECT_EQ(weights[10], "1009,0.300000,0.09000,10:00:00:09.000");
     const auto markers = lines(dir + "/markers.csv");
     ASSERT_EQ(markers.size(), 11U);
-    EXPECT_EQ(markers[0], "frame,time_s,a_x,a_y,b_x,b_y");
-    EXPECT_EQ(markers[3], "1002,0.066667,12.000,10.000,30.000,12.000");
+    EXPECT_EQ(markers[0], "frame,time_s,a_x,a_y,b_x,b_y,timecode");
+    EXPECT_EQ(markers[3], "1002,0.066667,12.000,10.000,30.000,12.000,10:00:00:02.000");
     const auto j = sidecar(dir);
     EXPECT_EQ(j.at("state"), "complete");
     EXPECT_EQ(j.at("frames"), 10);
@@ -145,9 +147,10 @@ TEST(Takes, HeadersAreOnTheDiskWhenTheTakeStarts) {
     ASSERT_EQ(recovered.size(), 1U);
     EXPECT_EQ(recovered[0].frames, 0);
     EXPECT_EQ(recovered[0].duration_s, 0.0);
-    EXPECT_EQ(lines(recovered[0].path + "/weights.csv"), std::vector<std::string>{"frame,time_s,jawOpen"});
+    EXPECT_EQ(lines(recovered[0].path + "/weights.csv"),
+              std::vector<std::string>{"frame,time_s,jawOpen,timecode"});
     EXPECT_EQ(lines(recovered[0].path + "/markers.csv"),
-              std::vector<std::string>{"frame,time_s,a_x,a_y,b_x,b_y"});
+              std::vector<std::string>{"frame,time_s,a_x,a_y,b_x,b_y,timecode"});
 }
 
 // An older take (or one cut in the instant between creating a file and syncing its header)
@@ -174,7 +177,8 @@ TEST(Takes, RecoveryRestoresAMissingHeaderForTheSameConfig) {
     EXPECT_TRUE(lines(path + "/weights.csv").empty()) << "another config: its header is unknown";
     cut("cfg1");
     ASSERT_EQ(recoverTakes(root.path().string(), &l, "cfg1").size(), 1U);
-    EXPECT_EQ(lines(path + "/weights.csv"), std::vector<std::string>{"frame,time_s,jawOpen"});
+    EXPECT_EQ(lines(path + "/weights.csv"),
+              std::vector<std::string>{"frame,time_s,jawOpen,timecode"});
     EXPECT_EQ(lines(path + "/markers.csv").size(), 1U);
 }
 
@@ -230,6 +234,91 @@ TEST(Takes, RecoveryCutsBothFilesToTheFramesBothHave) {
     EXPECT_EQ(recovered[0].frames, 10);
     EXPECT_EQ(lines(path + "/weights.csv").size(), 11U);
     EXPECT_EQ(lines(path + "/markers.csv").size(), 11U);
+}
+
+// The Live Link Face CSV (issue 14 item 3): <Slate>_<Take>_<Subject>.csv beside the take's
+// CSVs, its header and rows by Live Link Face's rules, read back here and (independently of
+// this code) by tests/stage/check_llf_csv.py in the daemon's network test.
+TEST(Takes, WritesALiveLinkFaceCsv) {
+    testing::TempDir root("takes_llf");
+    Layout l = twoMarkers();
+    l.blendshapes = {{"jawOpen", 0, {1, 1}}, {"browInnerUp", 0, {1, 0}}, {"custom", 0, {0, 1}}};
+    TakeMeta meta{"", "actor", "abc", "demo", 30};
+    meta.slate = "Scene 4";
+    meta.take_number = 7;
+    meta.subject = "actor-a";
+    std::string dir, name;
+    {
+        TakeWriter w(root.path().string(), l, meta);
+        dir = w.info().path;
+        name = w.info().livelink_csv;
+        for (int i = 0; i < 5; ++i) {
+            FrameResult f = frameAt(i);
+            f.weights = {0.5F, 2.0F, 0.25F};  // browInnerUp clamped, "custom" not a Live Link name
+            w.add(f);
+        }
+        w.close();
+        EXPECT_EQ(w.info().timecode_start, "10:00:00:00");
+    }
+    EXPECT_EQ(name, "Scene 4_7_actor-a.csv");
+    const auto rows = lines(dir + "/" + name);
+    ASSERT_EQ(rows.size(), 6U);
+    EXPECT_EQ(rows[0].rfind("Timecode,BlendShapeCount,EyeBlinkLeft,EyeLookDownLeft,", 0), 0U);
+    EXPECT_NE(rows[0].find(",JawOpen,"), std::string::npos);
+    EXPECT_EQ(rows[0].substr(rows[0].size() - 12), "RightEyeRoll");
+    for (const std::string& r : rows) {
+        EXPECT_EQ(std::count(r.begin(), r.end(), ','), 62) << r;  // 63 columns, every row
+    }
+    EXPECT_EQ(rows[1].rfind("10:00:00:00.000,61,", 0), 0U) << rows[1];
+    EXPECT_EQ(rows[5].rfind("10:00:00:04.000,61,", 0), 0U) << rows[5];
+    // JawOpen is value 17, BrowInnerUp 43: columns 2 + index.
+    std::vector<std::string> fields;
+    std::stringstream in(rows[3]);
+    for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
+    ASSERT_EQ(fields.size(), 63U);
+    EXPECT_EQ(fields[2 + 17], "0.50000");
+    EXPECT_EQ(fields[2 + 43], "1.00000");
+    EXPECT_EQ(fields[2 + 0], "0.00000");
+    const auto j = sidecar(dir);
+    EXPECT_EQ(j.at("livelink_csv"), name);
+    EXPECT_EQ(j.at("slate"), "Scene 4");
+    EXPECT_EQ(j.at("take_number"), 7);
+    EXPECT_EQ(j.at("subject"), "actor-a");
+    EXPECT_EQ(j.at("timecode_start"), "10:00:00:00");
+    const auto listed = listTakes(root.path().string());
+    ASSERT_EQ(listed.size(), 1U);
+    EXPECT_EQ(listed[0].livelink_csv, name);
+    EXPECT_EQ(listed[0].take_number, 7);
+}
+
+TEST(Takes, LiveLinkCsvNameKeepsFileNamesSafe) {
+    EXPECT_EQ(liveLinkCsvName("Slate", 1, "iPhone"), "Slate_1_iPhone.csv");
+    EXPECT_EQ(liveLinkCsvName("a/b:c", 12, "x\\y"), "a_b_c_12_x_y.csv");
+    EXPECT_EQ(liveLinkCsvName("", 3, ""), "__3__.csv");
+}
+
+// A crash mid-take: recovery cuts the Live Link Face CSV to the rows the other two hold whole.
+TEST(Takes, RecoveryCutsTheLiveLinkCsvWithTheOthers) {
+    testing::TempDir root("takes_llf_kill");
+    const Layout l = twoMarkers();
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+        TakeWriter w(root.path().string(), l, TakeMeta{"crash", "actor", "abc", "demo", 30});
+        for (int i = 0; i < 50; ++i) w.add(frameAt(i));
+        w.sync();
+        for (int i = 50; i < 400; ++i) w.add(frameAt(i));
+        ::raise(SIGKILL);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    const auto recovered = recoverTakes(root.path().string());
+    ASSERT_EQ(recovered.size(), 1U);
+    ASSERT_FALSE(recovered[0].livelink_csv.empty());
+    const auto llf = lines(recovered[0].path + "/" + recovered[0].livelink_csv);
+    EXPECT_EQ(static_cast<std::int64_t>(llf.size()) - 1, recovered[0].frames);
+    EXPECT_GE(recovered[0].frames, 50);
+    for (const std::string& r : llf) EXPECT_EQ(std::count(r.begin(), r.end(), ','), 62);
 }
 
 }  // namespace

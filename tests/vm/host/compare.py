@@ -19,7 +19,9 @@ def read(path):
         rows = list(csv.reader(f))
     if not rows or rows[0][:2] != ["frame", "time_s"]:
         sys.exit(f"compare.py: {path}: not a weights CSV (header {rows[0][:3] if rows else None})")
-    return rows[0][2:], [(int(r[0]), [float(x) for x in r[2:]]) for r in rows[1:] if r]
+    # A take's CSV ends with its `timecode` column (hh:mm:ss:ff.mmm): not a weight.
+    end = -1 if rows[0][-1] == "timecode" else len(rows[0])
+    return rows[0][2:end], [(int(r[0]), [float(x) for x in r[2:end]]) for r in rows[1:] if r]
 
 
 def main():
