@@ -88,6 +88,7 @@ add_library(facebox_app STATIC
   net/http_server.cpp
   net/streams.cpp
   net/udp_outputs.cpp
+  net/remote_control.cpp
   net/network.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})

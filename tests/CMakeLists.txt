@@ -102,6 +102,11 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   add_test(NAME network_hostile
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_hostile.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
   set_tests_properties(network_hostile PROPERTIES LABELS e2e TIMEOUT 300)
+  # Live Link Face's OSC remote verbs with liblo's oscsend and oscdump, /Transport over TCP,
+  # the take's Live Link Face CSV read by the importer's rules (tests/stage, issue 14).
+  add_test(NAME stage_remote
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/stage/test_remote.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(stage_remote PROPERTIES LABELS e2e TIMEOUT 300)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)

@@ -3,6 +3,8 @@
 // [[group]], [[blendshape]]) is in config_layout.cpp, the line-aware reader in
 // config_reader.cpp. Checks stop at the first error, in table order, so one mistake never
 // cascades into a list of follow-on errors.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -324,7 +326,14 @@ void parseTimecode(const TableReader& r, TimecodeConfig& tc) {
 }
 
 void parseRemote(const TableReader& r, RemoteConfig& remote) {
-    r.allowOnly({"enabled", "listen", "allow"});
+    r.allowOnly({"enabled", "listen", "allow", "send_target"});
+    if (auto v = r.string("send_target")) {
+        if (!config_detail::isHostPort(*v)) {
+            r.failKey("send_target",
+                      "expected host:port (e.g. \"192.168.1.10:8000\"), got " + quoted(*v));
+        }
+        remote.send_target = *v;
+    }
     if (auto v = r.boolean("enabled")) remote.enabled = *v;
     if (auto v = r.string("listen")) {
         if (!config_detail::isHostPort(*v, true)) {
@@ -468,6 +477,13 @@ Config parseRoot(const std::string& file, const toml::table& root) {
 }
 
 }  // namespace
+
+std::string boxName(const BoxConfig& box) {
+    if (!box.name.empty()) return box.name;
+    char host[256] = {};
+    if (gethostname(host, sizeof host - 1) != 0 || host[0] == '\0') return "facebox";
+    return host;
+}
 
 std::optional<Ipv4Network> parseIpv4Network(std::string_view text) {
     std::uint32_t address = 0;

@@ -51,7 +51,7 @@ struct OutputConfig {
     std::string target;          // host:port
     NameStyle names = NameStyle::Camel;
     std::string prefix = "/facebox";       // osc
-    std::string subject = "iPhoneXFaceAR"; // livelink
+    std::string subject;         // livelink; "" = the box name ([box] name)
     bool mirror = false;         // livelink: swap Left/Right
     int line = 0;
 };
@@ -79,6 +79,9 @@ struct BoxConfig {
     std::string name;
     bool advertise = true;  // advertise the page and the remote port through Avahi (mDNS)
 };
+
+// The box's name: [box] name, or the host name when that is empty ("facebox" without one).
+std::string boxName(const BoxConfig& box);
 
 enum class TimecodeSource { Clock, Ltc };
 
@@ -110,6 +113,9 @@ struct RemoteConfig {
     // Source networks allowed to send (OSC has no authentication); empty = any. Refused
     // datagrams are counted (status, /metrics).
     std::vector<Ipv4Network> allow;
+    // Where answers and /AppActivated go before a controller sends /OSCSetSendTarget ("" =
+    // answer the sender).
+    std::string send_target;
 };
 
 struct Config {

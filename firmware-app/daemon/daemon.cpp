@@ -81,11 +81,7 @@ Daemon::Daemon(DaemonOptions options)
         pthread_sigmask(SIG_BLOCK, &mask, nullptr);
     }
     const Config& config = options_.config;
-    box_name_ = config.box.name;
-    if (box_name_.empty()) {
-        char host[256] = {};
-        box_name_ = gethostname(host, sizeof host - 1) == 0 && host[0] != '\0' ? host : "facebox";
-    }
+    box_name_ = facebox::boxName(config.box);
     profiles_ = std::make_unique<ProfileBoard>();
     preview_ = std::make_unique<PreviewTap>(makeFrameResult(config.layout));
     camera_ = std::make_unique<CameraService>(config, options_.camera_factory,
@@ -206,6 +202,14 @@ void Daemon::calibrate(CalibrationAction action, CommandDone done) {
     }
     pipeline_->calibrate(action, std::move(done));
 }
+
+void Daemon::startTake(const TakeRequest& request, CommandDone done) {
+    takes_->startTake(request, std::move(done));
+}
+
+void Daemon::setSlate(const std::string& slate) { takes_->setSlate(slate); }
+
+void Daemon::setTakeNumber(int take) { takes_->setTakeNumber(take); }
 
 void Daemon::startTake(const std::string& name, CommandDone done) {
     takes_->startTake(name, std::move(done));

@@ -132,6 +132,11 @@ class Daemon {
     void calibrate(CalibrationAction action, CommandDone done);
     // Starts a take (the name may be empty), or stops the current one.
     void startTake(const std::string& name, CommandDone done);
+    void startTake(const TakeRequest& request, CommandDone done);
+    void setSlate(const std::string& slate);
+    void setTakeNumber(int take);
+    // [box] name, or the host name: the takes' subject, the Live Link subject, the mDNS name.
+    [[nodiscard]] const std::string& boxName() const { return box_name_; }
     void stopTake(CommandDone done);
     // Activates a saved profile by name.
     void activateProfile(const std::string& name, CommandDone done);

@@ -90,6 +90,18 @@ json takeJson(const TakeInfo& t) {
     json j = {{"id", t.id},         {"name", t.name},     {"state", t.state},
               {"started_utc", t.started_utc}, {"frames", t.frames}, {"duration_s", t.duration_s}};
     if (!t.error.empty()) j["error"] = t.error;
+    if (!t.slate.empty()) {
+        j["slate"] = t.slate;
+        j["take_number"] = t.take_number;
+        j["subject"] = t.subject;
+    }
+    if (!t.timecode_start.empty()) j["timecode_start"] = t.timecode_start;
+    if (!t.livelink_csv.empty()) j["livelink_csv"] = t.livelink_csv;
+    if (!t.video.empty()) {
+        j["video"] = t.video;
+        j["video_frames"] = t.video_frames;
+        j["video_dropped"] = t.video_dropped;
+    }
     return j;
 }
 
@@ -232,7 +244,17 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
                  }
                  return list;
              }()},
-            {"auth_required", net.auth_required}};
+            {"auth_required", net.auth_required},
+            {"remote",
+             {{"enabled", net.remote.enabled},
+              {"listen", net.remote.listen},
+              {"error", net.remote.error},
+              {"received", net.remote.received},
+              {"refused", net.remote.refused},
+              {"bad", net.remote.bad},
+              {"send_target", net.remote.send_target},
+              {"livelink_addresses", net.remote.livelink_addresses}}},
+            {"stage", {{"slate", s.take.slate}, {"next_take", s.take.next_take}}}};
 }
 
 namespace {
@@ -383,6 +405,11 @@ std::string metricsText(const DaemonStatus& s, const Config& config, const NetSt
     m.family("facebox_websocket_dropped_total", "counter",
              "/api/stream frames skipped for clients that read too slowly.");
     m.value("facebox_websocket_dropped_total", net.websocket_dropped);
+    m.family("facebox_remote_messages_total", "counter", "OSC remote verbs handled.");
+    m.value("facebox_remote_messages_total", net.remote.received);
+    m.family("facebox_remote_refused_total", "counter",
+             "OSC remote datagrams refused: the sender is outside [remote] allow.");
+    m.value("facebox_remote_refused_total", net.remote.refused);
     m.family("facebox_http_requests_total", "counter", "HTTP requests answered.");
     m.value("facebox_http_requests_total", net.http_requests);
     m.family("facebox_http_connections", "gauge", "Open TCP connections (HTTP, WebSocket, MJPEG).");

@@ -53,6 +53,18 @@ struct WebSocketClientStats {
 };
 
 // What the network loop adds to the daemon's status.
+// The OSC remote (net/remote_control).
+struct RemoteStats {
+    bool enabled = false;
+    std::string listen;          // bound address ("" when not listening)
+    std::string error;           // why it is not listening
+    std::uint64_t received = 0;  // OSC messages handled
+    std::uint64_t refused = 0;   // datagrams from senders outside [remote] allow
+    std::uint64_t bad = 0;       // not OSC, or unknown verbs / wrong arguments
+    std::string send_target;     // where answers go ("" = the sender)
+    int livelink_addresses = 0;  // added by /AddLiveLinkAddress
+};
+
 struct NetStats {
     std::vector<OutputStats> outputs;
     int websocket_clients = 0;
@@ -70,6 +82,7 @@ struct NetStats {
     double latency_p99_ms = 0.0;
     const LatencyStats* latency = nullptr;  // for the histogram in /metrics
     bool auth_required = false;
+    RemoteStats remote;
 };
 
 nlohmann::json takeJson(const TakeInfo& take);

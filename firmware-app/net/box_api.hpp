@@ -27,6 +27,10 @@ class BoxApi {
     // Each calls `done` once, possibly on another thread (see Daemon).
     virtual void calibrate(CalibrationAction action, CommandDone done) = 0;
     virtual void startTake(const std::string& name, CommandDone done) = 0;
+    // A take with a slate and number (Live Link Face's /RecordStart); /Slate and /Take.
+    virtual void startTake(const TakeRequest& request, CommandDone done) = 0;
+    virtual void setSlate(const std::string& slate) = 0;
+    virtual void setTakeNumber(int take) = 0;
     virtual void stopTake(CommandDone done) = 0;
     virtual void activateProfile(const std::string& name, CommandDone done) = 0;
     [[nodiscard]] virtual std::vector<ProfileEntry> profiles() const = 0;

@@ -17,6 +17,11 @@ class DaemonBox final : public BoxApi {
     void startTake(const std::string& name, CommandDone done) override {
         daemon_.startTake(name, std::move(done));
     }
+    void startTake(const TakeRequest& request, CommandDone done) override {
+        daemon_.startTake(request, std::move(done));
+    }
+    void setSlate(const std::string& slate) override { daemon_.setSlate(slate); }
+    void setTakeNumber(int take) override { daemon_.setTakeNumber(take); }
     void stopTake(CommandDone done) override { daemon_.stopTake(std::move(done)); }
     void activateProfile(const std::string& name, CommandDone done) override {
         daemon_.activateProfile(name, std::move(done));

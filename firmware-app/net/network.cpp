@@ -20,6 +20,7 @@
 #include "firmware-app/net/preview_service.hpp"
 #include "firmware-app/net/router.hpp"
 #include "firmware-app/net/streams.hpp"
+#include "firmware-app/net/remote_control.hpp"
 #include "firmware-app/net/udp_outputs.hpp"
 #include "hal/clock.hpp"
 #include "pipeline/error.hpp"
@@ -39,7 +40,8 @@ struct NetworkService::Impl {
           preview(box, config, [this](Jpeg jpeg) {
               asio::post(ioc, [this, jpeg = std::move(jpeg)] { onJpeg(jpeg); });
           }),
-          frame_event(ioc) {}
+          frame_event(ioc),
+          remote(ioc, config, box, outputs) {}
 
     BoxApi& box;
     Config config;
@@ -66,6 +68,8 @@ struct NetworkService::Impl {
     };
     std::list<SnapshotWaiter> snapshot_waiters;
     Jpeg last_jpeg;  // loop thread
+
+    RemoteControl remote;  // after outputs: it adds Live Link outputs to them
 
     std::thread io_thread;
     std::atomic<bool> running{false};
@@ -145,6 +149,7 @@ struct NetworkService::Impl {
         }
         s.latency = &latency;
         s.auth_required = !config.http.token.empty();
+        s.remote = remote.stats();
         return s;
     }
 };
@@ -196,6 +201,7 @@ void NetworkService::start() {
     if (s.running.exchange(true)) return;
     s.server->start();
     s.outputs.start();
+    s.remote.start();
     s.armFrameWait();
     s.preview.start();
     s.io_thread = std::thread([&s] {
@@ -220,6 +226,7 @@ void NetworkService::stop() {
     // Closed on the loop, which then stops (what the closes abort is destroyed with it).
     asio::post(s.ioc, [&s] {
         s.server->stop();
+        s.remote.stop();
         s.streams.closeAll();
         boost::system::error_code ec;
         s.frame_event.cancel(ec);

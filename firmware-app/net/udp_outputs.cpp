@@ -25,13 +25,17 @@ struct UdpOutputs::Impl : std::enable_shared_from_this<UdpOutputs::Impl> {
         std::optional<udp::endpoint> endpoint;
         std::unique_ptr<udp::socket> socket;
         std::vector<std::vector<std::uint8_t>> datagrams;
+        bool livelink = false;
+        bool added = false;  // by /AddLiveLinkAddress (after the config's, never resolved)
     };
 
-    Impl(asio::io_context& i, const Config& config) : ioc(i) {
-        for (const OutputConfig& oc : config.outputs) {
+    Impl(asio::io_context& i, const Config& c) : ioc(i), config(c) {
+        for (OutputConfig oc : config.outputs) {
             Output o;
             o.stats.type = outputTypeName(oc.type);
             o.stats.target = oc.target;
+            o.livelink = oc.type == OutputType::LiveLink;
+            if (o.livelink && oc.subject.empty()) oc.subject = boxName(config.box);
             o.encoder = makeFrameEncoder(oc, config.layout);
             std::string error;
             // The config checked the address already; what it says is what we send to.
@@ -80,7 +84,10 @@ struct UdpOutputs::Impl : std::enable_shared_from_this<UdpOutputs::Impl> {
     }
 
     asio::io_context& ioc;
+    const Config& config;
     std::vector<Output> outputs;
+    std::string added_subject;
+    bool livelink_streaming = true;
     mutable std::mutex stats_mutex;
     bool stopped = false;
 };
@@ -103,8 +110,67 @@ void UdpOutputs::stop() {
     for (auto& o : impl_->outputs) o.socket.reset();
 }
 
+void UdpOutputs::addLiveLink(const std::string& host, std::uint16_t port,
+                             const std::string& subject) {
+    Impl& d = *impl_;
+    boost::system::error_code ec;
+    const auto address = asio::ip::make_address(host, ec);
+    if (ec) return;
+    const udp::endpoint endpoint(address, port);
+    for (const auto& o : d.outputs) {
+        if (o.added && o.endpoint == endpoint) return;  // once per address
+    }
+    if (!subject.empty()) d.added_subject = subject;
+    OutputConfig oc;
+    oc.type = OutputType::LiveLink;
+    oc.target = (address.is_v6() ? "[" + host + "]" : host) + ":" + std::to_string(port);
+    oc.subject = d.added_subject.empty() ? boxName(d.config.box) : d.added_subject;
+    Impl::Output o;
+    o.stats.type = "livelink";
+    o.stats.target = oc.target + " (remote)";
+    o.encoder = makeFrameEncoder(oc, d.config.layout);
+    o.host = host;
+    o.port = port;
+    o.livelink = true;
+    o.added = true;
+    auto socket = std::make_unique<udp::socket>(d.ioc);
+    socket->open(endpoint.protocol(), ec);
+    if (!ec) socket->non_blocking(true, ec);
+    if (ec) return;
+    o.endpoint = endpoint;
+    o.socket = std::move(socket);
+    spdlog::info("output livelink -> {} (added by the remote, subject {})", oc.target, oc.subject);
+    std::lock_guard lock(d.stats_mutex);
+    d.outputs.push_back(std::move(o));
+}
+
+void UdpOutputs::clearAddedLiveLink() {
+    Impl& d = *impl_;
+    std::lock_guard lock(d.stats_mutex);
+    std::erase_if(d.outputs, [](const Impl::Output& o) { return o.added; });
+}
+
+void UdpOutputs::setAddedSubject(const std::string& subject) {
+    Impl& d = *impl_;
+    d.added_subject = subject;
+    for (auto& o : d.outputs) {
+        if (!o.added) continue;
+        OutputConfig oc;
+        oc.type = OutputType::LiveLink;
+        oc.target = o.stats.target;
+        oc.subject = subject;
+        o.encoder = makeFrameEncoder(oc, d.config.layout);
+    }
+}
+
+void UdpOutputs::setLiveLinkStreaming(bool on) {
+    impl_->livelink_streaming = on;
+    spdlog::info("outputs: Live Link streaming {}", on ? "started" : "stopped (remote)");
+}
+
 void UdpOutputs::send(const FrameResult& frame, double fps) {
     for (auto& o : impl_->outputs) {
+        if (o.livelink && !impl_->livelink_streaming) continue;
         std::uint64_t packets = 0;
         std::uint64_t errors = 0;
         std::string error;

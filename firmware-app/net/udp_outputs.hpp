@@ -7,7 +7,9 @@
 
 #include <boost/asio/io_context.hpp>
 
+#include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "firmware-app/config/config.hpp"
@@ -28,6 +30,14 @@ class UdpOutputs {
     // One frame to every output; `fps` is the camera's rate (Live Link's frame rate field).
     void send(const FrameResult& frame, double fps);
     [[nodiscard]] std::vector<OutputStats> stats() const;  // any thread
+
+    // Live Link Face's remote verbs (net/remote_control), loop thread: a Live Link output to
+    // host:port (a numeric address) until cleared; their subject ("" = the box name); whether
+    // the Live Link outputs (the config's and these) send at all.
+    void addLiveLink(const std::string& host, std::uint16_t port, const std::string& subject);
+    void clearAddedLiveLink();
+    void setAddedSubject(const std::string& subject);
+    void setLiveLinkStreaming(bool on);
 
     struct Impl;
 

@@ -62,6 +62,9 @@ class FuzzBox final : public BoxApi {
     [[nodiscard]] double cameraFps() const override { return 60.0; }
     void calibrate(CalibrationAction, CommandDone done) override { done(next()); }
     void startTake(const std::string&, CommandDone done) override { done(next()); }
+    void startTake(const TakeRequest&, CommandDone done) override { done(next()); }
+    void setSlate(const std::string&) override {}
+    void setTakeNumber(int) override {}
     void stopTake(CommandDone done) override { done(next()); }
     void activateProfile(const std::string& name, CommandDone done) override {
         done(name == "default" ? CommandResult::done()

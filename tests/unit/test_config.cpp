@@ -298,7 +298,7 @@ TEST(Config, OutputDefaults) {
     EXPECT_EQ(c.outputs[0].names, NameStyle::Camel);
     EXPECT_EQ(c.outputs[0].prefix, "/facebox");
     EXPECT_EQ(c.outputs[0].line, 1);
-    EXPECT_EQ(c.outputs[1].subject, "iPhoneXFaceAR");
+    EXPECT_EQ(c.outputs[1].subject, "");  // the box name
     EXPECT_FALSE(c.outputs[1].mirror);
     EXPECT_EQ(c.outputs[1].line, 4);
 }
