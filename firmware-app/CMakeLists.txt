@@ -72,6 +72,7 @@ add_library(facebox_app STATIC
   cli/cmd_lens.cpp
   cli/offline.cpp
   storage/profile_store.cpp
+  storage/reference_video.cpp
   daemon/calibration_controller.cpp
   daemon/daemon.cpp
   daemon/camera_service.cpp
@@ -109,6 +110,10 @@ pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET GLOBAL liblo)
 target_link_libraries(facebox_app PRIVATE PkgConfig::LIBLO)
 # The HTTP preview (net/preview.cpp) encodes its JPEGs with libjpeg-turbo (TurboJPEG API).
 target_link_libraries(facebox_app PRIVATE PkgConfig::TURBOJPEG)
+# A take's reference video (storage/reference_video.cpp): the .mov muxed by libavformat (its
+# JPEGs come from hal/frame_jpeg). libavcodec only for AVPacket: no encoder of it is used.
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)
+target_link_libraries(facebox_app PRIVATE PkgConfig::LIBAV)
 
 # HTTP, WebSocket and UDP on one Asio loop: Boost.Beast / Boost.Asio (header-only in 1.74),
 # serving the status page embedded from web/ (Boost is found above, for facebox_router).

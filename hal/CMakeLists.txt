@@ -43,6 +43,7 @@ add_library(facebox_hal STATIC
   frame_source.cpp
   opencv_source.cpp
   color_convert.cpp
+  frame_jpeg.cpp
   demo_source.cpp
   buttons.cpp
   gpio_panel.cpp
@@ -78,3 +79,5 @@ target_link_libraries(facebox_hal PRIVATE PkgConfig::LIBUSB)
 # libcamera 0.0.x (Debian 12) for the libcamera: backend, used by libcamera_*.cpp only.
 pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::LIBCAMERA)
+# Frames scaled and encoded as JPEG (frame_jpeg.cpp: the preview, the reference video).
+target_link_libraries(facebox_hal PRIVATE PkgConfig::TURBOJPEG)

@@ -27,7 +27,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
             unit/test_takes.cpp unit/test_channels.cpp unit/test_profile_store.cpp
             unit/test_daemon.cpp unit/test_api_json.cpp
             unit/test_udp_encoders.cpp
-            unit/test_preview.cpp unit/test_fuzz_regressions.cpp
+            unit/test_preview.cpp unit/test_fuzz_regressions.cpp unit/test_reference_video.cpp
             unit/test_rig_synth.cpp unit/test_rig_eyes.cpp unit/test_lens.cpp unit/test_rig_lighting.cpp
     LIBS facebox_app facebox_testing facebox::opencv_core facebox::opencv_imgcodecs)
   # test_udp_encoders.cpp reads the OSC bundles back with liblo's own parser.

@@ -1,23 +1,24 @@
 // Preview rendering (see preview.hpp). The frame is never converted to RGB at full size: the
-// luma plane is area-averaged and the chroma scaled straight to the preview grid (cv::resize),
-// then one BT.601 limited-range NV12 -> BGR conversion runs at preview size, the overlay is
-// drawn on that, and TurboJPEG compresses it (4:2:0, fast DCT).
+// luma plane is area-averaged and the chroma scaled straight to the preview grid (hal/
+// frame_jpeg's FrameScaler, shared with the reference video), then one BT.601 limited-range
+// NV12 -> BGR conversion runs at preview size, the overlay is drawn on that, and TurboJPEG
+// compresses it (4:2:0, fast DCT; hal/frame_jpeg's JpegEncoder).
 //
 // Cost, 1280x720 YUYV -> 640x360, x86-64 Release, one core of a busy 2-core VM: ~1.0-1.1 ms a
 // frame (median of 100; test_preview.cpp prints it): JPEG ~0.45 ms, YUYV split + scaling
 // ~0.17, NV12 -> BGR ~0.11, overlay and text the rest.
 #include "firmware-app/net/preview.hpp"
 
-#include <turbojpeg.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <stdexcept>
+#include <span>
 #include <utility>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "hal/frame_jpeg.hpp"
 
 namespace facebox::net {
 namespace {
@@ -31,10 +32,6 @@ const cv::Scalar kGrey{170, 170, 170};
 const cv::Scalar kCardBg{30, 28, 26};
 
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
-// Chroma is scaled bilinearly: at 2x it averages the same 2 samples INTER_AREA would, at 4x
-// (4:2:2 rows -> 4:2:0 preview) the middle 2 of 4, which no one sees in chroma; OpenCV's area
-// filter has no SIMD path for 2-channel or non-2x factors and took 0.35 ms of the 1.3.
-constexpr int kChromaInterp = cv::INTER_LINEAR;
 constexpr int kShift = 4;  // fractional bits of drawing coordinates (sub-pixel markers)
 constexpr double kOne = 1 << kShift;
 
@@ -90,33 +87,14 @@ std::vector<std::string> wrap(const std::string& text, double scale, int thickne
     return lines;
 }
 
-// Planes present for the format (packed YUYV has whole pixel pairs).
-bool usable(const FrameView& f) {
-    if (f.width <= 0 || f.height <= 0 || f.plane[0] == nullptr) return false;
-    switch (f.format) {
-        case PixelFormat::Yuyv:
-            return f.width % 2 == 0;
-        case PixelFormat::Nv12:
-            return f.plane[1] != nullptr;
-        case PixelFormat::Yuv422p:
-        case PixelFormat::Yuv420p:
-            return f.plane[1] != nullptr && f.plane[2] != nullptr;
-    }
-    return false;
-}
-
 }  // namespace
 
 struct PreviewRenderer::Impl {
     std::vector<MarkerDef> markers;
     int out_width = 640;
-    int quality = 80;
-    tjhandle tj = nullptr;
-    unsigned char* jbuf = nullptr;  // TurboJPEG output buffer, sized for the worst case
-    unsigned long jbuf_capacity = 0;
-    // Preview-size planes and image, reused; yuyv_* hold a deinterleaved YUYV frame.
-    cv::Mat y, uv, u_small, v_small, bgr, card;
-    std::vector<cv::Mat> yuyv_planes{2};
+    FrameScaler scaler;
+    std::unique_ptr<JpegEncoder> jpeg;
+    cv::Mat bgr, card;  // the preview-size image and the NO CAMERA card, reused
 
     // Text metrics for this width: everything is laid out for 640 px and scaled.
     [[nodiscard]] double k() const { return std::max(0.4, out_width / 640.0); }
@@ -131,52 +109,16 @@ struct PreviewRenderer::Impl {
     void encode(const cv::Mat& img, std::vector<std::uint8_t>& jpeg);
 };
 
-// Y and chroma planes area-averaged to the preview grid (even-sized: NV12 needs it; the odd
+// Y and chroma planes scaled to the preview grid (even-sized: NV12 needs it; the odd
 // column/row is cropped afterwards), then converted once.
 cv::Mat PreviewRenderer::Impl::toBgr(const FrameView& f) {
-    const int out_h = std::max(
-        1, static_cast<int>(std::lround(static_cast<double>(f.height) * out_width / f.width)));
-    const int ew = out_width + (out_width & 1);
-    const int eh = out_h + (out_h & 1);
-    y.create(eh, ew, CV_8UC1);
-    uv.create(eh / 2, ew / 2, CV_8UC2);
-    const cv::Size yz = y.size();
-    const cv::Size cz = uv.size();
-    const int cw = (f.width + 1) / 2;
-    auto* p0 = const_cast<std::uint8_t*>(f.plane[0]);  // cv::Mat headers are read here only
-    auto* p1 = const_cast<std::uint8_t*>(f.plane[1]);
-    auto* p2 = const_cast<std::uint8_t*>(f.plane[2]);
-    switch (f.format) {
-        case PixelFormat::Yuyv: {
-            const cv::Mat packed(f.height, f.width, CV_8UC2, p0,
-                                 static_cast<std::size_t>(f.stride[0]));
-            cv::split(packed, yuyv_planes);  // Y, and U V U V ... (one full-frame pass)
-            cv::resize(yuyv_planes[0], y, yz, 0, 0, cv::INTER_AREA);
-            cv::resize(yuyv_planes[1].reshape(2), uv, cz, 0, 0, kChromaInterp);
-            break;
-        }
-        case PixelFormat::Yuv422p:
-        case PixelFormat::Yuv420p: {
-            const int ch = f.format == PixelFormat::Yuv422p ? f.height : (f.height + 1) / 2;
-            const cv::Mat py(f.height, f.width, CV_8UC1, p0, static_cast<std::size_t>(f.stride[0]));
-            const cv::Mat pu(ch, cw, CV_8UC1, p1, static_cast<std::size_t>(f.stride[1]));
-            const cv::Mat pv(ch, cw, CV_8UC1, p2, static_cast<std::size_t>(f.stride[2]));
-            cv::resize(py, y, yz, 0, 0, cv::INTER_AREA);
-            cv::resize(pu, u_small, cz, 0, 0, kChromaInterp);
-            cv::resize(pv, v_small, cz, 0, 0, kChromaInterp);
-            const cv::Mat parts[2] = {u_small, v_small};
-            cv::merge(parts, 2, uv);
-            break;
-        }
-        case PixelFormat::Nv12: {
-            const cv::Mat py(f.height, f.width, CV_8UC1, p0, static_cast<std::size_t>(f.stride[0]));
-            const cv::Mat puv((f.height + 1) / 2, cw, CV_8UC2, p1,
-                              static_cast<std::size_t>(f.stride[1]));
-            cv::resize(py, y, yz, 0, 0, cv::INTER_AREA);
-            cv::resize(puv, uv, cz, 0, 0, kChromaInterp);
-            break;
-        }
-    }
+    const int out_h = scaledHeight(f.width, f.height, out_width, false);
+    const Nv12View small =
+        scaler.scale(f, out_width + (out_width & 1), out_h + (out_h & 1));
+    const cv::Mat y(small.height, small.width, CV_8UC1, const_cast<std::uint8_t*>(small.y),
+                    static_cast<std::size_t>(small.y_stride));
+    const cv::Mat uv(small.height / 2, small.width / 2, CV_8UC2,
+                     const_cast<std::uint8_t*>(small.uv), static_cast<std::size_t>(small.uv_stride));
     // OpenCV's YUV 4:2:0 conversions are BT.601 limited range, like every facebox source.
     cv::cvtColorTwoPlane(y, uv, bgr, cv::COLOR_YUV2BGR_NV12);
     return bgr(cv::Rect(0, 0, out_width, out_h));
@@ -304,39 +246,21 @@ void PreviewRenderer::Impl::drawCalibration(cv::Mat& img, const std::string& tex
     }
 }
 
-void PreviewRenderer::Impl::encode(const cv::Mat& img, std::vector<std::uint8_t>& jpeg) {
-    const unsigned long need = tjBufSize(img.cols, img.rows, TJSAMP_420);
-    if (need > jbuf_capacity) {
-        tjFree(jbuf);
-        jbuf = tjAlloc(static_cast<int>(need));
-        jbuf_capacity = jbuf != nullptr ? need : 0;
-    }
-    unsigned long size = jbuf_capacity;
-    if (jbuf == nullptr ||
-        tjCompress2(tj, img.data, img.cols, static_cast<int>(img.step), img.rows, TJPF_BGR, &jbuf,
-                    &size, TJSAMP_420, quality, TJFLAG_NOREALLOC | TJFLAG_FASTDCT) != 0) {
-        jpeg.clear();  // the caller serves nothing this time rather than a broken image
-        return;
-    }
-    jpeg.assign(jbuf, jbuf + size);
+void PreviewRenderer::Impl::encode(const cv::Mat& img, std::vector<std::uint8_t>& out) {
+    // Empty on failure: the caller serves nothing this time rather than a broken image.
+    const std::span<const std::uint8_t> bytes =
+        jpeg->encodeBgr(img.data, static_cast<int>(img.step), img.cols, img.rows);
+    out.assign(bytes.begin(), bytes.end());
 }
 
 PreviewRenderer::PreviewRenderer(const Layout& layout, int out_width, int jpeg_quality)
     : impl_(std::make_unique<Impl>()) {
     impl_->markers = layout.markers;
     impl_->out_width = std::max(2, out_width);
-    impl_->quality = std::clamp(jpeg_quality, 1, 100);
-    impl_->tj = tjInitCompress();
-    if (impl_->tj == nullptr) {
-        throw std::runtime_error(std::string("libjpeg-turbo: ") + tjGetErrorStr2(nullptr));
-    }
+    impl_->jpeg = std::make_unique<JpegEncoder>(jpeg_quality);
 }
 
-PreviewRenderer::~PreviewRenderer() {
-    if (impl_ == nullptr) return;
-    if (impl_->tj != nullptr) tjDestroy(impl_->tj);
-    tjFree(impl_->jbuf);
-}
+PreviewRenderer::~PreviewRenderer() = default;
 
 PreviewRenderer::PreviewRenderer(PreviewRenderer&&) noexcept = default;
 PreviewRenderer& PreviewRenderer::operator=(PreviewRenderer&& other) noexcept {
@@ -350,7 +274,7 @@ int PreviewRenderer::outWidth() const {
 
 void PreviewRenderer::render(const FrameView& frame, const FrameResult& result,
                              const PreviewOverlay& overlay, std::vector<std::uint8_t>& jpeg) {
-    if (!usable(frame)) {
+    if (!usableFrame(frame)) {
         renderNoCamera(overlay, jpeg);
         return;
     }
