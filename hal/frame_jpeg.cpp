@@ -92,12 +92,8 @@ Nv12View FrameScaler::scale(const FrameView& f, int out_width, int out_height) {
             break;
         }
     }
-    return {m.y.data,
-            m.uv.data,
-            static_cast<int>(m.y.step),
-            static_cast<int>(m.uv.step),
-            out_width,
-            out_height};
+    return {m.y.data,  m.uv.data, static_cast<int>(m.y.step), static_cast<int>(m.uv.step),
+            out_width, out_height};
 }
 
 struct JpegEncoder::Impl {
@@ -136,8 +132,8 @@ int JpegEncoder::quality() const {
     return impl_->quality;
 }
 
-std::span<const std::uint8_t> JpegEncoder::encodeBgr(const std::uint8_t* bgr, int stride,
-                                                     int width, int height) {
+std::span<const std::uint8_t> JpegEncoder::encodeBgr(const std::uint8_t* bgr, int stride, int width,
+                                                     int height) {
     Impl& m = *impl_;
     if (!m.reserve(width, height)) return {};
     unsigned long size = m.jbuf_capacity;

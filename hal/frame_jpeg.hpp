@@ -5,7 +5,9 @@
 // FrameScaler: any PixelFormat -> an NV12 grid (Y plane + interleaved UV at half size) of an
 // even size, still BT.601 limited range. Luma is area-averaged, chroma scaled bilinearly
 // straight from the source's chroma (never converted to RGB at full size). Cost at 1280x720
-// YUYV -> 640x360: ~0.17 ms (YUYV split + scaling; bench/bench_video.cpp).
+// YUYV -> 640x360: ~0.24 ms of CPU (YUYV split + scaling; bench/bench_video.cpp, a loaded
+// 2-core VM), and encodeNv12 at quality 80 ~0.33 ms: 0.57 ms a frame, against 0.76 ms through
+// BGR.
 //
 // JpegEncoder: libjpeg-turbo's TurboJPEG, 4:2:0, fast DCT, into a buffer sized once for the
 // worst case (tjBufSize), so encoding allocates only when the picture grows. Two inputs:
@@ -30,8 +32,8 @@ struct Nv12View {
     const std::uint8_t* uv = nullptr;
     int y_stride = 0;
     int uv_stride = 0;
-    int width = 0;  // even
-    int height = 0; // even
+    int width = 0;   // even
+    int height = 0;  // even
 };
 
 // Whether `frame` has the planes its format needs (YUYV also whole pixel pairs).

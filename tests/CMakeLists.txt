@@ -69,6 +69,12 @@ if(NOT FACEBOX_PIPELINE_ONLY)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)
+  # The reference video's offer() on the pipeline thread (its own binary for the same reason).
+  facebox_test(video_alloc_tests LABELS unit SOURCES unit/test_reference_video_alloc.cpp
+    LIBS facebox_app)
+endif()
+
+if(NOT FACEBOX_PIPELINE_ONLY)
   # Every tool and module the tests use comes from a package scripts/deps.sh --test installs
   # (tests/requirements.txt): a tool installed by hand cannot hide a fresh machine's failure.
   add_test(NAME test_requirements COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_requirements.sh ${PROJECT_SOURCE_DIR})

@@ -113,12 +113,12 @@ struct PreviewRenderer::Impl {
 // column/row is cropped afterwards), then converted once.
 cv::Mat PreviewRenderer::Impl::toBgr(const FrameView& f) {
     const int out_h = scaledHeight(f.width, f.height, out_width, false);
-    const Nv12View small =
-        scaler.scale(f, out_width + (out_width & 1), out_h + (out_h & 1));
+    const Nv12View small = scaler.scale(f, out_width + (out_width & 1), out_h + (out_h & 1));
     const cv::Mat y(small.height, small.width, CV_8UC1, const_cast<std::uint8_t*>(small.y),
                     static_cast<std::size_t>(small.y_stride));
     const cv::Mat uv(small.height / 2, small.width / 2, CV_8UC2,
-                     const_cast<std::uint8_t*>(small.uv), static_cast<std::size_t>(small.uv_stride));
+                     const_cast<std::uint8_t*>(small.uv),
+                     static_cast<std::size_t>(small.uv_stride));
     // OpenCV's YUV 4:2:0 conversions are BT.601 limited range, like every facebox source.
     cv::cvtColorTwoPlane(y, uv, bgr, cv::COLOR_YUV2BGR_NV12);
     return bgr(cv::Rect(0, 0, out_width, out_h));
@@ -176,8 +176,8 @@ void PreviewRenderer::Impl::drawEyes(cv::Mat& img, const FrameResult& result, do
         const double half = std::max(6.0 * k(), 1.2 * e.iris_radius * sx);
         for (const float lid : {e.upper_lid, e.lower_lid}) {
             const double ly = (lid + 0.5) * sy - 0.5;
-            cv::line(img, fixedPoint(cx - half, ly), fixedPoint(cx + half, ly), colour,
-                     thickness(), cv::LINE_AA, kShift);
+            cv::line(img, fixedPoint(cx - half, ly), fixedPoint(cx + half, ly), colour, thickness(),
+                     cv::LINE_AA, kShift);
         }
     }
 }

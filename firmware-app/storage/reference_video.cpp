@@ -73,8 +73,8 @@ struct ReferenceVideo::Impl {
     AVIOContext* pb = nullptr;
     AVStream* st = nullptr;
     AVPacket* pkt = nullptr;
-    std::int64_t pos = 0;       // the write callback's file position
-    int write_errno = 0;        // the first failed write's errno
+    std::int64_t pos = 0;  // the write callback's file position
+    int write_errno = 0;   // the first failed write's errno
     std::int64_t first_ns = 0;
     std::int64_t last_pts = -1;
     std::int64_t frame_ticks = 0;  // the nominal frame duration in st->time_base
@@ -85,6 +85,7 @@ struct ReferenceVideo::Impl {
     std::unique_ptr<int[]> ring;
     int nslots = 0;
     std::atomic<std::uint64_t> produced{0};
+    std::uint64_t consumed = 0;  // the video thread's; read by close() after the join
     std::atomic<bool> accepting{true};
     std::atomic<bool> closing{false};
     int wake_fd = -1;
@@ -136,8 +137,8 @@ struct ReferenceVideo::Impl {
             done += static_cast<int>(n);
         }
         self->pos += size;
-        self->bytes.store(std::max<std::uint64_t>(self->bytes.load(),
-                                                  static_cast<std::uint64_t>(self->pos)));
+        self->bytes.store(
+            std::max<std::uint64_t>(self->bytes.load(), static_cast<std::uint64_t>(self->pos)));
         return size;
     }
 
@@ -218,7 +219,6 @@ void ReferenceVideo::Impl::open() {
     par->chroma_location = AVCHROMA_LOC_CENTER;
     par->sample_aspect_ratio = AVRational{1, 1};
     av_dict_set(&st->metadata, "timecode", formatTimecode(opt.start).c_str(), 0);
-    av_dict_set(&oc->metadata, "encoder", "facebox", 0);
 
     AVDictionary* mux = nullptr;
     if (opt.fragmented) {
@@ -251,7 +251,6 @@ void ReferenceVideo::Impl::open() {
 }
 
 void ReferenceVideo::Impl::loop() {
-    std::uint64_t consumed = 0;
     for (;;) {
         // The closing flag is read before `produced`: every frame published before close()
         // set it is encoded.
@@ -292,8 +291,8 @@ void ReferenceVideo::Impl::encode(Slot& slot) {
         return;
     }
     if (written.load() == 0 && last_pts < 0) first_ns = slot.timestamp_ns;
-    std::int64_t pts = av_rescale_q(slot.timestamp_ns - first_ns, AVRational{1, 1'000'000'000},
-                                    st->time_base);
+    std::int64_t pts =
+        av_rescale_q(slot.timestamp_ns - first_ns, AVRational{1, 1'000'000'000}, st->time_base);
     pts = std::max(pts, last_pts + 1);  // a clock that stood still or stepped back
     pkt->data = const_cast<std::uint8_t*>(jpeg.data());
     pkt->size = static_cast<int>(jpeg.size());
@@ -397,6 +396,8 @@ ReferenceVideoStats ReferenceVideo::close() noexcept {
     const std::uint64_t one = 1;
     [[maybe_unused]] const ssize_t r = ::write(m.wake_fd, &one, sizeof one);
     if (m.thread.joinable()) m.thread.join();
+    // An offer that raced close() (published after the thread's last look): not in the file.
+    m.dropped.fetch_add(m.produced.load() - m.consumed);
     m.final_stats = stats();
     return m.final_stats;
 }

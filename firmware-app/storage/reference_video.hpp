@@ -5,7 +5,7 @@
 //
 // Threads. offer() is called by the pipeline thread and never blocks or allocates: it copies
 // the frame into a free one of a few slots preallocated at construction (a copy of a
-// 1280x720 YUYV frame costs ~0.1 ms, scaling it there would cost ~0.2 ms and OpenCV's
+// 1280x720 YUYV frame costs ~0.04 ms of CPU, scaling it there would cost ~0.24 ms and OpenCV's
 // scratch allocations; bench/bench_video.cpp) and wakes the video thread ("fb-video") through
 // an eventfd. When every slot is still waiting to be encoded the frame is dropped and counted:
 // the video never slows the pipeline, and a drop leaves a gap in the timeline (pts come from
@@ -39,24 +39,24 @@ struct ReferenceVideoOptions {
     PixelFormat format = PixelFormat::Yuyv;
     int width = 0;
     int height = 0;
-    int out_width = 640;   // even; the height keeps the aspect, rounded to even
-    double fps = 30.0;     // the camera's rate: the nominal frame duration (the last frame's)
-    Timecode start;        // the timecode of the first frame offered (the take's first row)
-    int quality = 80;      // JPEG quality, 1..100
-    int slots = 3;         // frame copies waiting for the video thread, at least 1
+    int out_width = 640;     // even; the height keeps the aspect, rounded to even
+    double fps = 30.0;       // the camera's rate: the nominal frame duration (the last frame's)
+    Timecode start;          // the timecode of the first frame offered (the take's first row)
+    int quality = 80;        // JPEG quality, 1..100
+    int slots = 3;           // frame copies waiting for the video thread, at least 1
     bool fragmented = true;  // false: one moov written by close() (a crash leaves no video)
     // Test seam: runs on the video thread before each frame is encoded (a slow encoder).
     std::function<void()> before_encode;
 };
 
 struct ReferenceVideoStats {
-    std::uint64_t offered = 0;   // offer() calls while open
-    std::uint64_t written = 0;   // frames in the file
-    std::uint64_t dropped = 0;   // offered but not written: no free slot, wrong size, failed
-    std::uint64_t bytes = 0;     // the file's size
+    std::uint64_t offered = 0;  // offer() calls while open
+    std::uint64_t written = 0;  // frames in the file
+    std::uint64_t dropped = 0;  // offered but not written: no free slot, wrong size, failed
+    std::uint64_t bytes = 0;    // the file's size
     bool failed = false;
-    std::string error;           // why it failed ("" if it did not)
-    int error_code = 0;          // errno of a file-system failure, else 0 (see IoError)
+    std::string error;   // why it failed ("" if it did not)
+    int error_code = 0;  // errno of a file-system failure, else 0 (see IoError)
 };
 
 class ReferenceVideo {

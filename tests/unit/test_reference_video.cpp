@@ -2,6 +2,7 @@
 // real ffprobe: codec, size, frame count, the timecode track, the duration; frames offered
 // faster than they are encoded dropped and counted with the file still valid; the fragmented
 // file readable without its trailer (a crash); a full disk reported, not thrown.
+// FACEBOX_VIDEO_OUT=DIR keeps a copy of the first test's .mov there to look at.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -9,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -74,8 +76,8 @@ ReferenceVideoOptions options(const std::string& path) {
 
 // ffprobe's view of the file: {"streams": [...], "format": {...}}; null if it failed.
 nlohmann::json probe(const std::string& path) {
-    const auto r = runCommand("ffprobe -v error -count_frames -show_streams -show_format -of json '" +
-                              path + "'");
+    const auto r = runCommand(
+        "ffprobe -v error -count_frames -show_streams -show_format -of json '" + path + "'");
     if (r.exit_code != 0) {
         ADD_FAILURE() << "ffprobe: exit " << r.exit_code << ": " << r.err;
         return nullptr;
@@ -148,6 +150,10 @@ TEST(ReferenceVideo, FfprobeReadsCodecSizeFramesTimecodeAndDuration) {
     EXPECT_EQ(again.written, s.written);
     EXPECT_EQ(again.bytes, s.bytes);
     expectValidVideo(path, 90, "10:20:30:12", 3.0);
+    if (const char* out = std::getenv("FACEBOX_VIDEO_OUT")) {
+        std::filesystem::copy_file(path, std::filesystem::path(out) / "reference_video.mov",
+                                   std::filesystem::copy_options::overwrite_existing);
+    }
     std::printf("90 frames, %zu bytes (%.1f KB a frame), %d offers refused\n",
                 static_cast<std::size_t>(s.bytes), s.bytes / 90.0 / 1024.0, refused);
 }
@@ -174,7 +180,8 @@ TEST(ReferenceVideo, TimecodeAtItsOwnRate) {
     ReferenceVideo video(o);
     std::vector<std::uint8_t> f = gradient(0);
     for (int i = 0; i < 60; ++i) {
-        while (!video.offer(viewOf(f), i * (1'000'000'000LL / 60))) std::this_thread::sleep_for(2ms);
+        while (!video.offer(viewOf(f), i * (1'000'000'000LL / 60)))
+            std::this_thread::sleep_for(2ms);
     }
     EXPECT_FALSE(video.close().failed);
     const nlohmann::json j = probe(path);
@@ -217,10 +224,9 @@ TEST(ReferenceVideo, DropsWhenTheEncoderFallsBehind) {
     EXPECT_NEAR(std::stoi((*v)["nb_read_frames"].get<std::string>()), accepted, 1);
     // 91 frame times: the first frame's start to the last one's end.
     EXPECT_NEAR(std::stod(j["format"]["duration"].get<std::string>()), 91.0 / 30.0, 0.05);
-    std::printf("offered %llu, written %llu, dropped %llu\n",
-                static_cast<unsigned long long>(s.offered),
-                static_cast<unsigned long long>(s.written),
-                static_cast<unsigned long long>(s.dropped));
+    std::printf(
+        "offered %llu, written %llu, dropped %llu\n", static_cast<unsigned long long>(s.offered),
+        static_cast<unsigned long long>(s.written), static_cast<unsigned long long>(s.dropped));
 }
 
 TEST(ReferenceVideo, WrongFrameSizeIsDroppedNotWritten) {
