@@ -27,7 +27,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
             unit/test_takes.cpp unit/test_channels.cpp unit/test_profile_store.cpp
             unit/test_daemon.cpp unit/test_api_json.cpp
             unit/test_udp_encoders.cpp
-            unit/test_preview.cpp unit/test_fuzz_regressions.cpp
+            unit/test_preview.cpp unit/test_fuzz_regressions.cpp unit/test_reference_video.cpp
             unit/test_rig_synth.cpp unit/test_rig_eyes.cpp unit/test_lens.cpp unit/test_rig_lighting.cpp
     LIBS facebox_app facebox_testing facebox::opencv_core facebox::opencv_imgcodecs)
   # test_udp_encoders.cpp reads the OSC bundles back with liblo's own parser.
@@ -66,6 +66,12 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   # ... and with hal/'s OpenCV lens in the pipeline (the cross build has no hal/).
   target_link_libraries(alloc_tests PRIVATE facebox_hal_lens)
   target_compile_definitions(alloc_tests PRIVATE FACEBOX_WITH_HAL_LENS=1)
+endif()
+
+if(NOT FACEBOX_PIPELINE_ONLY)
+  # The reference video's offer() on the pipeline thread (its own binary for the same reason).
+  facebox_test(video_alloc_tests LABELS unit SOURCES unit/test_reference_video_alloc.cpp
+    LIBS facebox_app)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)
