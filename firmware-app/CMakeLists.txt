@@ -15,6 +15,7 @@ add_library(facebox_config STATIC
   config/config_reader.cpp
   config/config_layout.cpp
   config/host_port.cpp
+  config/box_name.cpp
 )
 target_include_directories(facebox_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_config PUBLIC facebox_hal_core facebox_pipeline)
@@ -87,6 +88,8 @@ add_library(facebox_app STATIC
   net/streams.cpp
   net/udp_outputs.cpp
   net/network.cpp
+  net/discovery.cpp
+  cli/cmd_discover.cpp
 )
 target_include_directories(facebox_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(facebox_app PUBLIC FACEBOX_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/facebox.toml")
@@ -113,6 +116,13 @@ target_link_libraries(facebox_app PRIVATE PkgConfig::TURBOJPEG)
 # HTTP, WebSocket and UDP on one Asio loop: Boost.Beast / Boost.Asio (header-only in 1.74),
 # serving the status page embedded from web/ (Boost is found above, for facebox_router).
 target_link_libraries(facebox_app PRIVATE Boost::headers facebox_web)
+
+# Discovery (net/discovery.cpp, `facebox discover`): mDNS / DNS-SD through the system's
+# avahi-daemon over D-Bus, with libavahi-client; the TXT records carry the project version.
+pkg_check_modules(AVAHI REQUIRED IMPORTED_TARGET avahi-client)
+target_link_libraries(facebox_app PRIVATE PkgConfig::AVAHI)
+set_property(SOURCE net/discovery.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  FACEBOX_VERSION="${PROJECT_VERSION}")
 
 add_executable(facebox cli/main.cpp)
 target_link_libraries(facebox PRIVATE facebox_app)

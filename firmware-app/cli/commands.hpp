@@ -20,5 +20,6 @@ void addRunCommand(CLI::App& app, int& exit_code);
 void addBenchCommand(CLI::App& app, int& exit_code);
 void addDevicesCommand(CLI::App& app, int& exit_code);
 void addLensCommand(CLI::App& app, int& exit_code);
+void addDiscoverCommand(CLI::App& app, int& exit_code);
 
 }  // namespace facebox

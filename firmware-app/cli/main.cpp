@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
     facebox::addBenchCommand(app, exit_code);
     facebox::addDevicesCommand(app, exit_code);
     facebox::addLensCommand(app, exit_code);
+    facebox::addDiscoverCommand(app, exit_code);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

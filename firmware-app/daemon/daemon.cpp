@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "firmware-app/config/box_name.hpp"
 #include "firmware-app/daemon/camera_service.hpp"
 #include "firmware-app/daemon/control_loop.hpp"
 #include "firmware-app/daemon/pipeline_loop.hpp"
@@ -69,6 +70,8 @@ std::string textHash(const std::string& text) {
 
 Daemon::Daemon(DaemonOptions options)
     : options_(std::move(options)), store_(options_.config.calibration.profile_dir) {
+    // The box name, resolved once for everything the daemon builds (the take subject...).
+    options_.config.box.name = resolveBoxName(options_.config.box);
     start_ns_ = now();
     if (options_.handle_signals) {
         // Blocked here, on the thread that will call run(), before any thread of ours or of a

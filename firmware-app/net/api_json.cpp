@@ -183,7 +183,14 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
     json recovered = json::array();
     for (const TakeInfo& t : s.take.recovered) recovered.push_back(takeJson(t));
     take["recovered"] = recovered;
-    return {{"state", std::string(boxStateName(s.state))},
+    return {{"box",
+             {{"name", config.box.name},
+              {"discovery",
+               {{"advertise", config.box.advertise},
+                {"state", net.discovery.state},
+                {"name", net.discovery.name},
+                {"warning", net.discovery.warning}}}}},
+            {"state", std::string(boxStateName(s.state))},
             {"led", std::string(ledStateName(s.led))},
             {"uptime_s", static_cast<double>(s.uptime_ns) * 1e-9},
             {"fps", s.fps},

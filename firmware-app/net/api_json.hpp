@@ -12,6 +12,7 @@
 
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/daemon/daemon.hpp"
+#include "firmware-app/net/discovery.hpp"
 #include "pipeline/pipeline.hpp"
 
 namespace facebox::net {
@@ -70,6 +71,7 @@ struct NetStats {
     double latency_p99_ms = 0.0;
     const LatencyStats* latency = nullptr;  // for the histogram in /metrics
     bool auth_required = false;
+    DiscoveryStatus discovery;  // state "off" when [box] advertise = false
 };
 
 nlohmann::json takeJson(const TakeInfo& take);

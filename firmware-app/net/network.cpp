@@ -15,7 +15,9 @@
 #include <thread>
 
 #include "firmware-app/net/api_routes.hpp"
+#include "firmware-app/config/box_name.hpp"
 #include "firmware-app/net/daemon_box.hpp"
+#include "firmware-app/net/discovery.hpp"
 #include "firmware-app/net/http_server.hpp"
 #include "firmware-app/net/preview_service.hpp"
 #include "firmware-app/net/router.hpp"
@@ -29,10 +31,21 @@ namespace facebox::net {
 namespace asio = boost::asio;
 using namespace std::chrono_literals;
 
+namespace {
+
+// The config with the box name resolved ([box] name, else the host name), so that everything
+// the network side builds from it (the advertised name, the status) says the same.
+Config withBoxName(Config config) {
+    config.box.name = resolveBoxName(config.box);
+    return config;
+}
+
+}  // namespace
+
 struct NetworkService::Impl {
     Impl(BoxApi& b, const Config& c)
         : box(b),
-          config(c),
+          config(withBoxName(c)),
           router(c.http.token),
           streams(ioc, config, [this](int viewers) { preview.setViewers(viewers); }),
           outputs(ioc, config),
@@ -49,6 +62,7 @@ struct NetworkService::Impl {
     UdpOutputs outputs;
     PreviewService preview;
     std::unique_ptr<HttpServer> server;
+    std::unique_ptr<Advertiser> advertiser;  // [box] advertise: mDNS through Avahi
 
     // Frames: the consumer queue signals the eventfd, the loop takes the newest.
     std::shared_ptr<DropOldestQueue<FrameResult>> queue;
@@ -144,6 +158,7 @@ struct NetworkService::Impl {
             s.latency_p99_ms = latency.percentile(99);
         }
         s.latency = &latency;
+        if (advertiser) s.discovery = advertiser->status();
         s.auth_required = !config.http.token.empty();
         return s;
     }
@@ -195,6 +210,10 @@ void NetworkService::start() {
     Impl& s = *impl_;
     if (s.running.exchange(true)) return;
     s.server->start();
+    // Published once the port is bound; its own thread, so start() does not wait on D-Bus.
+    if (s.config.box.advertise) {
+        s.advertiser = std::make_unique<Advertiser>(advertisementFor(s.config, s.server->port()));
+    }
     s.outputs.start();
     s.armFrameWait();
     s.preview.start();
@@ -230,6 +249,7 @@ void NetworkService::stop() {
     } else {
         s.ioc.stop();
     }
+    s.advertiser.reset();  // withdraws the services (after the loop: stats() reads it there)
     // I/O objects of ours go before the io_context whose services they use; the io_context
     // then destroys the pending handlers and the sessions they own.
     s.outputs.stop();
