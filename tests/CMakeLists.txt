@@ -102,6 +102,13 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   add_test(NAME network_hostile
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_hostile.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
   set_tests_properties(network_hostile PROPERTIES LABELS e2e TIMEOUT 300)
+  # Discovery against a real avahi-daemon on a private D-Bus system bus, in network and mount
+  # namespaces of its own where allowed (tests/net/test_discovery.py says how): two boxes
+  # advertised, `facebox discover` and avahi-browse list them, collisions, no daemon, no bus.
+  # Skipped (77) only where avahi-daemon cannot run (not root and no user namespaces).
+  add_test(NAME discovery_e2e
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_discovery.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(discovery_e2e PROPERTIES LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)

@@ -30,8 +30,8 @@ namespace {
 
 constexpr unsigned kRetryMs = 5000;  // a new client while there is no D-Bus system bus
 constexpr const char* kNoDaemon =
-    "avahi-daemon is not running: the box is not discoverable; it works on, and is advertised "
-    "as soon as avahi-daemon starts";
+    "avahi-daemon is not running: the box is not discoverable; it works on, and advertises "
+    "itself when avahi-daemon starts";
 
 // An owned AvahiStringList, in the order given.
 struct TxtList {
@@ -137,7 +137,9 @@ struct Advertiser::Impl {
 
     void noDaemon(const std::string& detail) {
         setStatus("waiting", kNoDaemon);
-        if (!warned) spdlog::warn("discovery: {}{}", kNoDaemon, detail);
+        if (!warned) {
+            spdlog::warn("discovery: {}{}", kNoDaemon, detail.empty() ? "" : " (" + detail + ")");
+        }
         warned = true;
     }
 
@@ -179,7 +181,7 @@ struct Advertiser::Impl {
         AvahiClient* c =
             avahi_client_new(api(), AVAHI_CLIENT_NO_FAIL, &Impl::onClient, this, &error);
         if (c == nullptr) {
-            noDaemon(" (no D-Bus system bus: " + avahiError(error) + ")");
+            noDaemon("no D-Bus system bus either: " + avahiError(error));
             reconnectIn(kRetryMs);
             return;
         }
@@ -205,7 +207,7 @@ struct Advertiser::Impl {
             case AVAHI_CLIENT_FAILURE: {
                 const int error = avahi_client_errno(c);
                 if (error == AVAHI_ERR_DISCONNECTED) {
-                    s->noDaemon(" (it went away)");
+                    s->noDaemon("it was running and stopped");
                     s->reconnectIn(0);
                 } else {
                     s->fail(avahiError(error) + "; trying again");
