@@ -57,8 +57,9 @@ if [[ -n "$test_deps" ]]; then
   packages+=(python3 python3-websockets)
   # the stage tests (issue 14): ffprobe reads the reference video; a private avahi-daemon
   # (with its own D-Bus system bus) that the box advertises to and `facebox discover` browses;
-  # liblo's oscsend is in liblo-tools
-  packages+=(ffmpeg avahi-daemon dbus)
+  # liblo's oscsend is in liblo-tools; avahi-utils: avahi-browse and avahi-publish, the
+  # third-party browser and a plain web server in tests/net/test_discovery.py
+  packages+=(ffmpeg avahi-daemon dbus avahi-utils)
   # tests/vm/: qemu under TCG; cpio, kmod (depmod), e2fsprogs (mke2fs -d) build the VM. The
   # guest's files all come from .debs it downloads (tests/vm/build.sh), none from the host.
   packages+=(qemu-system-x86 cpio kmod e2fsprogs xz-utils)

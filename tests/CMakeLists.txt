@@ -25,7 +25,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
             unit/test_synth.cpp unit/test_layout.cpp unit/test_calibration_controller.cpp
             unit/test_takes.cpp unit/test_channels.cpp unit/test_profile_store.cpp
-            unit/test_daemon.cpp unit/test_api_json.cpp
+            unit/test_daemon.cpp unit/test_api_json.cpp unit/test_discovery.cpp
             unit/test_udp_encoders.cpp
             unit/test_preview.cpp unit/test_fuzz_regressions.cpp
             unit/test_rig_synth.cpp unit/test_rig_eyes.cpp unit/test_lens.cpp unit/test_rig_lighting.cpp

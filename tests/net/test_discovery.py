@@ -66,7 +66,14 @@ def host_avahi_running():
         return True
     except (OSError, ValueError):
         pass
-    return os.path.exists("/run/avahi-daemon/socket")
+    s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        s.connect("/run/avahi-daemon/socket")
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
 
 
 def enter_namespaces():
