@@ -145,6 +145,9 @@ function setState(text, cls) {
 }
 
 function renderStatus(s) {
+  const box = (s.box && s.box.name) || '';
+  setText($('box-name'), box);
+  if (box && document.title !== `facebox · ${box}`) document.title = `facebox · ${box}`;
   renderSlip(s.slip);
   setState(s.state || '?', String(s.state || '').replace(/\s+/g, '-'));
   $('rec').hidden = !(s.take && s.take.recording);
