@@ -49,12 +49,18 @@ nlohmann::json boxJson(const net::DiscoveredBox& box) {
     if (!r.empty() && r.find_first_not_of("0123456789") == std::string::npos && r.size() <= 5) {
         remote = std::stoi(r);
     }
-    return {{"name", box.name},         {"service", box.service},
-            {"host", box.host},         {"address", box.address},
-            {"addresses", box.addresses}, {"port", box.port},
-            {"interface", box.interface}, {"version", txtValue(box, "version")},
-            {"outputs", outputs},       {"remote_port", remote},
-            {"url", url(box)},          {"txt", box.txt}};
+    return {{"name", box.name},
+            {"service", box.service},
+            {"host", box.host},
+            {"address", box.address},
+            {"addresses", box.addresses},
+            {"port", box.port},
+            {"interface", box.interface},
+            {"version", txtValue(box, "version")},
+            {"outputs", outputs},
+            {"remote_port", remote},
+            {"url", url(box)},
+            {"txt", box.txt}};
 }
 
 void printTable(const std::vector<net::DiscoveredBox>& boxes, double timeout_s) {

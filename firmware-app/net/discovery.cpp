@@ -46,7 +46,9 @@ struct TxtList {
     TxtList& operator=(const TxtList&) = delete;
 };
 
-std::string avahiError(int error) { return avahi_strerror(error); }
+std::string avahiError(int error) {
+    return avahi_strerror(error);
+}
 
 // Where a service listening on `host` is reachable: a loopback listener is published on the
 // loopback interface only (nobody else could connect to it), an IPv4 one over IPv4 only.
@@ -68,7 +70,9 @@ Scope scopeFor(const std::string& host) {
 
 }  // namespace
 
-const char* faceboxVersion() { return FACEBOX_VERSION; }
+const char* faceboxVersion() {
+    return FACEBOX_VERSION;
+}
 
 std::string serviceName(const std::string& name) {
     if (name.size() <= 63) return name;
@@ -284,8 +288,8 @@ struct Advertiser::Impl {
         const TxtList txt(txtRecords(ad));
         const Scope http = scopeFor(ad.http_host);
         int r = avahi_entry_group_add_service_strlst(
-            group, http.interface, http.protocol, static_cast<AvahiPublishFlags>(0),
-            name.c_str(), kHttpServiceType, nullptr, nullptr, ad.http_port, txt.list);
+            group, http.interface, http.protocol, static_cast<AvahiPublishFlags>(0), name.c_str(),
+            kHttpServiceType, nullptr, nullptr, ad.http_port, txt.list);
         if (r < 0) return r;
         r = avahi_entry_group_add_service_subtype(group, http.interface, http.protocol,
                                                   static_cast<AvahiPublishFlags>(0), name.c_str(),
@@ -322,7 +326,7 @@ Advertiser::Advertiser(Advertisement ad) : impl_(std::make_unique<Impl>()) {
 Advertiser::~Advertiser() {
     Impl& s = *impl_;
     if (s.poll == nullptr) return;
-    avahi_threaded_poll_stop(s.poll);  // joins the thread: the objects are ours again
+    avahi_threaded_poll_stop(s.poll);           // joins the thread: the objects are ours again
     if (s.client) avahi_client_free(s.client);  // withdraws the services
     if (s.reconnect_timer) s.api()->timeout_free(s.reconnect_timer);
     avahi_threaded_poll_free(s.poll);
@@ -359,8 +363,7 @@ std::string addressText(const AvahiAddress* a, AvahiIfIndex interface) {
 void onResolved(AvahiServiceResolver* r, AvahiIfIndex interface, AvahiProtocol /*protocol*/,
                 AvahiResolverEvent event, const char* name, const char* /*type*/,
                 const char* /*domain*/, const char* host, const AvahiAddress* address,
-                uint16_t port, AvahiStringList* txt, AvahiLookupResultFlags /*flags*/,
-                void* self) {
+                uint16_t port, AvahiStringList* txt, AvahiLookupResultFlags /*flags*/, void* self) {
     auto* b = static_cast<Browse*>(self);
     if (event == AVAHI_RESOLVER_FOUND && name && address) {
         DiscoveredBox& box = b->boxes[name];
@@ -395,8 +398,8 @@ void onResolved(AvahiServiceResolver* r, AvahiIfIndex interface, AvahiProtocol /
 }
 
 void onBrowsed(AvahiServiceBrowser* /*browser*/, AvahiIfIndex interface, AvahiProtocol protocol,
-               AvahiBrowserEvent event, const char* name, const char* /*type*/,
-               const char* domain, AvahiLookupResultFlags /*flags*/, void* self) {
+               AvahiBrowserEvent event, const char* name, const char* /*type*/, const char* domain,
+               AvahiLookupResultFlags /*flags*/, void* self) {
     auto* b = static_cast<Browse*>(self);
     switch (event) {
         case AVAHI_BROWSER_NEW:
@@ -441,9 +444,9 @@ std::vector<DiscoveredBox> discoverBoxes(std::chrono::milliseconds timeout) {
             "), so boxes cannot be browsed for: start it (systemctl start avahi-daemon) and "
             "try again");
     }
-    AvahiServiceBrowser* browser = avahi_service_browser_new(
-        b.client, AVAHI_IF_UNSPEC, AVAHI_PROTO_UNSPEC, kFaceboxSubtype, nullptr,
-        static_cast<AvahiLookupFlags>(0), onBrowsed, &b);
+    AvahiServiceBrowser* browser =
+        avahi_service_browser_new(b.client, AVAHI_IF_UNSPEC, AVAHI_PROTO_UNSPEC, kFaceboxSubtype,
+                                  nullptr, static_cast<AvahiLookupFlags>(0), onBrowsed, &b);
     if (!browser) {
         const std::string why = avahiError(avahi_client_errno(b.client));
         avahi_client_free(b.client);

@@ -77,10 +77,10 @@ class Advertiser {
 
 // One box as `facebox discover` finds it.
 struct DiscoveredBox {
-    std::string service;    // the service instance name
-    std::string name;       // TXT name (the box name), else the service name
-    std::string host;       // mDNS host name ("stage-pi.local")
-    std::string address;    // the preferred address: IPv4 first
+    std::string service;                 // the service instance name
+    std::string name;                    // TXT name (the box name), else the service name
+    std::string host;                    // mDNS host name ("stage-pi.local")
+    std::string address;                 // the preferred address: IPv4 first
     std::vector<std::string> addresses;  // every address it answered on
     std::uint16_t port = 0;              // HTTP
     std::string interface;               // where it was seen ("eth0")

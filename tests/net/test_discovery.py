@@ -16,7 +16,7 @@ it its own /run/avahi-daemon (its pid file and socket paths are compiled in). Wh
 are refused (a container without CAP_SYS_ADMIN) it runs as root in the host's namespaces, on lo
 only, provided no host avahi-daemon is running; else it cannot run and exits 77.
 
-Scenario, in order (each step builds on the one before):
+Scenario, in order (each step builds on the one before; 0 is `facebox discover --help`):
   1. bus up, no avahi-daemon: `facebox discover` fails (exit != 0) and says so;
   2. two `facebox run --demo` daemons, "actor-a" and "actor-b", started before avahi-daemon:
      each logs the warning once and serves /api/status (discovery state "waiting");
@@ -359,6 +359,12 @@ def tearDownModule():
 class Discovery(unittest.TestCase):
     # unittest runs the methods in name order: the steps of the scenario above.
     a = b = None
+
+    def test_0_discover_has_help(self):
+        r = STACK.discover("--help")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        for option in ("--timeout", "--json"):
+            self.assertIn(option, r.stdout)
 
     def test_1_discover_without_avahi_daemon_fails_and_says_so(self):
         r = STACK.discover("--timeout", "1")
