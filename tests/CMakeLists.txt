@@ -25,7 +25,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     SOURCES unit/test_config.cpp unit/test_profile_io.cpp unit/test_sources.cpp
             unit/test_synth.cpp unit/test_layout.cpp unit/test_calibration_controller.cpp
             unit/test_takes.cpp unit/test_channels.cpp unit/test_profile_store.cpp
-            unit/test_daemon.cpp unit/test_api_json.cpp
+            unit/test_daemon.cpp unit/test_api_json.cpp unit/test_discovery.cpp
             unit/test_udp_encoders.cpp
             unit/test_preview.cpp unit/test_fuzz_regressions.cpp unit/test_reference_video.cpp
             unit/test_rig_synth.cpp unit/test_rig_eyes.cpp unit/test_lens.cpp unit/test_rig_lighting.cpp
@@ -113,6 +113,13 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   add_test(NAME stage_remote
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/stage/test_remote.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
   set_tests_properties(stage_remote PROPERTIES LABELS e2e TIMEOUT 300)
+  # Discovery against a real avahi-daemon on a private D-Bus system bus, in network and mount
+  # namespaces of its own where allowed (tests/net/test_discovery.py says how): two boxes
+  # advertised, `facebox discover` and avahi-browse list them, collisions, no daemon, no bus.
+  # Skipped (77) only where avahi-daemon cannot run (not root and no user namespaces).
+  add_test(NAME discovery_e2e
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/net/test_discovery.py $<TARGET_FILE:facebox> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(discovery_e2e PROPERTIES LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)

@@ -3,8 +3,6 @@
 // [[group]], [[blendshape]]) is in config_layout.cpp, the line-aware reader in
 // config_reader.cpp. Checks stop at the first error, in table order, so one mistake never
 // cascades into a list of follow-on errors.
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -477,13 +475,6 @@ Config parseRoot(const std::string& file, const toml::table& root) {
 }
 
 }  // namespace
-
-std::string boxName(const BoxConfig& box) {
-    if (!box.name.empty()) return box.name;
-    char host[256] = {};
-    if (gethostname(host, sizeof host - 1) != 0 || host[0] == '\0') return "facebox";
-    return host;
-}
 
 std::optional<Ipv4Network> parseIpv4Network(std::string_view text) {
     std::uint32_t address = 0;

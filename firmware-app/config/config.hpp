@@ -80,9 +80,6 @@ struct BoxConfig {
     bool advertise = true;  // advertise the page and the remote port through Avahi (mDNS)
 };
 
-// The box's name: [box] name, or the host name when that is empty ("facebox" without one).
-std::string boxName(const BoxConfig& box);
-
 enum class TimecodeSource { Clock, Ltc };
 
 // [timecode]: every frame's timecode (pipeline/timecode.hpp).

@@ -12,6 +12,7 @@
 
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/daemon/daemon.hpp"
+#include "firmware-app/net/discovery.hpp"
 #include "pipeline/pipeline.hpp"
 
 namespace facebox::net {
@@ -83,6 +84,7 @@ struct NetStats {
     const LatencyStats* latency = nullptr;  // for the histogram in /metrics
     bool auth_required = false;
     RemoteStats remote;
+    DiscoveryStatus discovery;  // state "off" when [box] advertise = false
 };
 
 nlohmann::json takeJson(const TakeInfo& take);

@@ -7,6 +7,7 @@
 #include <mutex>
 #include <optional>
 
+#include "firmware-app/config/box_name.hpp"
 #include "firmware-app/config/host_port.hpp"
 #include "firmware-app/net/udp_encoders.hpp"
 
@@ -35,7 +36,7 @@ struct UdpOutputs::Impl : std::enable_shared_from_this<UdpOutputs::Impl> {
             o.stats.type = outputTypeName(oc.type);
             o.stats.target = oc.target;
             o.livelink = oc.type == OutputType::LiveLink;
-            if (o.livelink && oc.subject.empty()) oc.subject = boxName(config.box);
+            if (o.livelink && oc.subject.empty()) oc.subject = resolveBoxName(config.box);
             o.encoder = makeFrameEncoder(oc, config.layout);
             std::string error;
             // The config checked the address already; what it says is what we send to.
@@ -124,7 +125,7 @@ void UdpOutputs::addLiveLink(const std::string& host, std::uint16_t port,
     OutputConfig oc;
     oc.type = OutputType::LiveLink;
     oc.target = (address.is_v6() ? "[" + host + "]" : host) + ":" + std::to_string(port);
-    oc.subject = d.added_subject.empty() ? boxName(d.config.box) : d.added_subject;
+    oc.subject = d.added_subject.empty() ? resolveBoxName(d.config.box) : d.added_subject;
     Impl::Output o;
     o.stats.type = "livelink";
     o.stats.target = oc.target + " (remote)";
