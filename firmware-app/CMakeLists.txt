@@ -45,6 +45,14 @@ add_library(facebox_files STATIC
 target_include_directories(facebox_files PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_files PUBLIC facebox_pipeline nlohmann_json::nlohmann_json)
 
+# The timecode clock (daemon/timecode_clock.cpp): capture timestamps -> time of day ->
+# timecode, with adjtimex's sync state and LTC from hal/. Alone, so that the allocation test
+# links it without the daemon.
+add_library(facebox_timecode STATIC daemon/timecode_clock.cpp)
+target_include_directories(facebox_timecode PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_timecode PUBLIC facebox_hal_ltc facebox_pipeline spdlog::spdlog
+  Threads::Threads)
+
 find_package(Boost 1.74 REQUIRED)
 add_library(facebox_router STATIC
   daemon/box_state.cpp
@@ -96,7 +104,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_
 file(READ ${PROJECT_SOURCE_DIR}/config/facebox.toml FACEBOX_DEFAULT_CONFIG_TEXT)
 configure_file(config/default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
 target_sources(facebox_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp)
-target_link_libraries(facebox_app PUBLIC facebox_config facebox_files facebox_router facebox_hal facebox_pipeline PkgConfig::TOMLPP
+target_link_libraries(facebox_app PUBLIC facebox_config facebox_files facebox_router facebox_hal facebox_timecode facebox_pipeline PkgConfig::TOMLPP
   nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11 Threads::Threads
   PRIVATE facebox::opencv_core facebox::opencv_imgproc)
 

@@ -39,6 +39,15 @@ target_include_directories(facebox_hal_lens PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facebox_hal_lens PUBLIC facebox_pipeline facebox::opencv_core
   PRIVATE facebox::opencv_imgproc facebox::opencv_calib3d)
 
+# LTC timecode in from an ALSA capture input (ltc_input.cpp): libltc decodes, libasound
+# captures. Alone, so the timecode tests link it without the cameras.
+pkg_check_modules(LTC REQUIRED IMPORTED_TARGET GLOBAL ltc)
+pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
+add_library(facebox_hal_ltc STATIC ltc_input.cpp)
+target_include_directories(facebox_hal_ltc PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facebox_hal_ltc PUBLIC facebox_pipeline Threads::Threads
+  PRIVATE PkgConfig::LTC PkgConfig::ALSA)
+
 add_library(facebox_hal STATIC
   frame_source.cpp
   opencv_source.cpp
@@ -68,7 +77,7 @@ add_library(facebox_hal STATIC
   device_list.cpp
 )
 target_include_directories(facebox_hal PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(facebox_hal PUBLIC facebox_hal_formats facebox_hal_core facebox_hal_lens facebox_pipeline PRIVATE nlohmann_json::nlohmann_json facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
+target_link_libraries(facebox_hal PUBLIC facebox_hal_formats facebox_hal_core facebox_hal_lens facebox_hal_ltc facebox_pipeline PRIVATE nlohmann_json::nlohmann_json facebox::opencv_core facebox::opencv_imgproc facebox::opencv_imgcodecs facebox::opencv_videoio)
 # Buttons and LED: libgpiod 1.6 (Debian 12), used by gpio_panel.cpp only.
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 target_link_libraries(facebox_hal PRIVATE PkgConfig::GPIOD)

@@ -22,6 +22,7 @@
 #include "pipeline/slip.hpp"
 #include "pipeline/smoothing.hpp"
 #include "pipeline/solver.hpp"
+#include "pipeline/timecode.hpp"
 #include "pipeline/tracker.hpp"
 
 namespace facebox {
@@ -37,6 +38,9 @@ struct PipelineParams {
 struct FrameResult {
     std::uint64_t frame = 0;              // source sequence number
     std::int64_t timestamp_ns = 0;        // capture timestamp
+    // The capture timestamp's timecode ([timecode], firmware-app/daemon/timecode_clock.hpp),
+    // stamped by the daemon's pipeline loop; zero (00:00:00:00) offline.
+    Timecode timecode;
     std::vector<MarkerObservation> markers;  // tracked, unsmoothed, image space (the picture's)
     // The same observations undistorted (profile space: what calibration averages and the
     // smoother takes); a copy of `markers` without a lens.

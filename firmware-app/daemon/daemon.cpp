@@ -21,6 +21,7 @@
 #include "firmware-app/storage/profile_io.hpp"
 #include "hal/clock.hpp"
 #include "hal/fd.hpp"
+#include "hal/ltc_input.hpp"
 #include "pipeline/error.hpp"
 
 namespace facebox {
@@ -80,6 +81,12 @@ Daemon::Daemon(DaemonOptions options)
     }
     const Config& config = options_.config;
     profiles_ = std::make_unique<ProfileBoard>();
+    timecode_ = std::make_unique<TimecodeClock>(config.timecode.rate);
+    if (config.timecode.source == TimecodeSource::Ltc) {
+        ltc_ = std::make_unique<LtcInput>(config.timecode.ltc_device, config.timecode.ltc_sample_rate,
+                                          config.timecode.rate);
+        timecode_->setLtc(&ltc_->reference());
+    }
     preview_ = std::make_unique<PreviewTap>(makeFrameResult(config.layout));
     camera_ = std::make_unique<CameraService>(config, options_.camera_factory,
                                               options_.camera_options, frames_);
@@ -123,7 +130,7 @@ Daemon::Daemon(DaemonOptions options)
     }
 
     pipeline_ = std::make_unique<PipelineLoop>(
-        config, frames_, *takes_, *preview_, *profiles_,
+        config, frames_, *takes_, *preview_, *profiles_, *timecode_,
         PipelineLoop::Hooks{[this](std::shared_ptr<const Profile> p) { control_->saveCalibrated(std::move(p)); },
                             [this] { stop(); }});
     control_ = std::make_unique<ControlLoop>(
@@ -152,6 +159,8 @@ Daemon::~Daemon() {
     if (pipeline_) pipeline_->join();
     if (takes_) takes_->join();
     if (camera_) camera_->join();
+    if (ltc_) ltc_->stop();
+    if (timecode_) timecode_->stop();
 }
 
 std::int64_t Daemon::now() const {
@@ -265,6 +274,7 @@ DaemonStatus Daemon::status() const {
     s.led = chooseLedState(s.camera.streaming, s.state == BoxState::Tracking, s.take.recording,
                            s.calibration.active ? s.calibration.step + 1 : 0, s.take.failed);
     s.uptime_ns = now() - start_ns_;
+    s.timecode = timecode_->status(ltc_.get());
     return s;
 }
 
@@ -281,6 +291,12 @@ int Daemon::run() {
         if (!signal_fd) throw Error(std::string("signalfd: ") + std::strerror(errno));
     }
     control_->openPanel(options_.panel_factory);
+    timecode_->start();
+    if (ltc_) {
+        spdlog::info("timecode: LTC from ALSA device {} at {} Hz", config().timecode.ltc_device,
+                     config().timecode.ltc_sample_rate);
+        ltc_->start();
+    }
     camera_->start();
     pipeline_->start(options_.notify_systemd, options_.max_frames);
     takes_->start();
@@ -305,6 +321,8 @@ int Daemon::run() {
     pipeline_->join();
     takes_->join();  // the take is closed: its last frames written, the sidecar "complete"
     if (printer_) printer_->join();
+    if (ltc_) ltc_->stop();
+    timecode_->stop();
     // The camera is closed with a deadline: every take is closed and every profile saved by
     // now, and a driver (or libcamera under load) that takes seconds to stop must not hold the
     // box past systemd's stop timeout. If it is stuck, shutdownStuck() tells the caller to

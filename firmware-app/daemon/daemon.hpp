@@ -10,6 +10,9 @@
 //                  runs on the thread that calls run()
 //   PreviewTap     (daemon/preview_tap)     frames copied for the status page's preview
 //   Printer        (daemon/printer)         the weights on a terminal; thread "fb-print"
+//   TimecodeClock  (daemon/timecode_clock)  capture time -> timecode; thread "fb-clock"
+//                  samples the clock offsets and adjtimex once a second; with LTC, LtcInput
+//                  (hal/ltc_input) decodes it on thread "fb-ltc"
 //
 // Nothing the pipeline thread does waits on a consumer: a stalled take disk or terminal fills
 // its own queue, which then drops its oldest frames and counts them. Commands (calibration
@@ -33,6 +36,7 @@
 #include "firmware-app/daemon/command_result.hpp"
 #include "firmware-app/config/config.hpp"
 #include "firmware-app/daemon/take_recorder.hpp"
+#include "firmware-app/daemon/timecode_clock.hpp"
 #include "firmware-app/storage/profile_store.hpp"
 #include "firmware-app/storage/takes.hpp"
 #include "hal/button_logic.hpp"
@@ -48,6 +52,7 @@ class ControlLoop;
 class PreviewTap;
 class Printer;
 class ProfileBoard;
+class LtcInput;
 
 struct DaemonOptions {
     Config config;
@@ -104,6 +109,7 @@ struct DaemonStatus {
     std::string usb_hotplug;  // "on", "off: why", "" for cameras not on V4L2
     std::vector<ConsumerStatus> consumers;
     std::int64_t uptime_ns = 0;
+    TimecodeStatus timecode;  // [timecode]: now, the clock's sync state, LTC
 };
 
 class Daemon {
@@ -172,6 +178,8 @@ class Daemon {
 
     LatestMailbox<FrameRef> frames_;
     std::unique_ptr<ProfileBoard> profiles_;
+    std::unique_ptr<TimecodeClock> timecode_;
+    std::unique_ptr<LtcInput> ltc_;  // [timecode] source = "ltc" only
     std::unique_ptr<PreviewTap> preview_;
     std::unique_ptr<CameraService> camera_;
     std::unique_ptr<TakeRecorder> takes_;

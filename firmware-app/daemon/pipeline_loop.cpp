@@ -28,12 +28,13 @@ const char* actionName(CalibrationAction a) {
 
 PipelineLoop::PipelineLoop(const Config& config, LatestMailbox<FrameRef>& frames,
                            TakeRecorder& takes, PreviewTap& preview, ProfileBoard& profiles,
-                           Hooks hooks)
+                           const TimecodeClock& timecode, Hooks hooks)
     : config_(config),
       frames_(frames),
       takes_(takes),
       preview_(preview),
       profiles_(profiles),
+      timecode_(timecode),
       hooks_(std::move(hooks)) {
     snapshot_.latest = makeFrameResult(config.layout);
 }
@@ -147,6 +148,7 @@ void PipelineLoop::loop(bool watchdog, std::int64_t max_frames) {
 
         if (got) {
             pipeline.process(ref.view(), result);
+            result.timecode = timecode_.stamp(result.timestamp_ns);
             if (preview_.due(t)) preview_.offer(ref.view(), result, t);
             ref.reset();  // the buffer goes back to the camera before anything else
             calibration.onFrame(result);

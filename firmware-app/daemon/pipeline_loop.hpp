@@ -1,8 +1,8 @@
 // The per-frame loop, one job: turn each camera frame into a published result. On its own
 // thread ("fb-pipeline") it takes the newest frame from the mailbox, runs the Pipeline
-// (tracker, smoother, solver), feeds the live CalibrationController, copies a frame for the
-// preview tap when one is due, and pushes the result to the take recorder and every consumer
-// queue (copies into preallocated slots: nothing allocated, nothing waited on). Commands
+// (tracker, smoother, solver), stamps the result's timecode (TimecodeClock::stamp: arithmetic
+// on atomics), feeds the live CalibrationController, copies a frame for the preview tap when
+// one is due, and pushes the result to the take recorder and every consumer queue (copies into preallocated slots: nothing allocated, nothing waited on). Commands
 // (calibration steps, profile activations) are applied between frames; a finished calibration
 // is made active at once and handed to `on_calibrated` (the control thread saves it: no file
 // I/O here). It sends WATCHDOG=1 and keeps the status snapshot (latest result, frames, fps,
@@ -25,6 +25,7 @@
 #include "firmware-app/daemon/preview_tap.hpp"
 #include "firmware-app/daemon/profile_board.hpp"
 #include "firmware-app/daemon/take_recorder.hpp"
+#include "firmware-app/daemon/timecode_clock.hpp"
 #include "hal/camera.hpp"
 #include "pipeline/pipeline.hpp"
 
@@ -50,8 +51,10 @@ class PipelineLoop {
         std::function<void(std::shared_ptr<const Profile>)> on_calibrated;  // to be saved
         std::function<void()> on_max_frames;                                 // stop the box
     };
+    // `timecode` stamps every result (FrameResult::timecode) from its capture timestamp.
     PipelineLoop(const Config& config, LatestMailbox<FrameRef>& frames, TakeRecorder& takes,
-                 PreviewTap& preview, ProfileBoard& profiles, Hooks hooks);
+                 PreviewTap& preview, ProfileBoard& profiles, const TimecodeClock& timecode,
+                 Hooks hooks);
     ~PipelineLoop();
     PipelineLoop(const PipelineLoop&) = delete;
     PipelineLoop& operator=(const PipelineLoop&) = delete;
@@ -87,6 +90,7 @@ class PipelineLoop {
     TakeRecorder& takes_;
     PreviewTap& preview_;
     ProfileBoard& profiles_;
+    const TimecodeClock& timecode_;
     Hooks hooks_;
     std::vector<Consumer> consumers_;
     std::atomic<bool> stopping_{false};
