@@ -40,6 +40,12 @@ if(NOT FACEBOX_PIPELINE_ONLY)
     LIBS facebox_app)
   add_dependencies(e2e_tests facebox)
   target_compile_definitions(e2e_tests PRIVATE FACEBOX_BIN="$<TARGET_FILE:facebox>")
+  # Timecode (issue 14): the clock mapping with injected and real clocks (adjtimex), LTC encoded
+  # with libltc's encoder and decoded through hal/ltc_input's decoder, sample clock and tracker
+  # (the ALSA capture itself: tests/vm/scenarios/ltc.sh).
+  facebox_test(timecode_tests LABELS unit
+    SOURCES unit/test_timecode_clock.cpp unit/test_ltc.cpp
+    LIBS facebox_timecode facebox_hal_ltc PkgConfig::LTC)
   # hal/: button debounce, press/hold, LED patterns, the fake panel; the libgpiod backend
   # only as far as a machine without GPIO allows (gpio-sim in the VM harness does the rest).
   facebox_test(hal_tests LABELS unit SOURCES unit/test_buttons.cpp unit/test_gpio_panel.cpp
@@ -64,8 +70,8 @@ endif()
 facebox_test(alloc_tests LABELS unit SOURCES unit/test_no_alloc.cpp LIBS facebox_pipeline)
 if(NOT FACEBOX_PIPELINE_ONLY)
   # ... and with hal/'s OpenCV lens in the pipeline (the cross build has no hal/).
-  target_link_libraries(alloc_tests PRIVATE facebox_hal_lens)
-  target_compile_definitions(alloc_tests PRIVATE FACEBOX_WITH_HAL_LENS=1)
+  target_link_libraries(alloc_tests PRIVATE facebox_hal_lens facebox_timecode)
+  target_compile_definitions(alloc_tests PRIVATE FACEBOX_WITH_HAL_LENS=1 FACEBOX_WITH_TIMECODE=1)
 endif()
 
 if(NOT FACEBOX_PIPELINE_ONLY)

@@ -127,6 +127,29 @@ json lensJson(const std::optional<LensConfig>& lens) {
 
 }  // namespace
 
+json timecodeJson(const TimecodeStatus& t) {
+    json j = {{"rate", t.rate},
+              {"source", t.source},
+              {"using", t.using_source},
+              {"current", formatTimecode(t.current)},
+              {"clock",
+               {{"synchronised", t.clock.synchronised},
+                {"est_error_us", t.clock.est_error_us},
+                {"max_error_us", t.clock.max_error_us}}}};
+    if (t.ltc_enabled) {
+        j["ltc"] = {{"device", t.ltc.device},
+                    {"running", t.ltc.running},
+                    {"locked", t.ltc_locked},
+                    {"offset_ms", t.ltc_offset_ms ? json(*t.ltc_offset_ms) : json(nullptr)},
+                    {"last", t.ltc.frames > 0 ? json(formatTimecode(t.ltc.last)) : json(nullptr)},
+                    {"rate", t.ltc.ltc_rate},
+                    {"frames", t.ltc.frames},
+                    {"error", t.ltc.error}};
+    }
+    if (!t.warning.empty()) j["warning"] = t.warning;
+    return j;
+}
+
 json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net) {
     const Layout& layout = config.layout;
     json markers = json::array();
@@ -232,7 +255,8 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
                  }
                  return list;
              }()},
-            {"auth_required", net.auth_required}};
+            {"auth_required", net.auth_required},
+            {"timecode", timecodeJson(s.timecode)}};
 }
 
 namespace {
@@ -270,6 +294,8 @@ nlohmann::ordered_json weightsJson(const FrameResult& r, const Layout& layout) {
     j["frame"] = r.frame;
     j["timestamp_ns"] = r.timestamp_ns;
     j["time_s"] = static_cast<double>(r.timestamp_ns) * 1e-9;
+    j["timecode"] = formatTimecode(r.timecode);
+    j["subframe"] = r.timecode.subframe;
     j["solved"] = r.solved;
     j["weights"] = weightsObject(r, layout);
     if (!layout.eyes.empty()) j["eye_angles"] = eyeAnglesObject(r, layout);
@@ -281,6 +307,8 @@ std::string frameMessage(const FrameResult& r, const Layout& layout) {
     j["type"] = "frame";
     j["frame"] = r.frame;
     j["timestamp_ns"] = r.timestamp_ns;
+    j["timecode"] = formatTimecode(r.timecode);
+    j["subframe"] = r.timecode.subframe;
     j["solved"] = r.solved;
     j["weights"] = weightsObject(r, layout);
     if (!layout.eyes.empty()) j["eye_angles"] = eyeAnglesObject(r, layout);
@@ -408,6 +436,27 @@ std::string metricsText(const DaemonStatus& s, const Config& config, const NetSt
     m.family("facebox_take_dropped_frames_total", "counter",
              "Frames the take writer could not keep up with.");
     m.value("facebox_take_dropped_frames_total", s.take.dropped);
+    const TimecodeStatus& tc = s.timecode;
+    m.family("facebox_clock_synchronised", "gauge",
+             "1 when adjtimex(2) says the system clock is synchronised (NTP/PTP).");
+    m.value("facebox_clock_synchronised", tc.clock.synchronised ? 1 : 0);
+    m.family("facebox_clock_error_seconds", "gauge",
+             "The system clock's error from adjtimex(2), by kind (estimated, maximum).");
+    m.value("facebox_clock_error_seconds", tc.clock.est_error_us * 1e-6, "kind=\"estimated\"");
+    m.value("facebox_clock_error_seconds", tc.clock.max_error_us * 1e-6, "kind=\"maximum\"");
+    m.family("facebox_timecode_rate", "gauge", "Timecode frames per second ([timecode] rate).");
+    m.value("facebox_timecode_rate", tc.rate);
+    if (tc.ltc_enabled) {
+        m.family("facebox_ltc_locked", "gauge", "1 while LTC is decoded (a frame within 1 s).");
+        m.value("facebox_ltc_locked", tc.ltc_locked ? 1 : 0);
+        m.family("facebox_ltc_frames_total", "counter", "LTC frames decoded.");
+        m.value("facebox_ltc_frames_total", tc.ltc.frames);
+        if (tc.ltc_offset_ms) {
+            m.family("facebox_ltc_offset_seconds", "gauge",
+                     "LTC time of day minus the system clock's local time of day.");
+            m.value("facebox_ltc_offset_seconds", *tc.ltc_offset_ms * 1e-3);
+        }
+    }
     (void)config;
     return m.str();
 }

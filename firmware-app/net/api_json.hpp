@@ -74,6 +74,8 @@ struct NetStats {
 
 nlohmann::json takeJson(const TakeInfo& take);
 nlohmann::json calibrationJson(const CalibrationStatus& c, int capture_frames);
+// The status's "timecode" object: rate, source, current, clock {...}, ltc {...}, warning.
+nlohmann::json timecodeJson(const TimecodeStatus& t);
 // GET /api/status
 nlohmann::json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net);
 // GET /api/weights. Ordered: the weights keep the config's order (so do stream messages).

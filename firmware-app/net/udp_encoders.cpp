@@ -266,17 +266,6 @@ void appendString(std::vector<std::uint8_t>& out, std::string_view s) {
     std::memcpy(out.data() + at + 4, s.data(), s.size());
 }
 
-// fps as a Live Link rate: NTSC rates (29.97 = 30000/1001, 59.94, 23.976) exactly, others
-// rounded to whole frames per second. No rate yet (0, NaN): 30/1, which Unreal accepts.
-std::pair<std::int32_t, std::int32_t> liveLinkRate(double fps) {
-    if (!std::isfinite(fps) || fps <= 0.0 || fps > 1e6) return {30, 1};
-    const double ntsc = std::round(fps * 1.001);
-    if (ntsc >= 1.0 && std::abs(fps - ntsc / 1.001) < 0.005 && std::abs(fps - ntsc) > 0.005) {
-        return {static_cast<std::int32_t>(ntsc) * 1000, 1001};
-    }
-    return {std::max<std::int32_t>(1, static_cast<std::int32_t>(std::lround(fps))), 1};
-}
-
 // "facebox-<hostname>", short: Unreal keeps about 500 bytes for both strings.
 std::string deviceId() {
     std::array<char, 256> host{};
@@ -329,7 +318,7 @@ class LiveLinkEncoder final : public FrameEncoder {
         }
     }
 
-    void encode(const FrameResult& frame, double fps,
+    void encode(const FrameResult& frame, double /*fps*/,
                 std::vector<std::vector<std::uint8_t>>& out) override {
         std::array<float, kLiveLinkNames.size()> values{};
         for (std::size_t i = 0; i < slots_.size(); ++i) {
@@ -344,15 +333,21 @@ class LiveLinkEncoder final : public FrameEncoder {
             values[at] = std::clamp(mirror_ ? -yaw : yaw, -1.0F, 1.0F);
             values[at + 1] = std::clamp(pitch, -1.0F, 1.0F);
         }
-        const auto [num, den] = liveLinkRate(fps);
+        // The frame time as the app sends it: the timecode's frame of day, its sub-frame and
+        // rate (Unreal's qualified frame time), so boxes and the app line up by timecode.
+        const Timecode& tc = frame.timecode;
+        const std::int32_t num = isTimecodeRate(tc.rate) ? tc.rate : 30;
+        const std::int32_t den = 1;
+        float subframe = tc.subframe;
+        if (!(subframe >= 0.F && subframe < 1.F)) subframe = 0.F;
 
         out.resize(1);
         std::vector<std::uint8_t>& d = out[0];
         d.resize(header_.size() + 17 + 4 * values.size());
         std::copy(header_.begin(), header_.end(), d.begin());
         std::uint8_t* p = d.data() + header_.size();
-        putU32(p, static_cast<std::uint32_t>(frame.frame & 0x7fffffffU));  // int32 frame number
-        putU32(p + 4, std::bit_cast<std::uint32_t>(0.F));                  // subframe
+        putU32(p, static_cast<std::uint32_t>(tc.frameOfDay()));  // int32 frame number (< 5.2M)
+        putU32(p + 4, std::bit_cast<std::uint32_t>(subframe));
         putU32(p + 8, static_cast<std::uint32_t>(num));
         putU32(p + 12, static_cast<std::uint32_t>(den));
         p[16] = static_cast<std::uint8_t>(values.size());

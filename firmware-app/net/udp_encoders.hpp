@@ -5,7 +5,8 @@
 //             blendshape, /VMC/Ext/Blend/Apply last, in one or more bundles of <= 1400 bytes.
 //   osc       plain OSC (liblo): <prefix>/<name> f per blendshape, then <prefix>/frame i f,
 //             bundled and split the same way.
-//   livelink  the packet of Epic's Live Link Face app, hand-written (protocols.md section 1).
+//   livelink  the packet of Epic's Live Link Face app, hand-written (protocols.md section 1); its
+//             frame time is the frame's timecode: frame of day, sub-frame, rate/1.
 // Weights are clamped to [0, 1] (NaN -> 0). Frames that are not solved (animated weights while
 // calibrating) are encoded like any other: whether to send them is the caller's decision.
 #pragma once

@@ -7,6 +7,7 @@
 #include "firmware-app/config/host_port.hpp"
 #include "firmware-app/net/network.hpp"
 #include "firmware-app/net/router.hpp"
+#include "hal/ltc_input.hpp"
 #include "pipeline/error.hpp"
 
 namespace facebox::net {
@@ -19,10 +20,13 @@ TEST(ApiJson, FrameMessageKeepsConfigOrderAndCarriesEverything) {
     r.timestamp_ns = 1'500'000'000;
     r.weights[0] = 0.25F;
     r.markers[1].lost = true;
+    r.timecode = timecodeOfDay(nsOfDay(Timecode{14, 5, 9, 21, 0.5F, 30}), 30);
     const auto j = nlohmann::ordered_json::parse(frameMessage(r, config.layout));
     EXPECT_EQ(j["type"], "frame");
     EXPECT_EQ(j["frame"], 42);
     EXPECT_EQ(j["timestamp_ns"], 1'500'000'000);
+    EXPECT_EQ(j["timecode"], "14:05:09:21");
+    EXPECT_NEAR(j["subframe"].get<double>(), 0.5, 1e-4);
     // The blendshapes in config order, then each eye's seven channels.
     const std::vector<std::string> names = outputChannelNames(config.layout);
     ASSERT_EQ(j["weights"].size(), names.size());
@@ -39,6 +43,54 @@ TEST(ApiJson, FrameMessageKeepsConfigOrderAndCarriesEverything) {
     ASSERT_EQ(j["markers"].size(), config.layout.markers.size());
     EXPECT_TRUE(j["markers"][1]["lost"].get<bool>());
     EXPECT_EQ(j["residuals"].size(), config.layout.regions.size());
+}
+
+// The status's timecode (issue 14) from a real TimecodeClock on injected clocks: rate, source,
+// the current timecode, adjtimex's figures, a warning when unsynchronised; with LTC configured
+// (an LtcInput on a device that is not there) "ltc" says it is not locked, and why.
+TEST(ApiJson, StatusShowsTheTimecode) {
+    const Config config = defaultConfig();
+    constexpr std::int64_t kS = 1'000'000'000;
+    const std::int64_t mono = 1000 * kS;
+    ClockSync sync{true, true, 120.0, 900.0};
+    TimecodeClockSources sources{[&] { return mono; },
+                                 [&] { return mono + (1'798'104'600LL * kS - mono); },
+                                 [](std::int64_t) { return 0L; }, [&] { return sync; }};
+    TimecodeClock clock(25, sources);
+    DaemonStatus s;
+    s.timecode = clock.status(nullptr);
+    nlohmann::json j = statusJson(s, config, NetStats{})["timecode"];
+    EXPECT_EQ(j["rate"], 25);
+    EXPECT_EQ(j["source"], "clock");
+    EXPECT_EQ(j["current"], "09:30:00:00");
+    EXPECT_EQ(j["clock"]["synchronised"], true);
+    EXPECT_EQ(j["clock"]["est_error_us"], 120.0);
+    EXPECT_EQ(j["clock"]["max_error_us"], 900.0);
+    EXPECT_FALSE(j.contains("warning"));
+    EXPECT_FALSE(j.contains("ltc"));
+    std::string metrics = metricsText(s, config, NetStats{});
+    EXPECT_NE(metrics.find("facebox_clock_synchronised 1\n"), std::string::npos);
+    EXPECT_NE(metrics.find("facebox_clock_error_seconds{kind=\"estimated\"} 0.00012\n"),
+              std::string::npos) << metrics;
+    EXPECT_EQ(metrics.find("facebox_ltc_locked"), std::string::npos);
+
+    sync = ClockSync{true, false, 16e6, 16e6};
+    TimecodeClock unsynced(25, sources);
+    LtcInput ltc("hw:CARD=facebox_no_such_card", 48000, 25);  // not started: nothing decoded
+    s.timecode = unsynced.status(&ltc);
+    j = statusJson(s, config, NetStats{})["timecode"];
+    EXPECT_EQ(j["source"], "ltc");
+    EXPECT_EQ(j["using"], "clock");
+    EXPECT_EQ(j["clock"]["synchronised"], false);
+    EXPECT_NE(j["warning"].get<std::string>().find("not synchronised"), std::string::npos);
+    EXPECT_NE(j["warning"].get<std::string>().find("no LTC decoded on hw:CARD=facebox_no_such_card"),
+              std::string::npos) << j["warning"];
+    EXPECT_EQ(j["ltc"]["device"], "hw:CARD=facebox_no_such_card");
+    EXPECT_EQ(j["ltc"]["locked"], false);
+    EXPECT_TRUE(j["ltc"]["offset_ms"].is_null());
+    metrics = metricsText(s, config, NetStats{});
+    EXPECT_NE(metrics.find("facebox_clock_synchronised 0\n"), std::string::npos);
+    EXPECT_NE(metrics.find("facebox_ltc_locked 0\n"), std::string::npos);
 }
 
 // The status names the lens the tracked centres are undistorted with, or null.

@@ -19,6 +19,10 @@
 #ifdef FACEBOX_WITH_HAL_LENS
 #include "hal/lens.hpp"
 #endif
+#ifdef FACEBOX_WITH_TIMECODE
+#include "firmware-app/daemon/timecode_clock.hpp"
+#include "hal/clock.hpp"
+#endif
 
 #if defined(__SANITIZE_ADDRESS__)
 #define FACEBOX_ASAN 1
@@ -294,6 +298,34 @@ TEST(HotPath, EyeMeasurementAllocatesNothing) {
     EXPECT_EQ(g_allocations.load(), 0);
     EXPECT_GT(found, 700) << "the measuring path must be exercised";
     EXPECT_LT(found, 1000) << "and the closed one";
+}
+
+// The per-frame timecode stamp (TimecodeClock::stamp, issue 14), from the clock and from LTC,
+// while the clock's thread refreshes its offsets: arithmetic, nothing allocated.
+TEST(HotPath, TimecodeStampAllocatesNothing) {
+#ifdef FACEBOX_ASAN
+    GTEST_SKIP() << "AddressSanitizer owns the allocator";
+#endif
+#ifndef FACEBOX_WITH_TIMECODE
+    GTEST_SKIP() << "built without firmware-app/ (the pipeline-only cross build)";
+#else
+    TimecodeClock clock(30);
+    LtcReference ltc;
+    clock.setLtc(&ltc);
+    const std::int64_t t0 = monotonicNowNs();
+    std::int64_t sum = 0;
+    g_allocations = 0;
+    g_armed = true;
+    for (int f = 0; f < 1000; ++f) {
+        const std::int64_t t = t0 + static_cast<std::int64_t>(f) * 33'333'333;
+        if (f == 500) ltc.publish(3600LL * 1'000'000'000 - t, t);  // LTC from here on
+        sum += clock.stamp(t).frameOfDay();
+    }
+    g_armed = false;
+    EXPECT_EQ(g_allocations.load(), 0);
+    EXPECT_GT(sum, 0);
+    EXPECT_EQ(clock.stamp(t0 + 500LL * 33'333'333).hours, 1) << "the LTC path was taken";
+#endif
 }
 
 // The counter itself works (so a 0 above means something).

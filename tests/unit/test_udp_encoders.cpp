@@ -534,14 +534,16 @@ TEST(LiveLinkEncoder, PacketLayout) {
     FrameResult frame = frameFor(layout, 123456);
     frame.weights[17] = 0.75F;  // jawOpen
     frame.weights[2] = 3.0F;
-    const LiveLinkPacket p = encodeLiveLink(layout, frame, 60.0, false, "Actor1");
+    // 10:20:30:15 and a quarter at 60: frame of day ((10*60+20)*60+30)*60+15.
+    frame.timecode = timecodeOfDay(nsOfDay(Timecode{10, 20, 30, 15, 0.25F, 60}), 60);
+    const LiveLinkPacket p = encodeLiveLink(layout, frame, 29.97, false, "Actor1");
     EXPECT_EQ(p.version, 6);
     EXPECT_EQ(p.device.rfind("facebox", 0), 0U) << p.device;
     EXPECT_LE(p.device.size(), 48U);
     EXPECT_EQ(p.subject, "Actor1");
-    EXPECT_EQ(p.frame, 123456);
-    EXPECT_EQ(p.subframe, 0.F);
-    EXPECT_EQ(p.rate_num, 60);
+    EXPECT_EQ(p.frame, ((10 * 60 + 20) * 60 + 30) * 60 + 15);  // the timecode's, not the camera's
+    EXPECT_NEAR(p.subframe, 0.25F, 1e-4F);
+    EXPECT_EQ(p.rate_num, 60);  // the timecode's rate, whatever the camera's
     EXPECT_EQ(p.rate_den, 1);
     ASSERT_EQ(p.count, 61);
     ASSERT_EQ(p.values.size(), 61U);
@@ -622,25 +624,31 @@ TEST(LiveLinkEncoder, MirrorSwapsLeftAndRight) {
     EXPECT_EQ(mirrored.values[43], 0.6F);
 }
 
-TEST(LiveLinkEncoder, FrameRates) {
+// The frame time is the frame's timecode (issue 14): frame of day, sub-frame, rate/1 at every
+// timecode rate, through midnight (the last frame of the day, then 0).
+TEST(LiveLinkEncoder, FrameTimeIsTheTimecode) {
     const Layout layout = layoutOf({"jawOpen"});
-    const FrameResult frame = frameFor(layout);
-    struct Case {
-        double fps;
-        std::int32_t num, den;
-    };
-    for (const Case c : {Case{29.97, 30000, 1001}, Case{30000.0 / 1001.0, 30000, 1001},
-                         Case{59.94, 60000, 1001}, Case{23.976, 24000, 1001}, Case{30.0, 30, 1},
-                         Case{60.0, 60, 1}, Case{90.2, 90, 1}, Case{120.0, 120, 1}}) {
-        const LiveLinkPacket p = encodeLiveLink(layout, frame, c.fps);
-        EXPECT_EQ(p.rate_num, c.num) << c.fps;
-        EXPECT_EQ(p.rate_den, c.den) << c.fps;
+    FrameResult frame = frameFor(layout, 7);
+    for (const int rate : {24, 25, 30, 50, 60}) {
+        for (const std::int64_t ns : {std::int64_t{0}, std::int64_t{3'600'000'000'000},
+                                      kNsPerDay - 1, std::int64_t{45'296'789'000'000}}) {
+            frame.timecode = timecodeOfDay(ns, rate);
+            const LiveLinkPacket p = encodeLiveLink(layout, frame, 59.94);
+            const std::int64_t whole = ns * rate / 1'000'000'000LL;  // frames since midnight
+            EXPECT_EQ(p.frame, whole) << rate << " " << ns;
+            EXPECT_EQ(p.rate_num, rate);
+            EXPECT_EQ(p.rate_den, 1);
+            const double sub = static_cast<double>(ns * rate % 1'000'000'000LL) / 1e9;
+            EXPECT_NEAR(p.subframe, sub, 1e-6) << rate << " " << ns;
+            EXPECT_GE(p.subframe, 0.F);
+            EXPECT_LT(p.subframe, 1.F);
+        }
     }
-    for (const double bad : {0.0, -5.0, std::numeric_limits<double>::quiet_NaN()}) {
-        const LiveLinkPacket p = encodeLiveLink(layout, frame, bad);
-        EXPECT_GT(p.rate_num, 0) << bad;
-        EXPECT_GT(p.rate_den, 0) << bad;
-    }
+    // A frame never stamped (offline): 00:00:00:00 at the default rate.
+    const LiveLinkPacket p = encodeLiveLink(layout, frameFor(layout, 9), 0.0);
+    EXPECT_EQ(p.frame, 0);
+    EXPECT_EQ(p.rate_num, 30);
+    EXPECT_EQ(p.rate_den, 1);
 }
 
 }  // namespace
