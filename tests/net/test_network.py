@@ -211,7 +211,16 @@ class Outputs(unittest.TestCase):
                             "%s: %.3f not among the last VMC values" % (name, value))
 
     def test_livelink_packets_follow_protocols_md(self):
+        # A fresh packet: the ones queued since the daemon started are drained first.
+        BOX.ll_sock.setblocking(False)
+        try:
+            while True:
+                BOX.ll_sock.recvfrom(2048)
+        except BlockingIOError:
+            pass
+        BOX.ll_sock.settimeout(5)
         data, _ = BOX.ll_sock.recvfrom(2048)
+        received = time.time()
         off = 0
         self.assertEqual(data[0], 6, "packet version 6")
         off = 1
@@ -231,10 +240,15 @@ class Outputs(unittest.TestCase):
         self.assertEqual(len(data), 270 + d + s)
         self.assertTrue(device)
         self.assertEqual(subject, "facebox")
-        self.assertGreaterEqual(frame, 0)
-        self.assertEqual(subframe, 0.0)
-        self.assertGreater(num, 0)
-        self.assertGreater(den, 0)
+        # The frame time is the frame's timecode (issue 14): the shipped config's rate 30/1, the
+        # frame of day of the local time the frame was captured, and its sub-frame.
+        self.assertEqual((num, den), (30, 1))
+        self.assertGreaterEqual(subframe, 0.0)
+        self.assertLess(subframe, 1.0)
+        local = time.localtime(received)
+        tod = local.tm_hour * 3600 + local.tm_min * 60 + local.tm_sec + (received % 1.0)
+        late = (tod - (frame + subframe) / num) % 86400.0
+        self.assertLess(late, 2.0, "the packet's timecode is the local time of day (%.3f s late)" % late)
         self.assertEqual(count, 61)
         for v in values[:52]:
             self.assertGreaterEqual(v, 0.0)
@@ -281,8 +295,11 @@ class Stream(unittest.TestCase):
         # The stalled client's frames were dropped (its kernel buffers are small), counted.
         self.assertTrue(any(c["dropped"] > 0 for c in status["websocket"]), status["websocket"])
         self.assertEqual(first["type"], "frame")
-        for key in ("frame", "timestamp_ns", "weights", "markers", "residuals", "solved"):
+        for key in ("frame", "timestamp_ns", "timecode", "subframe", "weights", "markers",
+                    "residuals", "solved"):
             self.assertIn(key, first)
+        self.assertRegex(first["timecode"], r"^\d\d:[0-5]\d:[0-5]\d:[0-2]\d$")
+        self.assertTrue(0.0 <= first["subframe"] < 1.0)
         self.assertIn("lost", first["markers"][0])
         self.assertGreater(fps, 5)
         # The stalled client does not hold the sender: the reader gets a stream, not a trickle
@@ -312,6 +329,13 @@ class Http(unittest.TestCase):
         self.assertGreaterEqual(s["latency_ms"]["p99"], s["latency_ms"]["p50"])
         self.assertEqual([o["type"] for o in s["outputs"]], ["vmc", "livelink"])
         self.assertGreater(s["outputs"][0]["packets"], 0)
+        # The timecode and the clock's state (adjtimex, whatever this machine's is).
+        tc = s["timecode"]
+        self.assertEqual((tc["rate"], tc["source"], tc["using"]), (30, "clock", "clock"))
+        self.assertRegex(tc["current"], r"^\d\d:[0-5]\d:[0-5]\d:[0-2]\d$")
+        for key in ("synchronised", "est_error_us", "max_error_us"):
+            self.assertIn(key, tc["clock"])
+        self.assertEqual("warning" in tc, not tc["clock"]["synchronised"])
         w = BOX.get_json("/api/weights")
         self.assertIn("jawOpen", w["weights"])
         status, headers, body = BOX.request("GET", "/metrics")
@@ -320,7 +344,8 @@ class Http(unittest.TestCase):
         for name in ("facebox_frames_total", "facebox_fps", "facebox_dropped_frames_total",
                      "facebox_stage_seconds", "facebox_latency_seconds_bucket",
                      "facebox_output_packets_total", "facebox_output_errors_total",
-                     "facebox_websocket_clients", 'facebox_camera_state{state="streaming"} 1'):
+                     "facebox_websocket_clients", 'facebox_camera_state{state="streaming"} 1',
+                     "facebox_clock_synchronised", 'facebox_clock_error_seconds{kind="estimated"}'):
             self.assertIn(name, text)
         status, headers, body = BOX.request("GET", "/")
         self.assertEqual(status, 200)
