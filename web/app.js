@@ -152,6 +152,7 @@ function renderStatus(s) {
   const lat = s.latency_ms || {};
   setText($('latency'), `${fixed(lat.p50)} / ${fixed(lat.p99)} ms`);
   $('btn-token').hidden = !s.auth_required && !storedToken();
+  renderTimecode(s.timecode);
   renderCalibration(s.calibration);
   renderTake(s.take);
   renderProfile(s.profile);
@@ -174,6 +175,35 @@ function renderStatus(s) {
       live.residuals = r;
     }
   }
+}
+
+// Timecode (docs/TIMECODE.md): the status says the rate, the source and the clock's state
+// once a second; the stream's frames tick the timecode itself.
+function renderTimecode(tc) {
+  if (!tc) return;
+  if (!streamLive() && tc.current) setText($('timecode'), tc.current);
+  let src = `@${tc.rate} ${tc.using || tc.source}`;
+  if (tc.source === 'ltc' && tc.ltc) src += tc.ltc.locked ? ' (locked)' : ' (no LTC)';
+  setText($('tc-source'), src);
+  const warn = $('clock-warning');
+  setText(warn, tc.warning ? `clock: ${tc.warning}` : '');
+  warn.hidden = !tc.warning;
+}
+function timecodeRows(tc) {
+  if (!tc) return [];
+  const c = tc.clock || {};
+  const rows = [['timecode', `${tc.current} @ ${tc.rate} fps, from ${tc.using || tc.source}` +
+                            (tc.source !== (tc.using || tc.source) ? ` (configured: ${tc.source})` : '')],
+                ['clock', `${c.synchronised ? 'synchronised' : 'NOT synchronised'} · est. error ` +
+                          `${fixed(c.est_error_us / 1000)} ms · max ${fixed(c.max_error_us / 1000)} ms`]];
+  if (tc.ltc) {
+    const l = tc.ltc;
+    rows.push(['LTC', `${l.device}: ${l.locked ? 'locked' : 'not locked'}` +
+                      (l.last ? ` · last ${l.last}` : '') + (l.rate ? ` @ ${l.rate}` : '') +
+                      (typeof l.offset_ms === 'number' ? ` · LTC − clock ${fixed(l.offset_ms)} ms` : '') +
+                      (l.error ? ` · ${l.error}` : '')]);
+  }
+  return rows;
 }
 
 // Helmet slip, from the rigid markers (docs/CONFIG.md, `rigid`): shown only when the layout has
@@ -351,6 +381,7 @@ function renderCamera(s) {
   const st = s.stages_us || {};
   rows.push(['pipeline', `${s.frames ?? 0} frames · ${s.dropped_frames ?? 0} dropped`]);
   rows.push(['stages', Object.entries(st).map(([k, v]) => `${k} ${fixed(v)} µs`).join(' · ')]);
+  rows.push(...timecodeRows(s.timecode));
   rows.push(['uptime', formatUptime(s.uptime_s)]);
   rows.push(['buttons', s.buttons]);
   rows.push(['page viewers', String(s.websocket_clients ?? '–')]);
@@ -408,6 +439,7 @@ function connectStream() {
     if (m.weights) setWeights(m.weights, now);
     if (m.markers) { live.markers = m.markers; dirty.markers = true; }
     if (m.residuals) live.residuals = m.residuals;
+    if (m.timecode) setText($('timecode'), m.timecode);
   };
   sock.onclose = () => {
     if (ws === sock) { ws = null; scheduleReconnect(); }

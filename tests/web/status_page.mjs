@@ -52,6 +52,19 @@ try {
     const text = await page.textContent('#latency');
     if (!/^\d+(\.\d+)? \/ \d+(\.\d+)? ms$/.test(text.trim())) throw new Error(`"${text}"`);
   });
+  // The timecode ticks with the stream; the clock warning shows exactly when the status says
+  // the clock is not synchronised (adjtimex on this machine, whatever it is).
+  await check('#timecode shows hh:mm:ss:ff', (timeout) => page.waitForFunction(
+    () => /^\d\d:\d\d:\d\d:\d\d$/.test(document.getElementById('timecode').textContent.trim()),
+    null, { timeout }));
+  await check('#clock-warning follows the clock state', async () => {
+    const tc = (await (await page.request.get(new URL('/api/status', base).href)).json()).timecode;
+    const shown = await page.isVisible('#clock-warning');
+    if (shown !== !tc.clock.synchronised) throw new Error(`shown ${shown}, synchronised ${tc.clock.synchronised}`);
+    if (shown && !(await page.textContent('#clock-warning')).includes('not synchronised')) {
+      throw new Error(`"${await page.textContent('#clock-warning')}"`);
+    }
+  });
   await check('#weights has bars', (timeout) => page.waitForFunction(
     () => document.querySelectorAll('#weights li').length > 0, null, { timeout }));
   // The eyes' channels among the weights, and the demo actor blinks (15-20 a minute).
