@@ -115,7 +115,7 @@ if(NOT FACEBOX_PIPELINE_ONLY)
   # real power cuts on a virtio disk, in a qemu VM under software emulation (tests/vm/README.md).
   # One test per scenario; skipped (77) only where qemu cannot run. Downloads and builds are cached in the build tree's vm-cache.
   set(FACEBOX_VM_SCENARIOS vivid unplug)
-  foreach(scenario buttons libcamera loopback powercut)
+  foreach(scenario buttons libcamera loopback powercut ltc)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vm/scenarios/${scenario}.sh)
       list(APPEND FACEBOX_VM_SCENARIOS ${scenario})
     endif()

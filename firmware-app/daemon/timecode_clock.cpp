@@ -164,9 +164,9 @@ TimecodeStatus TimecodeClock::status(const LtcInput* ltc) const {
                 static_cast<double>(wrapDayDifferenceNs(ltc->reference().offsetNs() -
                                                         localOffsetNs())) * 1e-6;
         } else {
-            const std::string why = !s.ltc.error.empty() ? s.ltc.error
-                                    : s.ltc.frames == 0 ? "no LTC decoded on " + s.ltc.device
-                                                        : "LTC lost on " + s.ltc.device;
+            std::string why = s.ltc.frames == 0 ? "no LTC decoded on " + s.ltc.device
+                                                : "LTC lost on " + s.ltc.device;
+            if (!s.ltc.error.empty()) why += " (" + s.ltc.error + ")";
             warning += (warning.empty() ? "" : "; ") + why + ": timecode from the clock meanwhile";
         }
     }

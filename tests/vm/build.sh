@@ -55,7 +55,7 @@ t_start=$SECONDS
 # packages and the packages that own facebox's libraries (named by the host's dpkg database:
 # the binary was linked there), each with its whole run-time dependency closure. The library
 # closure below then refuses any library that resolves outside the unpacked packages.
-tools=(busybox-static udev v4l-utils gpiod libcamera-ipa libcamera-tools)
+tools=(busybox-static udev v4l-utils gpiod libcamera-ipa libcamera-tools alsa-utils)
 # The owners are looked up once per binary (dpkg -S is slow): kept in CACHE/owners.
 owners_key=$( { sha256sum "$facebox"; stat -c %Y /var/lib/dpkg/status; } | sha256sum | cut -c1-16)
 if [ "$(head -1 "$cache/owners" 2>/dev/null)" = "$owners_key" ]; then
@@ -185,11 +185,12 @@ fi
 # Modules from Debian's kernel (their dependencies are added from modules.dep). 6.1 has
 # virtio-pci, virtio-blk and ext4 as modules: /init loads them to mount usr.img (ext4 wants
 # crc32c even without metadata checksums), and 9p's share needs virtio-pci too; netfs and
-# fscache come with 9p's modules.dep.
-kernel_modules=(vivid configfs virtio_pci virtio_blk crc32c_generic ext4 9p 9pnet_virtio)
+# fscache come with 9p's modules.dep. snd-aloop (ALSA's loopback sound card) carries LTC into
+# the daemon's ALSA capture (the ltc scenario); snd, snd-pcm, snd-timer come with it.
+kernel_modules=(vivid configfs virtio_pci virtio_blk crc32c_generic ext4 9p 9pnet_virtio snd_aloop)
 bins=(/usr/bin/v4l2-ctl /usr/bin/media-ctl /usr/bin/gpiodetect /usr/bin/gpioinfo /usr/bin/gpioget
       /usr/bin/gpioset /usr/bin/gpiomon /usr/bin/gpiofind /bin/udevadm /lib/systemd/systemd-udevd
-      /usr/bin/cam /usr/lib/x86_64-linux-gnu/libcamera/vimc_ipa_proxy)
+      /usr/bin/cam /usr/lib/x86_64-linux-gnu/libcamera/vimc_ipa_proxy /usr/bin/aplay)
 # Library folders of the unpacked packages: the standard ones, then subfolders that hold
 # libraries (alternatives such as blas/ and lapack/, whose symlinks update-alternatives would
 # make at install time, pulseaudio/...). In the guest every library lands in the standard
@@ -313,6 +314,8 @@ if [ ! -f "$cache/base.cpio" ] || [ ! -f "$cache/usr.img" ] ||
     cp -r "$root/usr/share/libcamera/ipa" "$us/share/libcamera/"
     # udev: its rules and helpers (v4l_id gives the /dev/v4l/by-* links).
     cp -r "$root/lib/udev" "$us/lib/"
+    # ALSA's configuration (libasound2-data): libasound reads alsa.conf to open any device.
+    cp -r "$root/usr/share/alsa" "$us/share/"
     size=$(( $(du -sm "$us" | cut -f1) * 115 / 100 + 16 ))
     # No journal, no metadata checksums (ext4 would need crc32c's module to mount it).
     mke2fs -q -F -t ext4 -O ^has_journal,^metadata_csum -E root_owner=0:0 -L usr -d "$us" \
