@@ -520,6 +520,43 @@ TEST(Daemon, AStalledConsumerDropsItsOldestFramesAndNeverSlowsThePipeline) {
     EXPECT_TRUE(listed);
 }
 
+// Every frame carries its timecode (issue 14): the capture timestamp at the local time of day,
+// at [timecode] rate, in the status and in what every consumer gets.
+TEST(Daemon, EveryFrameIsStampedWithItsTimecode) {
+    Rig rig("daemon_timecode", 0.0, false);
+    DaemonOptions o = rig.options();
+    o.config.timecode.rate = 25;
+    std::shared_ptr<DropOldestQueue<FrameResult>> queue;
+    rig.start(std::move(o), [&](Daemon& d) { queue = d.addConsumer("test", 8); });
+    rig.feed(5);
+    const DaemonStatus s = rig.daemon().status();
+    // The expected timecode, from the real clocks now (the frame is milliseconds old).
+    timespec real{};
+    clock_gettime(CLOCK_REALTIME, &real);
+    const std::int64_t mono = monotonicNowNs();
+    tm local{};
+    localtime_r(&real.tv_sec, &local);
+    const std::int64_t tod_now = ((local.tm_hour * 60LL + local.tm_min) * 60 + local.tm_sec) *
+                                     1'000'000'000LL + real.tv_nsec;
+    const std::int64_t expected = tod_now - (mono - s.latest.timestamp_ns);
+    EXPECT_EQ(s.latest.timecode.rate, 25);
+    EXPECT_LT(std::abs(wrapDayDifferenceNs(nsOfDay(s.latest.timecode) - expected)), 2'000'000)
+        << formatTimecodeMillis(s.latest.timecode);
+    EXPECT_EQ(s.timecode.source, "clock");
+    EXPECT_EQ(s.timecode.rate, 25);
+    FrameResult r = makeFrameResult(rig.daemon().config().layout);
+    int taken = 0;
+    while (queue->pop(r, 0ms)) {
+        ++taken;
+        EXPECT_EQ(r.timecode.rate, 25);
+        const std::int64_t e = tod_now - (mono - r.timestamp_ns);
+        EXPECT_LT(std::abs(wrapDayDifferenceNs(nsOfDay(r.timecode) - e)), 2'000'000)
+            << formatTimecodeMillis(r.timecode);
+    }
+    EXPECT_GT(taken, 0);
+    rig.stop();
+}
+
 TEST(Daemon, MaxFramesStopsByItself) {
     Rig rig("daemon_max", 200.0, false);
     DaemonOptions o = rig.options();
