@@ -87,7 +87,9 @@ void SampleClock::observe(std::int64_t samples_captured, std::int64_t monotonic_
     if (anchor < current_min_) current_min_ = anchor;
 }
 
-std::int64_t SampleClock::anchor() const { return std::min(current_min_, previous_min_); }
+std::int64_t SampleClock::anchor() const {
+    return std::min(current_min_, previous_min_);
+}
 
 std::int64_t SampleClock::monotonicAt(std::int64_t sample) const {
     return anchor() + samplesToNs(sample, rate_);
@@ -98,11 +100,13 @@ std::int64_t SampleClock::monotonicAt(std::int64_t sample) const {
 std::int64_t LtcTracker::onFrame(const LtcFrame& f, std::int64_t start_monotonic_ns,
                                  LtcReference& reference) {
     const double length = static_cast<double>(f.end_sample - f.start_sample + 1);
-    samples_per_frame_ = samples_per_frame_ == 0.0 ? length
-                                                   : samples_per_frame_ + (length - samples_per_frame_) / 16.0;
+    samples_per_frame_ = samples_per_frame_ == 0.0
+                             ? length
+                             : samples_per_frame_ + (length - samples_per_frame_) / 16.0;
     ltc_rate_ = ltcRateOfLength(samples_per_frame_, rate_);
     int rate = ltc_rate_;
-    if (rate == 0) rate = fps_guess_ == 24 || fps_guess_ == 25 ? fps_guess_ : fps_guess_ == 50 ? 25 : 30;
+    if (rate == 0)
+        rate = fps_guess_ == 24 || fps_guess_ == 25 ? fps_guess_ : fps_guess_ == 50 ? 25 : 30;
     const std::int64_t tod_ns =
         ((static_cast<std::int64_t>(f.hours) * 60 + f.minutes) * 60 + f.seconds) * kNsPerS +
         static_cast<std::int64_t>(f.frames) * kNsPerS / rate;
@@ -127,7 +131,9 @@ LtcInput::LtcInput(std::string device, int sample_rate, int fps)
     status_.device = device_;
 }
 
-LtcInput::~LtcInput() { stop(); }
+LtcInput::~LtcInput() {
+    stop();
+}
 
 void LtcInput::start() {
     if (thread_.joinable()) return;

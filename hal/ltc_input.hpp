@@ -90,7 +90,9 @@ class LtcReference {
         const std::int64_t last = last_ns_.load(std::memory_order_acquire);
         return last != kNever && t - last < lost_after_ns;
     }
-    [[nodiscard]] std::int64_t offsetNs() const { return offset_ns_.load(std::memory_order_relaxed); }
+    [[nodiscard]] std::int64_t offsetNs() const {
+        return offset_ns_.load(std::memory_order_relaxed);
+    }
     [[nodiscard]] std::int64_t lastNs() const { return last_ns_.load(std::memory_order_acquire); }
 
   private:
@@ -114,7 +116,8 @@ struct LtcStatus {
 // at once. Separate from the ALSA thread for the tests.
 class LtcTracker {
   public:
-    explicit LtcTracker(int sample_rate, int fps_guess) : rate_(sample_rate), fps_guess_(fps_guess) {}
+    explicit LtcTracker(int sample_rate, int fps_guess)
+        : rate_(sample_rate), fps_guess_(fps_guess) {}
     // Returns the published offset (LTC time of day minus monotonic, ns).
     std::int64_t onFrame(const LtcFrame& frame, std::int64_t start_monotonic_ns,
                          LtcReference& reference);

@@ -61,9 +61,13 @@ TimecodeClock::TimecodeClock(int rate, TimecodeClockSources sources)
     refresh(true);  // frames stamped before the thread's first pass get a real offset too
 }
 
-TimecodeClock::~TimecodeClock() { stop(); }
+TimecodeClock::~TimecodeClock() {
+    stop();
+}
 
-std::int64_t TimecodeClock::monotonicNow() const { return sources_.monotonic(); }
+std::int64_t TimecodeClock::monotonicNow() const {
+    return sources_.monotonic();
+}
 
 void TimecodeClock::refresh(bool force_zone) {
     // The offset real - monotonic at the middle of the narrowest bracket: a preemption between
@@ -160,9 +164,9 @@ TimecodeStatus TimecodeClock::status(const LtcInput* ltc) const {
         s.ltc = ltc->status();
         s.ltc_locked = ltc->reference().lockedAt(now);
         if (s.ltc_locked) {
-            s.ltc_offset_ms =
-                static_cast<double>(wrapDayDifferenceNs(ltc->reference().offsetNs() -
-                                                        localOffsetNs())) * 1e-6;
+            s.ltc_offset_ms = static_cast<double>(wrapDayDifferenceNs(ltc->reference().offsetNs() -
+                                                                      localOffsetNs())) *
+                              1e-6;
         } else {
             std::string why = s.ltc.frames == 0 ? "no LTC decoded on " + s.ltc.device
                                                 : "LTC lost on " + s.ltc.device;

@@ -35,13 +35,13 @@ struct ClockSync {
 
 struct TimecodeStatus {
     int rate = 30;
-    std::string source = "clock";  // as configured: "clock" | "ltc"
+    std::string source = "clock";        // as configured: "clock" | "ltc"
     std::string using_source = "clock";  // what the latest frame's timecode came from
     Timecode current;                    // now, from the same mapping as the frames
     ClockSync clock;
     bool ltc_enabled = false;  // source = "ltc"
     LtcStatus ltc;
-    bool ltc_locked = false;  // an LTC frame started less than 1 s ago
+    bool ltc_locked = false;              // an LTC frame started less than 1 s ago
     std::optional<double> ltc_offset_ms;  // LTC time of day - the real-time clock's, when locked
     std::string warning;                  // "" when nothing to warn about
 };
@@ -87,7 +87,9 @@ class TimecodeClock {
         return local_offset_ns_.load(std::memory_order_relaxed);
     }
     // The tightest bracket of the last refresh (ns): how well the offset is known.
-    [[nodiscard]] std::int64_t bracketNs() const { return bracket_ns_.load(std::memory_order_relaxed); }
+    [[nodiscard]] std::int64_t bracketNs() const {
+        return bracket_ns_.load(std::memory_order_relaxed);
+    }
 
     [[nodiscard]] ClockSync sync() const;
     // Everything the status page shows, now. `ltc`: the LTC input when source = "ltc".

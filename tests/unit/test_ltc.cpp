@@ -28,7 +28,9 @@ struct Encoded {
 
 Encoded encodeLtc(int fps, int hours, int minutes, int seconds, int frame, int count,
                   double sample_rate = kRate, int lead_in = 0) {
-    const LTC_TV_STANDARD standard = fps == 25 ? LTC_TV_625_50 : fps == 24 ? LTC_TV_FILM_24 : LTC_TV_525_60;
+    const LTC_TV_STANDARD standard = fps == 25   ? LTC_TV_625_50
+                                     : fps == 24 ? LTC_TV_FILM_24
+                                                 : LTC_TV_525_60;
     LTCEncoder* enc = ltc_encoder_create(sample_rate, fps, standard, 0);
     SMPTETimecode st{};
     std::snprintf(st.timezone, sizeof st.timezone, "+0000");
@@ -48,7 +50,8 @@ Encoded encodeLtc(int fps, int hours, int minutes, int seconds, int frame, int c
         ltcsnd_sample_t* buf = nullptr;
         const int n = ltc_encoder_get_bufferptr(enc, &buf, 1);
         for (int i = 0; i < n; ++i) {
-            out.samples.push_back(static_cast<std::int16_t>((static_cast<int>(buf[i]) - 128) * 200));
+            out.samples.push_back(
+                static_cast<std::int16_t>((static_cast<int>(buf[i]) - 128) * 200));
         }
         ltc_encoder_inc_timecode(enc);
     }
@@ -87,7 +90,8 @@ TEST(LtcDecoder, DecodesLibltcEncodedLtcAtEachRate) {
             ASSERT_LT(k, static_cast<int>(e.starts.size())) << fps;
             EXPECT_FALSE(f.reverse);
             // Where the frame starts, against where the encoder put it.
-            const double err = static_cast<double>(f.start_sample - e.starts[static_cast<std::size_t>(k)]);
+            const double err =
+                static_cast<double>(f.start_sample - e.starts[static_cast<std::size_t>(k)]);
             const double length = static_cast<double>(f.end_sample - f.start_sample + 1);
             if (&f == &frames.front()) {
                 // The frame libltc locks on (after silence) is placed up to ~13 samples late.
@@ -101,8 +105,10 @@ TEST(LtcDecoder, DecodesLibltcEncodedLtcAtEachRate) {
         }
         // Every later one within 2 samples (42 us at 48 kHz) of the true start.
         EXPECT_LE(worst, 2.0) << fps;
-        std::printf("LTC %d fps: %zu frames decoded of %zu; start error: first frame %.0f "
-                    "samples, then <= %.0f\n", fps, frames.size(), e.starts.size(), first_error, worst);
+        std::printf(
+            "LTC %d fps: %zu frames decoded of %zu; start error: first frame %.0f "
+            "samples, then <= %.0f\n",
+            fps, frames.size(), e.starts.size(), first_error, worst);
     }
 }
 
@@ -150,7 +156,8 @@ TEST(SampleClock, EarliestObservationWins) {
         if (read >= 20) {
             const std::int64_t s = captured - 1000;
             const double err =
-                static_cast<double>(clock.monotonicAt(s) - (t0 + s * 1'000'000'000LL / kRate)) * 1e-6;
+                static_cast<double>(clock.monotonicAt(s) - (t0 + s * 1'000'000'000LL / kRate)) *
+                1e-6;
             EXPECT_GE(err, 0.0);  // never early: every observation is at or after the truth
             worst_ms = std::max(worst_ms, err);
         }
@@ -226,7 +233,8 @@ TEST(LtcInput, MissingDeviceIsReported) {
     const LtcStatus s = input.status();
     input.stop();
     EXPECT_FALSE(s.running);
-    EXPECT_NE(s.error.find("cannot open hw:CARD=facebox_no_such_card"), std::string::npos) << s.error;
+    EXPECT_NE(s.error.find("cannot open hw:CARD=facebox_no_such_card"), std::string::npos)
+        << s.error;
     EXPECT_EQ(s.frames, 0U);
     EXPECT_FALSE(input.reference().lockedAt(0));
 }

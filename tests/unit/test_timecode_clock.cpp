@@ -72,7 +72,7 @@ TEST(TimecodeClock, RatesAndMidnight) {
 // scheduler delayed (a wide bracket) does not move it.
 TEST(TimecodeClock, NarrowBracketDecides) {
     // Five brackets: widths 5 ms, 400 ns, 1 us, 2 ms, 3 ms; their real - mono says -4 ms, 0, ...
-    std::deque<std::int64_t> mono = {0,         5'000'000, 10'000'000, 10'000'400, 20'000'000,
+    std::deque<std::int64_t> mono = {0,          5'000'000,  10'000'000, 10'000'400, 20'000'000,
                                      20'001'000, 30'000'000, 32'000'000, 40'000'000, 43'000'000};
     std::deque<std::int64_t> real = {kEpoch + 0, kEpoch + 10'000'200, kEpoch + 20'000'700,
                                      kEpoch + 31'000'000 + 900'000, kEpoch + 41'500'000 - 600'000};
@@ -159,8 +159,8 @@ TEST(TimecodeClock, RealClockAgreesWithLocaltime) {
     clock_gettime(CLOCK_REALTIME, &real);
     tm local{};
     localtime_r(&real.tv_sec, &local);
-    const std::int64_t tod = ((local.tm_hour * 60LL + local.tm_min) * 60 + local.tm_sec) * kS +
-                             real.tv_nsec;
+    const std::int64_t tod =
+        ((local.tm_hour * 60LL + local.tm_min) * 60 + local.tm_sec) * kS + real.tv_nsec;
     const std::int64_t stamped = nsOfDay(clock.stamp(mono));
     std::int64_t diff = wrapDayDifferenceNs(stamped - tod);
     EXPECT_LT(std::abs(diff), 2'000'000) << "within 2 ms (the reads are microseconds apart)";
