@@ -173,8 +173,11 @@ bool LtcInput::captureOnce() {
         status_.error = std::string(what) + " " + device_ + ": " + snd_strerror(err);
         return false;
     };
-    int err = snd_pcm_open(&pcm, device_.c_str(), SND_PCM_STREAM_CAPTURE, 0);
+    // Opened non-blocking: a busy device would otherwise block the open (and stop()) until
+    // its other user lets go. Reads then block, bounded by snd_pcm_wait below.
+    int err = snd_pcm_open(&pcm, device_.c_str(), SND_PCM_STREAM_CAPTURE, SND_PCM_NONBLOCK);
     if (err < 0) return fail("cannot open", err);
+    snd_pcm_nonblock(pcm, 0);
     // S16 mono at the configured rate; a device that cannot do that directly ("hw:1" on a
     // stereo-only dongle) needs the "plughw:1" form, which converts.
     err = snd_pcm_set_params(pcm, SND_PCM_FORMAT_S16, SND_PCM_ACCESS_RW_INTERLEAVED, 1,
