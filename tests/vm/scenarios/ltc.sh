@@ -66,7 +66,8 @@ log "timecode $tc1 at +$((t1 - t_play)) ms after aplay ($at ms off), $tc2 after 
 # LTC - clock: the LTC time of day minus the guest's local time of day, as the box says.
 case $off1 in ''|null) fail "no LTC offset while locked" ;; esac
 now_tod=$(( date1 % 86400 ))  # the guest runs in UTC; whole seconds, hence 2 s
-off_guess=$(( (m1 - now_tod * 1000 + 43200000) % 86400000 - 43200000 ))
+# (wrapped into [-12 h, 12 h) as the box does; the shell's % keeps a negative sign, so shift first)
+off_guess=$(( (m1 - now_tod * 1000 + 86400000 + 43200000) % 86400000 - 43200000 ))
 off_box=$(echo "$off1" | awk '{printf "%d\n", $1}')
 d=$(( off_box - off_guess ))
 log "LTC - clock offset: box $off_box ms, from date $off_guess ms"
