@@ -35,8 +35,9 @@ inline constexpr std::size_t kMaxOscDatagram = 1400;
 class FrameEncoder {
   public:
     virtual ~FrameEncoder() = default;
-    // Clears `out` and appends the datagram(s) for this frame. fps: the camera rate (for Live
-    // Link). The inner vectors of `out` are reused when the caller keeps `out` between frames.
+    // Clears `out` and appends the datagram(s) for this frame. fps: the camera rate (unused
+    // since Live Link's frame time is the frame's timecode). The inner vectors of `out` are
+    // reused when the caller keeps `out` between frames.
     virtual void encode(const FrameResult& frame, double fps,
                         std::vector<std::vector<std::uint8_t>>& out) = 0;
 };
