@@ -23,6 +23,7 @@
 #include "pipeline/smoothing.hpp"
 #include "pipeline/timecode.hpp"
 #include "pipeline/solver.hpp"
+#include "pipeline/timecode.hpp"
 #include "pipeline/tracker.hpp"
 
 namespace facebox {
@@ -38,8 +39,8 @@ struct PipelineParams {
 struct FrameResult {
     std::uint64_t frame = 0;              // source sequence number
     std::int64_t timestamp_ns = 0;        // capture timestamp
-    // The frame's timecode (issue 14): stamped by the daemon from the capture timestamp
-    // (firmware-app/daemon/timecode_clock.hpp); 00:00:00:00 where nothing stamps it (replay).
+    // The capture timestamp's timecode ([timecode], firmware-app/daemon/timecode_clock.hpp),
+    // stamped by the daemon's pipeline loop; zero (00:00:00:00) offline.
     Timecode timecode;
     std::vector<MarkerObservation> markers;  // tracked, unsmoothed, image space (the picture's)
     // The same observations undistorted (profile space: what calibration averages and the

@@ -5,7 +5,8 @@
 //             blendshape, /VMC/Ext/Blend/Apply last, in one or more bundles of <= 1400 bytes.
 //   osc       plain OSC (liblo): <prefix>/<name> f per blendshape, then <prefix>/frame i f,
 //             bundled and split the same way.
-//   livelink  the packet of Epic's Live Link Face app, hand-written (protocols.md section 1).
+//   livelink  the packet of Epic's Live Link Face app, hand-written (protocols.md section 1); its
+//             frame time is the frame's timecode: frame of day, sub-frame, rate/1.
 // Weights are clamped to [0, 1] (NaN -> 0). Frames that are not solved (animated weights while
 // calibrating) are encoded like any other: whether to send them is the caller's decision.
 #pragma once
@@ -34,8 +35,9 @@ inline constexpr std::size_t kMaxOscDatagram = 1400;
 class FrameEncoder {
   public:
     virtual ~FrameEncoder() = default;
-    // Clears `out` and appends the datagram(s) for this frame. fps: the camera rate (for Live
-    // Link). The inner vectors of `out` are reused when the caller keeps `out` between frames.
+    // Clears `out` and appends the datagram(s) for this frame. fps: the camera rate (unused
+    // since Live Link's frame time is the frame's timecode). The inner vectors of `out` are
+    // reused when the caller keeps `out` between frames.
     virtual void encode(const FrameResult& frame, double fps,
                         std::vector<std::vector<std::uint8_t>>& out) = 0;
 };
