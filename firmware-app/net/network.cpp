@@ -215,12 +215,23 @@ void NetworkService::start() {
     Impl& s = *impl_;
     if (s.running.exchange(true)) return;
     s.server->start();
-    // Published once the port is bound; its own thread, so start() does not wait on D-Bus.
-    if (s.config.box.advertise) {
-        s.advertiser = std::make_unique<Advertiser>(advertisementFor(s.config, s.server->port()));
-    }
     s.outputs.start();
     s.remote.start();
+    // Published once the ports are bound, with the ports bound (a remote that could not bind
+    // is not advertised); its own thread, so start() does not wait on D-Bus.
+    if (s.config.box.advertise) {
+        Advertisement ad = advertisementFor(s.config, s.server->port());
+        const std::string remote = s.remote.stats().listen;  // "address:port", "" if not bound
+        if (ad.remote_port) {
+            const auto colon = remote.rfind(':');
+            if (colon == std::string::npos) {
+                ad.remote_port.reset();
+            } else {
+                ad.remote_port = static_cast<std::uint16_t>(std::stoi(remote.substr(colon + 1)));
+            }
+        }
+        s.advertiser = std::make_unique<Advertiser>(std::move(ad));
+    }
     s.armFrameWait();
     s.preview.start();
     s.io_thread = std::thread([&s] {
