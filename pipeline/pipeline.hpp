@@ -21,7 +21,6 @@
 #include "pipeline/profile.hpp"
 #include "pipeline/slip.hpp"
 #include "pipeline/smoothing.hpp"
-#include "pipeline/timecode.hpp"
 #include "pipeline/solver.hpp"
 #include "pipeline/timecode.hpp"
 #include "pipeline/tracker.hpp"
