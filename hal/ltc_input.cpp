@@ -22,14 +22,6 @@ std::int64_t samplesToNs(std::int64_t samples, int rate) {
     return samples / rate * kNsPerS + samples % rate * kNsPerS / rate;
 }
 
-std::int64_t wrapDay(std::int64_t d) {
-    constexpr std::int64_t half = kNsPerDay / 2;
-    d %= kNsPerDay;
-    if (d >= half) d -= kNsPerDay;
-    if (d < -half) d += kNsPerDay;
-    return d;
-}
-
 }  // namespace
 
 // ---- LtcDecoder ---------------------------------------------------------------------------
@@ -111,7 +103,7 @@ std::int64_t LtcTracker::onFrame(const LtcFrame& f, std::int64_t start_monotonic
         ((static_cast<std::int64_t>(f.hours) * 60 + f.minutes) * 60 + f.seconds) * kNsPerS +
         static_cast<std::int64_t>(f.frames) * kNsPerS / rate;
     const std::int64_t raw = tod_ns - start_monotonic_ns;
-    const double step = static_cast<double>(wrapDay(raw - static_cast<std::int64_t>(offset_ns_)));
+    const double step = static_cast<double>(wrapDayDifferenceNs(raw - static_cast<std::int64_t>(offset_ns_)));
     // Half a frame off: a new start time (or a generator restart), taken at once.
     if (!have_ || std::abs(step) > 0.5e9 / rate) {
         offset_ns_ = static_cast<double>(raw);

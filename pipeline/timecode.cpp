@@ -33,6 +33,14 @@ std::int64_t nsOfDay(const Timecode& tc) {
     return static_cast<std::int64_t>(std::llround(frames * 1e9 / tc.rate));
 }
 
+std::int64_t wrapDayDifferenceNs(std::int64_t d) {
+    constexpr std::int64_t half = kNsPerDay / 2;
+    d %= kNsPerDay;
+    if (d >= half) d -= kNsPerDay;
+    if (d < -half) d += kNsPerDay;
+    return d;
+}
+
 std::string formatTimecode(const Timecode& tc) {
     char text[32];
     std::snprintf(text, sizeof text, "%02d:%02d:%02d:%02d", tc.hours, tc.minutes, tc.seconds,

@@ -38,6 +38,10 @@ Timecode timecodeOfDay(std::int64_t ns_of_day, int rate);
 // Back: the nanoseconds after midnight at which that timecode (and sub-frame) begins.
 std::int64_t nsOfDay(const Timecode& tc);
 
+// Signed difference of two times of day, wrapped into [-12 h, 12 h) (LTC vs clock offsets,
+// a timecode against an expected time across midnight).
+std::int64_t wrapDayDifferenceNs(std::int64_t a_minus_b);
+
 // "hh:mm:ss:ff".
 std::string formatTimecode(const Timecode& tc);
 // Live Link Face's CSV form, "hh:mm:ss:ff.mmm": the sub-frame in thousandths of a frame.

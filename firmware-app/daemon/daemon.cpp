@@ -223,6 +223,8 @@ void Daemon::setSlate(const std::string& slate) { takes_->setSlate(slate); }
 
 void Daemon::setTakeNumber(int take) { takes_->setTakeNumber(take); }
 
+Timecode Daemon::timecodeNow() const { return timecode_->stamp(timecode_->monotonicNow()); }
+
 void Daemon::startTake(const std::string& name, CommandDone done) {
     takes_->startTake(name, std::move(done));
 }

@@ -141,6 +141,7 @@ class Daemon {
     void startTake(const TakeRequest& request, CommandDone done);
     void setSlate(const std::string& slate);
     void setTakeNumber(int take);
+    [[nodiscard]] Timecode timecodeNow() const;
     // [box] name, or the host name: the takes' subject, the Live Link subject, the mDNS name.
     [[nodiscard]] const std::string& boxName() const { return box_name_; }
     void stopTake(CommandDone done);

@@ -44,14 +44,6 @@ long localUtcOffsetS(std::int64_t epoch_s) {
     return local.tm_gmtoff;
 }
 
-std::int64_t wrapDayDifferenceNs(std::int64_t d) {
-    constexpr std::int64_t half = kNsPerDay / 2;
-    d %= kNsPerDay;
-    if (d >= half) d -= kNsPerDay;
-    if (d < -half) d += kNsPerDay;
-    return d;
-}
-
 TimecodeClock::TimecodeClock(int rate, TimecodeClockSources sources)
     : rate_(isTimecodeRate(rate) ? rate : 30), sources_(std::move(sources)) {
     if (!sources_.monotonic) sources_.monotonic = monotonicNowNs;

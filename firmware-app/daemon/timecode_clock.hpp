@@ -120,7 +120,4 @@ class TimecodeClock {
 ClockSync readAdjtimex();
 long localUtcOffsetS(std::int64_t epoch_s);
 
-// Signed difference of two times of day, wrapped into [-12 h, 12 h) (LTC vs clock offsets).
-std::int64_t wrapDayDifferenceNs(std::int64_t a_minus_b);
-
 }  // namespace facebox

@@ -31,6 +31,8 @@ class BoxApi {
     virtual void startTake(const TakeRequest& request, CommandDone done) = 0;
     virtual void setSlate(const std::string& slate) = 0;
     virtual void setTakeNumber(int take) = 0;
+    // The timecode of this instant, as a frame captured now would be stamped (the clock or LTC).
+    [[nodiscard]] virtual Timecode timecodeNow() const = 0;
     virtual void stopTake(CommandDone done) = 0;
     virtual void activateProfile(const std::string& name, CommandDone done) = 0;
     [[nodiscard]] virtual std::vector<ProfileEntry> profiles() const = 0;

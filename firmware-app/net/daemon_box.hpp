@@ -22,6 +22,7 @@ class DaemonBox final : public BoxApi {
     }
     void setSlate(const std::string& slate) override { daemon_.setSlate(slate); }
     void setTakeNumber(int take) override { daemon_.setTakeNumber(take); }
+    [[nodiscard]] Timecode timecodeNow() const override { return daemon_.timecodeNow(); }
     void stopTake(CommandDone done) override { daemon_.stopTake(std::move(done)); }
     void activateProfile(const std::string& name, CommandDone done) override {
         daemon_.activateProfile(name, std::move(done));

@@ -12,7 +12,6 @@
 #include <boost/asio.hpp>
 #include <cerrno>
 #include <cstring>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -40,20 +39,6 @@ int thermalState(double celsius) {
 }
 
 namespace {
-
-// The timecode of this instant on the real-time clock, local time of day (as every frame's,
-// firmware-app/daemon/timecode_clock).
-std::string timecodeNow(int rate) {
-    timespec ts{};
-    clock_gettime(CLOCK_REALTIME, &ts);
-    std::tm tm{};
-    localtime_r(&ts.tv_sec, &tm);
-    const std::int64_t ns_of_day =
-        (static_cast<std::int64_t>(tm.tm_hour) * 3600 + tm.tm_min * 60 + tm.tm_sec) *
-            1'000'000'000LL +
-        ts.tv_nsec;
-    return formatTimecodeMillis(timecodeOfDay(ns_of_day, rate));
-}
 
 // A battery's charge in [0, 1] from sysfs, or 1.0 on mains (no battery).
 float batteryLevel() {
@@ -240,7 +225,6 @@ struct RemoteControl::Impl : std::enable_shared_from_this<RemoteControl::Impl> {
 
     void verb(const std::string& path, const Args& a) {
         count(&RemoteStats::received);
-        const int rate = config.timecode.rate;
         if (path == "/OSCSetSendTarget") {
             const auto port = numberOf(a, 1);
             auto target = a.text.empty() || !port ? std::nullopt : endpointOf(a.text[0], *port);
@@ -284,7 +268,7 @@ struct RemoteControl::Impl : std::enable_shared_from_this<RemoteControl::Impl> {
             TakeRequest request;
             if (!a.text.empty()) request.slate = a.text[0];
             if (const auto n = numberOf(a, 1)) request.take = static_cast<int>(*n);
-            const std::string tc = timecodeNow(rate);
+            const std::string tc = formatTimecodeMillis(box.timecodeNow());
             const auto to = send_target ? *send_target : sender;
             box.startTake(request, [self = shared_from_this(), tc, to](const CommandResult& r) {
                 asio::post(self->ioc, [self, tc, to, r] {
@@ -310,7 +294,7 @@ struct RemoteControl::Impl : std::enable_shared_from_this<RemoteControl::Impl> {
                         take.livelink_csv.empty() ? "" : take.path + "/" + take.livelink_csv;
                     const std::string mov = take.video.empty() ? "" : take.path + "/" + take.video;
                     lo_message m = lo_message_new();
-                    lo_message_add_string(m, timecodeNow(self->config.timecode.rate).c_str());
+                    lo_message_add_string(m, formatTimecodeMillis(self->box.timecodeNow()).c_str());
                     lo_message_add_string(m, csv.c_str());
                     lo_message_add_string(m, mov.c_str());
                     self->answer("/RecordStopConfirm", m, to);

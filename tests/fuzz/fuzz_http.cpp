@@ -65,6 +65,7 @@ class FuzzBox final : public BoxApi {
     void startTake(const TakeRequest&, CommandDone done) override { done(next()); }
     void setSlate(const std::string&) override {}
     void setTakeNumber(int) override {}
+    [[nodiscard]] Timecode timecodeNow() const override { return {}; }
     void stopTake(CommandDone done) override { done(next()); }
     void activateProfile(const std::string& name, CommandDone done) override {
         done(name == "default" ? CommandResult::done()

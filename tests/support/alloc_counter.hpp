@@ -1,12 +1,13 @@
-// Counts heap allocations made by one thread: include in exactly one file of a test binary of
-// its own (it replaces malloc and operator new for the whole binary). glibc documents
-// replacing malloc/free/calloc/realloc in the executable; these forward to the __libc_*
-// originals. Arming is per thread, so other threads of the code under test (a video encoder,
-// a writer) may allocate meanwhile. Not under AddressSanitizer, which owns the allocator:
+// Counts heap allocations: include in exactly one file of a test binary of its own (it
+// replaces malloc and operator new for the whole binary). glibc documents replacing
+// malloc/free/calloc/realloc in the executable; these forward to the __libc_* originals.
+// Two ways to arm it: per thread (AllocationCount: other threads of the code under test, a
+// video encoder, a writer, may allocate meanwhile), or for every thread (g_any_thread_armed,
+// the pipeline's hot-path tests). Not under AddressSanitizer, which owns the allocator:
 // check FACEBOX_ALLOC_COUNTING before relying on the count.
-// (tests/unit/test_no_alloc.cpp has the same interposer, armed for every thread.)
 #pragma once
 
+#include <atomic>
 #include <cerrno>
 #include <cstdlib>
 #include <new>
@@ -27,8 +28,12 @@ namespace facebox::testing {
 // Armed on this thread, and the count of its allocations while armed.
 inline thread_local bool t_alloc_armed = false;
 inline thread_local long t_allocations = 0;
+// Armed for every thread, and their allocations while armed.
+inline std::atomic<bool> g_any_thread_armed{false};
+inline std::atomic<long> g_any_thread_allocations{0};
 inline void noteAllocation() {
     if (t_alloc_armed) ++t_allocations;
+    if (g_any_thread_armed.load(std::memory_order_relaxed)) g_any_thread_allocations.fetch_add(1);
 }
 // Counts the calling thread's allocations for as long as it lives.
 class AllocationCount {

@@ -1,4 +1,5 @@
-// The per-frame hot path allocates nothing: this binary interposes the C allocator (glibc
+// The per-frame hot path allocates nothing: this binary interposes the C allocator (through
+// tests/support/alloc_counter.hpp; glibc
 // documents replacing malloc/free/calloc/realloc in the executable; we forward to the
 // __libc_* originals) and the C++ operator new, counts calls while armed, and runs 1000 frames
 // of the real pipeline (tracking with markers lost and re-acquired, smoothing, solving with
@@ -24,65 +25,16 @@
 #include "hal/clock.hpp"
 #endif
 
-#if defined(__SANITIZE_ADDRESS__)
+#include "tests/support/alloc_counter.hpp"
+#ifdef FACEBOX_ALLOC_ASAN
 #define FACEBOX_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define FACEBOX_ASAN 1
-#endif
 #endif
 
 namespace {
-std::atomic<bool> g_armed{false};
-std::atomic<long> g_allocations{0};
-inline void noteAllocation() {
-    if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-}
+// Every thread's allocations count here (the interposer is tests/support/alloc_counter.hpp).
+std::atomic<bool>& g_armed = facebox::testing::g_any_thread_armed;
+std::atomic<long>& g_allocations = facebox::testing::g_any_thread_allocations;
 }  // namespace
-
-#ifndef FACEBOX_ASAN
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void __libc_free(void*);
-void* __libc_memalign(std::size_t, std::size_t);
-
-void* malloc(std::size_t n) {
-    noteAllocation();
-    return __libc_malloc(n);
-}
-void* calloc(std::size_t a, std::size_t b) {
-    noteAllocation();
-    return __libc_calloc(a, b);
-}
-void* realloc(void* p, std::size_t n) {
-    noteAllocation();
-    return __libc_realloc(p, n);
-}
-void free(void* p) { __libc_free(p); }
-void* aligned_alloc(std::size_t a, std::size_t n) {
-    noteAllocation();
-    return __libc_memalign(a, n);
-}
-int posix_memalign(void** out, std::size_t a, std::size_t n) {
-    noteAllocation();
-    *out = __libc_memalign(a, n);
-    return *out != nullptr ? 0 : ENOMEM;
-}
-}
-#endif
-
-void* operator new(std::size_t n) {
-    noteAllocation();
-    if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-    throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace facebox {
 namespace {
