@@ -27,7 +27,11 @@ Scenario, in order (each step builds on the one before; 0 is `facebox discover -
      a third box named "actor-a" becomes "actor-a #2" (avahi_alternative_service_name), with
      [remote] disabled it publishes no _osc._udp;
   7. avahi-daemon stops: the boxes warn, keep serving, and are advertised again when it is back;
-  8. a daemon with no D-Bus system bus at all warns and serves.
+  8. a daemon with no D-Bus system bus at all warns and serves;
+  9. many boxes (issue 14 item 7): two boxes on one remote port, one broadcast /RecordStart
+     from liblo's oscsend starts both, their takes' first timecodes are within one frame,
+     one /RecordStop ends both, `facebox discover` lists both. (In the private namespace a
+     host route for 255.255.255.255 on lo stands for a stage network's broadcast route.)
 Usage: test_discovery.py FACEBOX_BINARY SOURCE_DIR
 """
 import fcntl
@@ -49,7 +53,7 @@ FACEBOX = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else "build/release/
 SOURCE = os.path.abspath(sys.argv[2]) if len(sys.argv) > 2 else "."
 NS_ENV = "FACEBOX_DISCOVERY_TEST_NS"
 WARNING = "avahi-daemon is not running: the box is not discoverable; it works on"
-TOOLS = ["dbus-daemon", "avahi-daemon", "avahi-browse", "avahi-publish"]
+TOOLS = ["dbus-daemon", "avahi-daemon", "avahi-browse", "avahi-publish", "oscsend"]
 
 
 def skip(why):
@@ -100,6 +104,34 @@ def enter_namespaces():
     os.environ[NS_ENV] = "host"
 
 
+def add_broadcast_route(s):
+    """255.255.255.255 routed to lo (SIOCADDRT, what `ip route add 255.255.255.255/32 dev lo`
+    does): a new network namespace has no route a broadcast could take."""
+    import ctypes
+
+    class SockaddrIn(ctypes.Structure):
+        _fields_ = [("family", ctypes.c_ushort), ("port", ctypes.c_ushort),
+                    ("addr", ctypes.c_uint8 * 4), ("zero", ctypes.c_uint8 * 8)]
+
+    class RtEntry(ctypes.Structure):  # struct rtentry, <net/route.h>
+        _fields_ = [("pad1", ctypes.c_ulong), ("dst", SockaddrIn), ("gateway", SockaddrIn),
+                    ("genmask", SockaddrIn), ("flags", ctypes.c_ushort), ("pad2", ctypes.c_short),
+                    ("pad3", ctypes.c_ulong), ("pad4", ctypes.c_void_p), ("metric", ctypes.c_short),
+                    ("dev", ctypes.c_char_p), ("mtu", ctypes.c_ulong), ("window", ctypes.c_ulong),
+                    ("irtt", ctypes.c_ushort)]
+
+    def sin(a):
+        return SockaddrIn(socket.AF_INET, 0, (ctypes.c_uint8 * 4)(*a))
+
+    SIOCADDRT, RTF_UP, RTF_HOST = 0x890B, 0x1, 0x4
+    dev = ctypes.create_string_buffer(b"lo")
+    rt = RtEntry(dst=sin([255] * 4), genmask=sin([255] * 4), gateway=sin([0] * 4),
+                 flags=RTF_UP | RTF_HOST, dev=ctypes.cast(dev, ctypes.c_char_p))
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.ioctl(s.fileno(), SIOCADDRT, ctypes.byref(rt)) != 0:
+        raise OSError(ctypes.get_errno(), "SIOCADDRT 255.255.255.255 dev lo")
+
+
 def set_up_namespace():
     """In the private namespaces: lo up (a new network namespace has it down), a /run of our own."""
     if os.environ.get(NS_ENV) != "private":
@@ -108,6 +140,7 @@ def set_up_namespace():
     SIOCGIFFLAGS, SIOCSIFFLAGS, IFF_UP = 0x8913, 0x8914, 0x1
     flags = struct.unpack("16sH14x", fcntl.ioctl(s, SIOCGIFFLAGS, struct.pack("16sH14x", b"lo", 0)))[1]
     fcntl.ioctl(s, SIOCSIFFLAGS, struct.pack("16sH14x", b"lo", flags | IFF_UP))
+    add_broadcast_route(s)
     s.close()
     mount = shutil.which("mount")
     subprocess.run([mount, "-t", "tmpfs", "tmpfs", "/run"], check=True)
@@ -224,8 +257,8 @@ class Stack:
         self.avahi.wait(10)
         self.avahi = None
 
-    def box(self, name, remote=True, outputs=("vmc",), env=None):
-        b = Box(self, name, remote, outputs, env or self.env)
+    def box(self, name, remote=True, outputs=("vmc",), env=None, remote_listen=None):
+        b = Box(self, name, remote, outputs, env or self.env, remote_listen)
         self.boxes.append(b)
         return b
 
@@ -267,11 +300,15 @@ class Stack:
 class Box:
     """One `facebox run --demo` with a box name, HTTP on a free port, a remote port."""
 
-    def __init__(self, stack, name, remote, outputs, env):
+    def __init__(self, stack, name, remote, outputs, env, remote_listen=None):
         self.name = name
         self.dir = os.path.join(stack.dir, name.replace(" ", "_").replace("#", ""))
         os.makedirs(self.dir, exist_ok=True)
         self.remote_port = free_udp_port() if remote else None
+        # "host:port" ([remote] listen); default 127.0.0.1 and a port of its own.
+        if remote_listen:
+            self.remote_port = int(remote_listen.rsplit(":", 1)[1])
+        listen = remote_listen or "127.0.0.1:%d" % (self.remote_port or free_udp_port())
         with open(os.path.join(SOURCE, "config", "facebox.toml")) as f:
             config = f.read()
         config = config.replace("/var/lib/facebox/profiles", os.path.join(self.dir, "profiles"))
@@ -283,8 +320,8 @@ class Box:
             for t in outputs) + config[recording:]
         config = re.sub(r"^# name = .*$", 'name = "%s"' % name, config, count=1, flags=re.M)
         remote_section = re.search(r"^\[remote\]\n(?:[^\[\n].*\n|\n)*", config, re.M)
-        config = config[:remote_section.start()] + "[remote]\nenabled = %s\nlisten = \"127.0.0.1:%d\"\n\n" % (
-            "true" if remote else "false", self.remote_port or free_udp_port()) + config[remote_section.end():]
+        config = config[:remote_section.start()] + "[remote]\nenabled = %s\nlisten = \"%s\"\n\n" % (
+            "true" if remote else "false", listen) + config[remote_section.end():]
         self.config = os.path.join(self.dir, "facebox.toml")
         with open(self.config, "w") as f:
             f.write(config)
@@ -477,6 +514,44 @@ class Discovery(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("avahi-daemon is not running", r.stderr)
         self.assertIsNone(lone.close())
+
+    def test_9_one_broadcast_starts_and_stops_every_box(self):
+        port = free_udp_port()
+        boxes = [STACK.box(n, remote_listen="0.0.0.0:%d" % port) for n in ("stage-1", "stage-2")]
+        for b in boxes:
+            wait_for("%s to track" % b.name, lambda b=b: b.status()["fps"] > 5, 60)
+
+        def broadcast(*verb):
+            subprocess.run([shutil.which("oscsend"), "255.255.255.255", str(port)] + list(verb),
+                           check=True, timeout=10)
+
+        broadcast("/RecordStart", "si", "Scene 9", "3")
+        for b in boxes:
+            wait_for("%s to record" % b.name, lambda b=b: b.status()["take"]["recording"], 15)
+        time.sleep(1.5)
+        broadcast("/RecordStop")
+        for b in boxes:
+            wait_for("%s to stop" % b.name, lambda b=b: not b.status()["take"]["recording"], 15)
+        takes = [b.status()["take"] for b in boxes]
+        for b, t in zip(boxes, takes):
+            self.assertEqual((t["state"], t["slate"], t["take_number"], t["subject"]),
+                             ("complete", "Scene 9", 3, b.name), t)
+            self.assertEqual(t["livelink_csv"], "Scene 9_3_%s.csv" % b.name)
+            self.assertGreater(t["frames"], 20, t)
+
+        def frame_of_day(tc):
+            h, m, sec, f = (int(x) for x in tc.split(":"))
+            return ((h * 60 + m) * 60 + sec) * 30 + f  # [timecode] rate = 30 (the default)
+
+        starts = [frame_of_day(t["timecode_start"]) for t in takes]
+        self.assertLessEqual(abs(starts[0] - starts[1]), 1,
+                             "first timecodes %s within one frame" % [t["timecode_start"] for t in takes])
+        r = STACK.discover("--json", "--timeout", "2")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        names = {b["service"] for b in json.loads(r.stdout)["boxes"]}
+        self.assertTrue({"stage-1", "stage-2"} <= names, r.stdout)
+        for b in boxes:
+            self.assertIsNone(b.close())
 
 
 if __name__ == "__main__":
