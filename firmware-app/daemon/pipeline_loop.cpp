@@ -150,6 +150,7 @@ void PipelineLoop::loop(bool watchdog, std::int64_t max_frames) {
             pipeline.process(ref.view(), result);
             result.timecode = timecode_.stamp(result.timestamp_ns);
             if (preview_.due(t)) preview_.offer(ref.view(), result, t);
+            const bool in_take = takes_.captureFrame(ref.view(), result);
             ref.reset();  // the buffer goes back to the camera before anything else
             calibration.onFrame(result);
             if (std::optional<Profile> finished = calibration.takeProfile()) {
@@ -162,7 +163,7 @@ void PipelineLoop::loop(bool watchdog, std::int64_t max_frames) {
             }
             ++frames;
             ++fps_window_frames;
-            takes_.push(result);
+            takes_.push(result, in_take);
             for (const Consumer& c : consumers_) c.queue->push(result);
         }
 

@@ -1,6 +1,10 @@
 // The take recorder (see take_recorder.hpp).
 #include "firmware-app/daemon/take_recorder.hpp"
 
+#include <thread>
+
+#include <filesystem>
+
 #include <pthread.h>
 #include <spdlog/spdlog.h>
 
@@ -117,11 +121,62 @@ void TakeRecorder::loop() {
         status_.recording = recording;
         status_.current = info;
     };
+    // The reference video: opened with the take, closed before its sidecar is written.
+    std::unique_ptr<ReferenceVideo> video;
+    auto closeVideo = [&] {
+        if (!video) return;
+        video_.store(nullptr);
+        while (video_users_.load() != 0) std::this_thread::yield();
+        const ReferenceVideoStats vs = video->close();
+        if (vs.failed) spdlog::error("take video failed: {}", vs.error);
+        if (take) {
+            take->setVideo(std::filesystem::path(video_path_).filename().string(),
+                           static_cast<std::int64_t>(vs.written),
+                           static_cast<std::int64_t>(vs.dropped));
+        }
+        video.reset();
+    };
+    auto openVideo = [&] {
+        if (!config.recording.video || !take) return;
+        const int w = frame_width_.load(), h = frame_height_.load();
+        if (w <= 0 || h <= 0) {
+            spdlog::warn("take video: no camera frame yet; the take has no video");
+            return;
+        }
+        const TakeInfo& info = take->info();
+        ReferenceVideoOptions o;
+        o.path = (std::filesystem::path(info.path) /
+                  (std::filesystem::path(info.livelink_csv.empty()
+                                             ? liveLinkCsvName(info.slate, info.take_number,
+                                                               info.subject)
+                                             : info.livelink_csv)
+                       .replace_extension(".mov")))
+                     .string();
+        o.format = static_cast<PixelFormat>(frame_format_.load());
+        o.width = w;
+        o.height = h;
+        o.out_width = std::min(config.recording.video_width, w - w % 2);
+        const Meta m = meta_ ? meta_() : Meta{};
+        o.fps = m.fps > 0 ? m.fps : config.camera.fps;
+        o.start.rate = config.timecode.rate;
+        o.start_from_first_frame = true;  // the timecode of the take's first row
+        o.quality = config.recording.video_quality;
+        try {
+            video = std::make_unique<ReferenceVideo>(o);
+            video_path_ = o.path;
+            take->setVideo(std::filesystem::path(o.path).filename().string(), 0, 0);
+            video_.store(video.get());
+        } catch (const std::exception& e) {
+            spdlog::error("take video: cannot record one: {}", e.what());
+            video.reset();
+        }
+    };
     // A write that failed (full or read-only disk, a card pulled): the take stops as "failed"
     // with the reason, the weights keep streaming, nothing escapes the thread.
     auto failTake = [&](const std::string& why) {
         if (!take) return;
         recording_ = false;
+        closeVideo();
         take->fail(why);
         const TakeInfo info = take->info();
         take.reset();
@@ -135,6 +190,7 @@ void TakeRecorder::loop() {
     };
     auto closeTake = [&] {
         if (!take) return;
+        closeVideo();
         try {
             // Frames published before the stop still belong to the take.
             while (queue_->pop(frame, std::chrono::milliseconds(0))) take->add(frame);
@@ -193,6 +249,7 @@ void TakeRecorder::loop() {
                                                                          : CommandError::Internal,
                                          e.what());
         }
+        openVideo();  // before recording_: the video gets the take's first frame
         recording_ = true;
         spdlog::info("take {} recording into {}", take->info().id, take->info().path);
         std::lock_guard lock(status_mutex_);

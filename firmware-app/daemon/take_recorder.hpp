@@ -19,6 +19,7 @@
 #include "firmware-app/daemon/channels.hpp"
 #include "firmware-app/daemon/command_result.hpp"
 #include "firmware-app/config/config.hpp"
+#include "firmware-app/storage/reference_video.hpp"
 #include "firmware-app/storage/takes.hpp"
 #include "pipeline/pipeline.hpp"
 
@@ -75,9 +76,29 @@ class TakeRecorder {
     void setSlate(const std::string& slate);
     void setTakeNumber(int take);
 
-    // Pipeline thread, per result: queued only while a take records.
-    void push(const FrameResult& result) {
-        if (recording_.load(std::memory_order_relaxed)) queue_->push(result);
+    // Pipeline thread, per frame, while the camera buffer is still held: whether the frame
+    // belongs to a take (the answer goes to push(), so the CSV rows and the video's frames are
+    // the same frames); the picture is offered to the take's reference video
+    // ([recording] video; storage/reference_video: a copy into a preallocated slot or a
+    // counted drop, never a wait). Also notes the frame's format and size, which the next
+    // take's video is opened with.
+    bool captureFrame(const FrameView& frame, const FrameResult& result) {
+        frame_format_.store(static_cast<int>(frame.format), std::memory_order_relaxed);
+        frame_width_.store(frame.width, std::memory_order_relaxed);
+        frame_height_.store(frame.height, std::memory_order_relaxed);
+        if (!recording_.load(std::memory_order_acquire)) return false;
+        // Sequentially consistent with the take thread's "video_ = nullptr, then wait for
+        // video_users_ == 0": either it sees this offer running, or this sees no video.
+        video_users_.fetch_add(1);
+        if (ReferenceVideo* video = video_.load()) {
+            video->offer(frame, result.timestamp_ns, result.timecode);
+        }
+        video_users_.fetch_sub(1);
+        return true;
+    }
+    // Pipeline thread, per result: queued when captureFrame() said it belongs to a take.
+    void push(const FrameResult& result, bool recording) {
+        if (recording) queue_->push(result);
     }
     [[nodiscard]] bool recording() const { return recording_.load(); }
     [[nodiscard]] TakeStatus status() const;
@@ -96,6 +117,12 @@ class TakeRecorder {
     std::function<Meta()> meta_;
     std::shared_ptr<DropOldestQueue<FrameResult>> queue_;
     std::atomic<bool> recording_{false};
+    // The take's reference video (owned by the take thread, offered to by the pipeline's
+    // captureFrame(); video_users_ tells the take thread when no offer is running any more).
+    std::atomic<ReferenceVideo*> video_{nullptr};
+    std::atomic<int> video_users_{0};
+    std::atomic<int> frame_format_{0}, frame_width_{0}, frame_height_{0};
+    std::string video_path_;  // take thread
     std::atomic<bool> stopping_{false};
     std::mutex mutex_;  // commands_ and the wake-up
     std::condition_variable wake_;

@@ -57,6 +57,7 @@ struct Slot {
     std::vector<std::uint8_t> bytes;
     FrameView view;
     std::int64_t timestamp_ns = 0;
+    Timecode timecode;
     std::atomic<bool> busy{false};
 };
 
@@ -169,6 +170,8 @@ struct ReferenceVideo::Impl {
     void encode(Slot& slot);
     void sync();
     void finish();
+    void writeHeader(const Timecode& start);
+    bool header_written = false;
 };
 
 void ReferenceVideo::Impl::open() {
@@ -207,6 +210,7 @@ void ReferenceVideo::Impl::open() {
     st->time_base = kTimeBase;
     st->avg_frame_rate = AVRational{opt.start.rate, 1};  // the tmcd track's rate (see top)
     st->r_frame_rate = fps_q;
+    frame_ticks = std::max<std::int64_t>(1, av_rescale_q(1, av_inv_q(fps_q), st->time_base));
     AVCodecParameters* par = st->codecpar;
     par->codec_type = AVMEDIA_TYPE_VIDEO;
     par->codec_id = AV_CODEC_ID_MJPEG;
@@ -218,22 +222,7 @@ void ReferenceVideo::Impl::open() {
     par->color_space = AVCOL_SPC_BT470BG;
     par->chroma_location = AVCHROMA_LOC_CENTER;
     par->sample_aspect_ratio = AVRational{1, 1};
-    av_dict_set(&st->metadata, "timecode", formatTimecode(opt.start).c_str(), 0);
-
-    AVDictionary* mux = nullptr;
-    if (opt.fragmented) {
-        av_dict_set(&mux, "movflags", "empty_moov+frag_keyframe", 0);
-        av_dict_set_int(&mux, "min_frag_duration", kFragmentUs, 0);
-    }
-    const int rc = avformat_write_header(oc, &mux);
-    av_dict_free(&mux);
-    if (rc < 0 || pb->error < 0 || write_errno != 0) {
-        if (write_errno != 0) throw IoError("reference video: " + opt.path, write_errno);
-        throw Error("reference video: " + opt.path + ": " + avError(rc < 0 ? rc : pb->error));
-    }
-    avio_flush(pb);
-    if (write_errno != 0) throw IoError("reference video: " + opt.path, write_errno);
-    frame_ticks = std::max<std::int64_t>(1, av_rescale_q(1, av_inv_q(fps_q), st->time_base));
+    if (!opt.start_from_first_frame) writeHeader(opt.start);
 
     pkt = av_packet_alloc();
     if (pkt == nullptr) throw Error("reference video: out of memory");
@@ -248,6 +237,28 @@ void ReferenceVideo::Impl::open() {
     wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     if (wake_fd < 0) throw IoError("reference video: eventfd", errno);
     last_sync = std::chrono::steady_clock::now();
+}
+
+// The stream's timecode (the tmcd track's start) and the header; throws like open().
+void ReferenceVideo::Impl::writeHeader(const Timecode& start) {
+    header_written = true;
+    Timecode tc = start;
+    tc.rate = opt.start.rate;  // the configured rate, whatever the frame says
+    av_dict_set(&st->metadata, "timecode", formatTimecode(tc).c_str(), 0);
+
+    AVDictionary* mux = nullptr;
+    if (opt.fragmented) {
+        av_dict_set(&mux, "movflags", "empty_moov+frag_keyframe", 0);
+        av_dict_set_int(&mux, "min_frag_duration", kFragmentUs, 0);
+    }
+    const int rc = avformat_write_header(oc, &mux);
+    av_dict_free(&mux);
+    if (rc < 0 || pb->error < 0 || write_errno != 0) {
+        if (write_errno != 0) throw IoError("reference video: " + opt.path, write_errno);
+        throw Error("reference video: " + opt.path + ": " + avError(rc < 0 ? rc : pb->error));
+    }
+    avio_flush(pb);
+    if (write_errno != 0) throw IoError("reference video: " + opt.path, write_errno);
 }
 
 void ReferenceVideo::Impl::loop() {
@@ -282,6 +293,7 @@ void ReferenceVideo::Impl::loop() {
 }
 
 void ReferenceVideo::Impl::encode(Slot& slot) {
+    if (!header_written) writeHeader(slot.timecode);  // throws: the video fails (loop())
     if (opt.before_encode) opt.before_encode();
     const Nv12View small = scaler->scale(slot.view, out_w, out_h);
     const std::span<const std::uint8_t> jpeg = encoder->encodeNv12(small, out_w, out_h);
@@ -324,6 +336,13 @@ void ReferenceVideo::Impl::sync() {
 }
 
 void ReferenceVideo::Impl::finish() {
+    if (!failed.load() && !header_written) {
+        try {
+            writeHeader(opt.start);  // no frame came: an empty video, readable
+        } catch (const std::exception& e) {
+            fail(e.what(), write_errno);
+        }
+    }
     if (!failed.load()) {
         const int rc = av_write_trailer(oc);
         if (rc < 0 || write_errno != 0) {
@@ -356,6 +375,11 @@ ReferenceVideo::~ReferenceVideo() {
 }
 
 bool ReferenceVideo::offer(const FrameView& frame, std::int64_t capture_timestamp_ns) noexcept {
+    return offer(frame, capture_timestamp_ns, impl_->opt.start);
+}
+
+bool ReferenceVideo::offer(const FrameView& frame, std::int64_t capture_timestamp_ns,
+                           const Timecode& timecode) noexcept {
     Impl& m = *impl_;
     if (!m.accepting.load(std::memory_order_acquire)) return false;
     m.offered.fetch_add(1, std::memory_order_relaxed);
@@ -379,6 +403,7 @@ bool ReferenceVideo::offer(const FrameView& frame, std::int64_t capture_timestam
     slot->busy.store(true, std::memory_order_relaxed);
     slot->view = copyFrame(frame, slot->bytes);  // sized at open: no allocation
     slot->timestamp_ns = capture_timestamp_ns;
+    slot->timecode = timecode;
     const std::uint64_t p = m.produced.load(std::memory_order_relaxed);
     m.ring[p % static_cast<std::uint64_t>(m.nslots)] = index;
     m.produced.store(p + 1, std::memory_order_release);

@@ -42,6 +42,10 @@ struct ReferenceVideoOptions {
     int out_width = 640;     // even; the height keeps the aspect, rounded to even
     double fps = 30.0;       // the camera's rate: the nominal frame duration (the last frame's)
     Timecode start;          // the timecode of the first frame offered (the take's first row)
+    // The header (with the timecode track's start) written when the first frame arrives, from
+    // the timecode offer() gives it (a take's first row), not at open; `start` gives the rate
+    // only. A video that never gets a frame is written with `start`.
+    bool start_from_first_frame = false;
     int quality = 80;        // JPEG quality, 1..100
     int slots = 3;           // frame copies waiting for the video thread, at least 1
     bool fragmented = true;  // false: one moov written by close() (a crash leaves no video)
@@ -72,6 +76,9 @@ class ReferenceVideo {
     // monotonic capture time). false if it was dropped (counted). Never blocks, never
     // allocates, never throws; after close() it ignores the frame (not counted).
     bool offer(const FrameView& frame, std::int64_t capture_timestamp_ns) noexcept;
+    // The same, with the frame's timecode (start_from_first_frame takes the first one's).
+    bool offer(const FrameView& frame, std::int64_t capture_timestamp_ns,
+               const Timecode& timecode) noexcept;
 
     // Encodes what is queued, writes the trailer, closes the file, joins the thread.
     // Idempotent: later calls return the same stats. Never throws.

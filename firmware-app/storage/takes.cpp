@@ -283,6 +283,12 @@ void TakeWriter::fail(const std::string& reason) {
     }
 }
 
+void TakeWriter::setVideo(const std::string& file, std::int64_t frames, std::int64_t dropped) {
+    info_.video = file;
+    info_.video_frames = frames;
+    info_.video_dropped = dropped;
+}
+
 void TakeWriter::writeSidecar() {
     Json j = {{"format", "facebox-take"},      {"version", 1},
                     {"name", info_.name},            {"state", info_.state},

@@ -85,6 +85,9 @@ public:
     // sidecar cannot be written either, it still says "recording" and the next start recovers
     // the take). Idempotent; a closed take stays as it is.
     void fail(const std::string& reason);
+    // The take's reference video: its file name in the take directory and its counts, for the
+    // sidecar (written by close() or fail()).
+    void setVideo(const std::string& file, std::int64_t frames, std::int64_t dropped);
 
     [[nodiscard]] const TakeInfo& info() const { return info_; }
 

@@ -34,7 +34,7 @@ def free_udp_port():
 
 
 class Box:
-    def __init__(self, name, extra_remote=""):
+    def __init__(self, name, extra_remote="", video=False):
         self.dir = tempfile.mkdtemp(prefix="facebox_stage_")
         self.remote_port = free_udp_port()
         with open(os.path.join(SOURCE, "config", "facebox.toml")) as f:
@@ -44,6 +44,8 @@ class Box:
         config = config.replace('listen = "0.0.0.0:8000"',
                                 'listen = "0.0.0.0:%d"\n%s' % (self.remote_port, extra_remote))
         config = config.replace('# name = "actor-a"', 'name = "%s"' % name)
+        if video:
+            config = re.sub(r"^video = false", "video = true", config, count=1, flags=re.M)
         first_output = re.search(r"^\[\[output\]\]", config, re.M).start()
         recording = re.search(r"^\[recording\]", config, re.M).start()
         config = config[:first_output] + config[recording:]
@@ -250,6 +252,48 @@ class Remote(unittest.TestCase):
         with self.assertRaises(socket.timeout):
             rx.recv(2048)
         rx.close()
+
+    def test_record_with_reference_video(self):
+        """[recording] video: /RecordStopConfirm names the .mov; ffprobe reads it with as many
+        frames as the CSV has rows (within 1) and the timecode track at the CSV's first."""
+        box = Box("stage-video", video=True)
+        dump = Dump()
+        try:
+            box.send("/OSCSetSendTarget", "127.0.0.1", dump.port)
+            dump.wait_for("/OSCSetSendTargetConfirm")
+            box.send("/RecordStart", "Ref", 1)
+            dump.wait_for("/RecordStartConfirm")
+            time.sleep(2.0)
+            box.send("/RecordStop")
+            parts = shlex.split(dump.wait_for("/RecordStopConfirm"))
+            csv_path, mov_path = parts[-2], parts[-1]
+            self.assertTrue(mov_path.endswith("/Ref_1_stage-video.mov"), parts)
+            self.assertTrue(os.path.isfile(mov_path), mov_path)
+            take = box.status()["take"]
+            self.assertEqual(take["video"], "Ref_1_stage-video.mov")
+            check = subprocess.run([sys.executable, os.path.join(HERE, "check_llf_csv.py"),
+                                    csv_path, "--rate", "30"], capture_output=True, text=True)
+            self.assertEqual(check.returncode, 0, check.stderr)
+            rows = int(check.stdout.split()[0])
+            probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-show_streams",
+                                    "-of", "json", mov_path], capture_output=True, text=True)
+            self.assertEqual(probe.returncode, 0, probe.stderr)
+            streams = json.loads(probe.stdout)["streams"]
+            video = [st for st in streams if st["codec_type"] == "video"][0]
+            self.assertEqual(video["codec_name"], "mjpeg")
+            self.assertEqual(video["width"], 640)
+            frames = int(video["nb_read_frames"])
+            self.assertLessEqual(abs(frames + take["video_dropped"] - rows), 1,
+                                 "%d frames + %d dropped vs %d rows" % (frames, take["video_dropped"], rows))
+            self.assertEqual(take["video_frames"], frames)
+            first = take["timecode_start"]
+            self.assertEqual(video["tags"]["timecode"], first)
+            with open(csv_path) as f:
+                f.readline()
+                self.assertTrue(f.readline().startswith(first + "."), "CSV's first row at " + first)
+        finally:
+            dump.close()
+            box.close()
 
     def test_senders_outside_the_allow_list_are_refused_and_counted(self):
         box = Box("stage-closed", 'allow = ["10.99.0.0/16"]')

@@ -170,6 +170,34 @@ TEST(ReferenceVideo, NormalMoovAtCloseReadsTheSame) {
     expectValidVideo(path, 45, "23:59:59:29", 1.5);
 }
 
+// A take's video: the header waits for the first frame, whose timecode (the CSV's first row)
+// the timecode track starts at; a video no frame reached is still readable.
+TEST(ReferenceVideo, StartsAtTheFirstFramesTimecode) {
+    TempDir dir("refvideo_first");
+    const std::string path = dir / "take.mov";
+    ReferenceVideoOptions o = options(path);
+    o.start_from_first_frame = true;
+    ReferenceVideo video(o);
+    const auto frame = gradient(0);
+    for (int i = 0; i < 30; ++i) {
+        const Timecode tc = timecodeOfDay((12LL * 3600 + 2) * 1'000'000'000LL + i * kFrameNs, 30);
+        while (!video.offer(viewOf(frame), 5'000'000'000 + i * kFrameNs, tc)) {
+            std::this_thread::sleep_for(2ms);
+        }
+    }
+    EXPECT_FALSE(video.close().failed);
+    expectValidVideo(path, 30, "12:00:02:00", 1.0);
+
+    const std::string empty = dir / "empty.mov";
+    ReferenceVideoOptions e = options(empty);
+    e.start_from_first_frame = true;
+    ReferenceVideo none(e);
+    const ReferenceVideoStats s = none.close();
+    EXPECT_FALSE(s.failed) << s.error;
+    EXPECT_EQ(s.written, 0U);
+    EXPECT_GT(std::filesystem::file_size(empty), 0U);
+}
+
 // The timecode counts at its own rate (here 24) whatever the camera's (here 60).
 TEST(ReferenceVideo, TimecodeAtItsOwnRate) {
     TempDir dir("refvideo_tc24");
