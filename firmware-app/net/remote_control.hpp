@@ -38,7 +38,7 @@ class UdpOutputs;
 
 class RemoteControl {
   public:
-    // `takes_dir`: /Transport sends files from under it only.
+    // /Transport sends files from under config.recording.dir only.
     RemoteControl(boost::asio::io_context& ioc, const Config& config, BoxApi& box,
                   UdpOutputs& outputs);
     ~RemoteControl();

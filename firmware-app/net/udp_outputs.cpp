@@ -158,8 +158,8 @@ void UdpOutputs::setAddedSubject(const std::string& subject) {
         if (!o.added) continue;
         OutputConfig oc;
         oc.type = OutputType::LiveLink;
-        oc.target = o.stats.target;
-        oc.subject = subject;
+        oc.target = o.host + ":" + std::to_string(o.port);
+        oc.subject = subject.empty() ? resolveBoxName(d.config.box) : subject;
         o.encoder = makeFrameEncoder(oc, d.config.layout);
     }
 }
