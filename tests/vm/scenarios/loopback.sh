@@ -26,12 +26,12 @@ feeder "$cam" $h/loop.yuyv 1280 720 30 > /tmp/feeder.log 2>&1 &
 feeder_pid=$!
 
 cfg=/tmp/loopback.toml
-# The first `source =` is [camera]'s ([timecode] has one too), the first `listen =` [http]'s
-# ([remote] has one too).
-sed -e "0,/^source = /s|^source = .*|source = \"v4l2:$cam\"|" \
+# `source =` in [camera] only ([timecode] has one too), `listen =` in [http] only ([remote] has
+# one too): section ranges, which the guest's sed (busybox) knows.
+sed -e "/^\[camera\]/,/^\[/s|^source = .*|source = \"v4l2:$cam\"|" \
     -e 's|^profile_dir = .*|profile_dir = "/tmp/facebox/profiles"|' \
     -e 's|^dir = .*|dir = "/tmp/facebox/takes"|' \
-    -e "0,/^listen = /s|^listen = .*|listen = \"127.0.0.1:$FACEBOX_PORT\"|" $h/facebox.toml > $cfg
+    -e "/^\[http\]/,/^\[/s|^listen = .*|listen = \"127.0.0.1:$FACEBOX_PORT\"|" $h/facebox.toml > $cfg
 start_facebox $cfg --profile $h/profile.json --record loopback
 
 wait_for 60 grep -q streaming /tmp/feeder.log || { cat /tmp/feeder.log; fail "the feeder did not start"; }
