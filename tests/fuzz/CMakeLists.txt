@@ -27,7 +27,11 @@ endfunction()
 facebox_fuzz(fuzz_config LIBS facebox_config)
 facebox_fuzz(fuzz_profile LIBS facebox_files)
 facebox_fuzz(fuzz_http LIBS facebox_router)
-target_compile_definitions(fuzz_http PRIVATE FACEBOX_FUZZ_CONFIG="${PROJECT_SOURCE_DIR}/config/facebox.toml")
+target_compile_definitions(fuzz_http PRIVATE FACEBOX_FUZZ_CONFIG="${PROJECT_SOURCE_DIR}/config/facebox.toml"
+  # Boost.Beast 1.74's parse_chunk_header asserts n >= 5 where a chunked body's "0\r\n" can
+  # end the input (fixed upstream by Beast PR 2861, Boost 1.86): Boost's asserts off, as in
+  # the product's NDEBUG build, where the parser then asks for more. README.md, item 5.
+  BOOST_DISABLE_ASSERTS)
 facebox_fuzz(fuzz_mjpeg LIBS facebox_hal_formats)
 # frame_source.cpp (the source-string parser) is compiled in with stand-ins for the OpenCV and
 # demo sources it can also open, so that only the yuyv: path is linked.

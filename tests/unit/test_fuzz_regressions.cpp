@@ -1,6 +1,8 @@
 // Inputs the fuzz targets (tests/fuzz) found that crashed or misbehaved, checked here in the
 // release and asan builds as well (the fuzz preset replays them as files: tests/fuzz/regressions).
 #include <gtest/gtest.h>
+
+#include <boost/beast/http.hpp>
 #include <turbojpeg.h>
 
 #include <cstdio>
@@ -86,6 +88,29 @@ TEST(FuzzRegressions, JpegClaimingAHugeSizeIsCorrupt) {
     EXPECT_EQ(decoder.decode(good.data(), good.size(), storage, view), MjpegStatus::Ok);
     EXPECT_EQ(view.width, 16);
     EXPECT_EQ(view.height, 8);
+}
+
+// tests/fuzz/README.md item 5: Boost.Beast 1.74 asserts in parse_chunk_header on a chunked
+// request that ends after the last chunk's "0\r\n". In the product's NDEBUG build the parser
+// asks for more (the server's read timeout then ends the connection); a build with asserts on
+// (the asan preset) would abort in Beast's header, so it is skipped there.
+TEST(FuzzRegressions, ChunkedRequestEndingEarlyAsksForMore) {
+#ifndef NDEBUG
+    GTEST_SKIP() << "Boost asserts are on in this build (Beast 1.74's wrong assert)";
+#else
+    namespace http = boost::beast::http;
+    const std::string input =
+        "POST /api/takes/start HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n";
+    http::request_parser<http::string_body> parser;
+    boost::beast::error_code ec;
+    std::size_t used = 0;
+    for (int i = 0; i < 4 && used < input.size(); ++i) {
+        used += parser.put(boost::asio::buffer(input.data() + used, input.size() - used), ec);
+        if (ec) break;
+    }
+    EXPECT_EQ(ec, http::error::need_more) << ec.message();
+    EXPECT_FALSE(parser.is_done());
+#endif
 }
 
 }  // namespace
