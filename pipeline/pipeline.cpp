@@ -157,7 +157,7 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
         for (std::size_t i = 0; i < out.markers.size(); ++i) {
             positions_[i] = out.markers[i].pos;
             trusted_[i] = out.markers[i];
-            trusted_[i].lost = !tracker_.trusted(i, out.markers[i]);
+            trusted_[i].lost = !tracker_.trusted(i, out.markers[i]) || tracker_.contested(i);
         }
         toProfileSpace();
         // The model knows the face without the helmet's slip: predicted from the positions

@@ -32,10 +32,20 @@ constexpr float kCrowded = 1.3F;
 constexpr float kTwoDots = 1.3F;
 constexpr int kSplitIterations = 8;
 constexpr float kOneDotSpread = 0.95F;  // x radius: one disc's halves are 0.85 radius apart
+constexpr float kOneDotHalves = 0.85F;  // ... and an ellipse's along its long axis
+constexpr float kDotGrowth = 1.25F;     // a dot's size against its first sight, at most
 // Order: same-colour neighbours within this many windows at rest are checked for a swap; one
-// whose order along its rest direction has reversed by more than kFlipMargin px is swapped.
+// whose order along its rest direction has reversed by more than kFlipMargin px, and turned
+// more than kFlipAngle away from it, is swapped (a jaw drop takes the lower lip's dot below a
+// jaw dot that sat beside and below it at rest: 90 degrees, not a swap).
 constexpr float kOrderReach = 2.0F;
 constexpr float kFlipMargin = 2.0F;
+constexpr float kFlipCos = -0.5F;  // cos(kFlipAngle = 120 degrees)
+// With a model: a swap must bring the pair this much nearer (sum of squared px) to the
+// model's predictions; one dot two markers claim goes to the one the model puts nearer by
+// this much (squared px).
+constexpr float kModelSwap2 = 4.0F;
+constexpr float kContest2 = 1.0F;
 // Re-acquisition keys its window in bands of this many rows: the kernel is most efficient on
 // whole rows, and a dot (about 10 px) then makes only 2 or 3 bands worth keying. (callgrind:
 // 40 % fewer instructions than 16x16-px tiles, whose many small kernel calls cost more than
@@ -121,6 +131,7 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
     search_.resize(n);
     expected_.resize(n);
     searched_.resize(n);
+    contested_.assign(n, 0);
     assigned_.resize(n);
     candidates_.resize(n * kCandidatesPerMarker);
     pairs_.resize(n * kCandidatesPerMarker);
@@ -297,8 +308,37 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         }
     }
     resolveTouching(frame, out);
-    restoreOrder(out);
+    // With a model, recover() settles whose dot is whose (the rest order is a guess the model
+    // does not need: a lip curling down over the chin passes the chin's dot).
+    order_checked_ = !model_seen_;
+    if (order_checked_) restoreOrder(out, {});
     dropMergedMarkers(out);
+    markContested(out);
+}
+
+void Tracker::markContested(std::span<const MarkerObservation> out) {
+    const std::size_t n = markers_.size();
+    std::fill(contested_.begin(), contested_.end(), 0);
+    if (!params_.adaptive_windows) return;  // no dot sizes
+    float r_max = 0.0F;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!out[i].lost) r_max = std::max(r_max, dotRadius(i));
+    }
+    if (r_max <= 0.0F || !sortByX(out)) return;
+    const float reach = 4.0F * r_max + kFineMargin;
+    for (std::size_t a = 0; a < n; ++a) {
+        const auto i = static_cast<std::size_t>(by_x_[a]);
+        if (out[i].lost || state_[i].dot_ref <= 0.0F) continue;
+        for (std::size_t b = a + 1; b < n; ++b) {
+            const auto j = static_cast<std::size_t>(by_x_[b]);
+            if (out[j].pos.x - out[i].pos.x > reach) break;
+            if (out[j].lost || state_[j].dot_ref <= 0.0F || markers_[j].color != markers_[i].color) {
+                continue;
+            }
+            const float near = 2.0F * (dotRadius(i) + dotRadius(j)) + kFineMargin;
+            if (dist2(out[i].pos, out[j].pos) < near * near) contested_[i] = contested_[j] = 1;
+        }
+    }
 }
 
 bool Tracker::centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 start, int w, int h,
@@ -507,8 +547,18 @@ bool Tracker::splitPair(const FrameView& frame, std::size_t i, std::size_t j, Re
     // they are seen at) and lie farther apart than the halves of one disc of their total
     // mass (4r/3pi either side of its centre: 0.85 r apart).
     const float mass = mass_a + mass_b;
-    return mass >= kTwoDots * std::min(state_[i].dot_ref, state_[j].dot_ref) &&
-           dist2(a, b) >= kOneDotSpread * kOneDotSpread * mass / std::numbers::pi_v<float>;
+    if (dist2(a, b) < kOneDotSpread * kOneDotSpread * mass / std::numbers::pi_v<float>) {
+        return false;
+    }
+    if (mass >= kTwoDots * std::min(state_[i].dot_ref, state_[j].dot_ref)) return true;
+    // Less mass than two dots as first seen: dots seen at a slant (the lower lip's, rolled
+    // down onto the chin's) are smaller, and partly hidden behind each other. Still two if the
+    // halves lie farther apart than the halves of any one dot can: a dot seen obliquely is
+    // narrower, never longer than when first seen (kDotGrowth: closer to the camera).
+    const float r_one = std::sqrt(std::max(state_[i].dot_ref, state_[j].dot_ref) /
+                                  std::numbers::pi_v<float>);
+    const float one_dot = kOneDotHalves * kDotGrowth * r_one;
+    return dist2(a, b) > one_dot * one_dot;
 }
 
 // Which half is whose: neighbouring dots on skin keep their order (a fast jaw drop can carry
@@ -516,8 +566,12 @@ bool Tracker::splitPair(const FrameView& frame, std::size_t i, std::size_t j, Re
 // stays above the chin's): the halves are given so that b - a points the way the markers' rest
 // positions do.
 void Tracker::keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
-                            float& mass_b) const {
-    const Vec2 rest = reference_[j] - reference_[i];
+                            float& mass_b, std::span<const Vec2> model) const {
+    Vec2 rest = reference_[j] - reference_[i];
+    if (model.size() == markers_.size()) {
+        const Vec2 d = model[j] - model[i];
+        if (std::isfinite(d.x) && std::isfinite(d.y)) rest = d;  // the model's order, not the rest's
+    }
     const Vec2 now = b - a;
     if (now.x * rest.x + now.y * rest.y < 0.0F) {
         std::swap(a, b);
@@ -525,14 +579,26 @@ void Tracker::keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, floa
     }
 }
 
-void Tracker::restoreOrder(std::span<MarkerObservation> out) {
+void Tracker::restoreOrder(std::span<MarkerObservation> out, std::span<const Vec2> model) {
+    const bool have_model = model.size() == markers_.size();
+    const auto finite = [](Vec2 p) { return std::isfinite(p.x) && std::isfinite(p.y); };
     for (std::size_t q = 0; q < n_order_pairs_; ++q) {
         const auto i = static_cast<std::size_t>(order_pairs_[q].first);
         const auto j = static_cast<std::size_t>(order_pairs_[q].second);
         if (out[i].lost || out[j].lost) continue;
-        const Vec2 d = out[j].pos - out[i].pos;
-        const Vec2 u = order_dirs_[q];
-        if (d.x * u.x + d.y * u.y >= -kFlipMargin) continue;
+        if (have_model && finite(model[i]) && finite(model[j])) {
+            const float kept = dist2(out[i].pos, model[i]) + dist2(out[j].pos, model[j]);
+            const float swapped = dist2(out[j].pos, model[i]) + dist2(out[i].pos, model[j]);
+            if (swapped + kModelSwap2 >= kept) continue;
+        } else {
+            const Vec2 d = out[j].pos - out[i].pos;
+            const Vec2 u = order_dirs_[q];
+            const float along = d.x * u.x + d.y * u.y;
+            if (along >= -kFlipMargin ||
+                along * along < kFlipCos * kFlipCos * (d.x * d.x + d.y * d.y)) {
+                continue;
+            }
+        }
         // The track (positions, prediction error) goes with the dot; the dot's size stays
         // with its marker.
         State& a = state_[i];
@@ -600,7 +666,7 @@ void Tracker::resolveTouching(const FrameView& frame, std::span<MarkerObservatio
             float mi = 0.0F;
             float mj = 0.0F;
             if (splitPair(frame, i, j, box, ci, cj, mi, mj)) {
-                keepRestOrder(i, j, ci, cj, mi, mj);
+                keepRestOrder(i, j, ci, cj, mi, mj, {});
                 place(i, ci, mi);
                 place(j, cj, mj);
                 continue;
@@ -617,7 +683,7 @@ void Tracker::resolveTouching(const FrameView& frame, std::span<MarkerObservatio
 }
 
 bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row,
-                                 std::span<MarkerObservation> out) {
+                                 std::span<const Vec2> model, std::span<MarkerObservation> out) {
     if (!params_.adaptive_windows || state_[mi].dot_ref <= 0.0F) return false;
     const Vec2 expected = expected_[static_cast<std::size_t>(row)];
     const float ri = dotRadius(mi);
@@ -626,14 +692,14 @@ bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row
             state_[j].dot_ref <= 0.0F) {
             continue;
         }
-        // A window holding one dot's mass holds no second dot (the smaller dot's: their sizes
-        // differ with the angle they are seen at).
-        if (out[j].mass < kCrowded * std::min(state_[j].dot_ref, state_[mi].dot_ref)) continue;
+        // Any tracked neighbour near where this marker is expected may hold both dots in one
+        // blob (its dot-sized window, on the blob's middle, shows only one dot's mass), unless
+        // it touches a tracked marker of its own: that pair was split while tracking.
         const float rj = dotRadius(j);
         const float gate = 2.0F * (ri + rj) + kFineMargin;
         const Vec2 pj = out[j].pos;
         const float d2 = dist2(pj, expected);
-        if (d2 >= gate * gate) continue;
+        if (d2 >= gate * gate || touchesTracked(j, out)) continue;
         // j's centre lies between the two dots: start the halves on either side of it, toward
         // where this marker is expected.
         const float d = std::sqrt(d2);
@@ -645,8 +711,18 @@ bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row
         const Rect box = centredWindow(pj, 2 * ext + 1, 2 * ext + 1, frame.width, frame.height);
         float ma = 0.0F;
         float mb = 0.0F;
-        if (!splitPair(frame, mi, j, box, ca, cb, ma, mb)) continue;
-        keepRestOrder(mi, j, ca, cb, ma, mb);
+        if (!splitPair(frame, mi, j, box, ca, cb, ma, mb)) {
+            // One dot, two claims (one dot hidden behind the other): it is the one the model
+            // puts nearer. The other is lost, and this marker looks for its dot as usual.
+            if (ma + mb > 0.0F && model.size() == markers_.size() && std::isfinite(model[j].x) &&
+                std::isfinite(model[j].y) &&
+                dist2(pj, expected) + kContest2 < dist2(pj, model[j])) {
+                dropMarker(j, out);
+                return false;
+            }
+            continue;
+        }
+        keepRestOrder(mi, j, ca, cb, ma, mb, model);
         out[j].pos = cb;
         out[j].mass = mb;
         state_[j].p0 = cb;
@@ -655,6 +731,18 @@ bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row
         candidates_[static_cast<std::size_t>(cand)].split = true;
         addPair(row, cand, dist2(ca, expected));
         return true;
+    }
+    return false;
+}
+
+// A tracked marker touching another tracked one of its colour: the two dots were resolved
+// together (resolveTouching), so the blob holds no third dot for a lost marker.
+bool Tracker::touchesTracked(std::size_t j, std::span<const MarkerObservation> out) const {
+    const float rj = dotRadius(j);
+    for (std::size_t k = 0; k < markers_.size(); ++k) {
+        if (k == j || out[k].lost || markers_[k].color != markers_[j].color) continue;
+        const float touch = rj + dotRadius(k) + kFineMargin;
+        if (dist2(out[k].pos, out[j].pos) < touch * touch) return true;
     }
     return false;
 }
@@ -898,6 +986,7 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
                       std::span<MarkerObservation> out) {
     const std::size_t n = markers_.size();
     const bool have_model = model.size() == n;
+    model_seen_ = have_model;
     const auto finite = [](Vec2 p) { return std::isfinite(p.x) && std::isfinite(p.y); };
     // Who searches: the lost, and tracked markers the model says their window missed.
     n_search_ = 0;
@@ -918,7 +1007,13 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         searched_[i] = search ? 1 : 0;
         if (search) search_[n_search_++] = static_cast<int>(i);
     }
-    if (n_search_ == 0) return;
+    // Whose dot is whose, by the model (or by the rest order if follow() left it for a model
+    // that is not there), once the searches are settled.
+    const bool check_order = have_model || !order_checked_;
+    if (n_search_ == 0) {
+        if (check_order) restoreOrder(out, model);
+        return;
+    }
     // Where each should be. The median shift of all tracked markers is the last resort, taken
     // only when a marker has neither a model prediction nor a tracked neighbour.
     bool have_shift = false;
@@ -951,7 +1046,7 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         const auto i = static_cast<std::size_t>(search_[r]);
         const int row = static_cast<int>(r);
         assigned_[r] = -1;
-        const bool split = splitFromNeighbour(frame, i, row, out);
+        const bool split = splitFromNeighbour(frame, i, row, have_model ? model : std::span<const Vec2>{}, out);
         const bool found = findCandidates(frame, i, row, expected_[r], out) || split;
         const MarkerDef& m = markers_[i];
         const float ww = std::ceil(static_cast<float>(m.window_w) * params_.reacquire_scale);
@@ -986,7 +1081,7 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         state_[i].dot_ref = old.dot_ref;
         out[i] = MarkerObservation{best, mass, false};
     }
-    restoreOrder(out);
+    if (check_order) restoreOrder(out, model);
 }
 
 }  // namespace facebox

@@ -76,6 +76,10 @@ public:
     // its window): a centroid that ran to the window's edge may be a neighbour's dot or part
     // of one, and the model prediction is solved without it.
     [[nodiscard]] bool trusted(std::size_t marker, const MarkerObservation& o) const;
+    // Whether follow() left the marker close to another tracked marker of its colour (two
+    // dot diameters): which of the two dots is whose is for the model to say, so the model
+    // prediction is solved without both.
+    [[nodiscard]] bool contested(std::size_t marker) const { return contested_[marker] != 0; }
     [[nodiscard]] const ChromaKernels& kernels() const { return *kernels_; }
     // Frame bytes the chroma kernels read for the last frame (follow() and recover(); a
     // window read twice counts twice): what `facebox bench` sets against its floor.
@@ -134,16 +138,21 @@ private:
     [[nodiscard]] float dotRadius(std::size_t m) const;
     bool splitPair(const FrameView& frame, std::size_t i, std::size_t j, Rect window, Vec2& a,
                    Vec2& b, float& mass_a, float& mass_b);
+    // The halves of a split given so that b - a points the way the markers' rest positions do
+    // (or, with a model, the way their predictions do).
     void keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
-                       float& mass_b) const;
+                       float& mass_b, std::span<const Vec2> model) const;
     void resolveTouching(const FrameView& frame, std::span<MarkerObservation> out);
-    // Two tracked neighbours of one colour whose order has flipped against the rest pose have
-    // swapped dots: their tracks are swapped back.
-    void restoreOrder(std::span<MarkerObservation> out);
+    // Two tracked neighbours of one colour that have swapped dots get their tracks swapped
+    // back: by the model when it predicts both (the swap brings both nearer their
+    // predictions), else when their order has flipped against the rest pose.
+    void restoreOrder(std::span<MarkerObservation> out, std::span<const Vec2> model);
+    void markContested(std::span<const MarkerObservation> out);
     // Before a searching marker looks for candidates: is its dot merged into the blob of a
     // tracked neighbour (whose window holds more than one dot's mass)? Adds the split half.
+    bool touchesTracked(std::size_t j, std::span<const MarkerObservation> out) const;
     bool splitFromNeighbour(const FrameView& frame, std::size_t m, int row,
-                            std::span<MarkerObservation> out);
+                            std::span<const Vec2> model, std::span<MarkerObservation> out);
     void dropMarker(std::size_t m, std::span<MarkerObservation> out);
     // Where a marker should be without a model: its reference plus the offset of the nearest
     // tracked markers of its region, or plus `shift` (median of all) when none is tracked.
@@ -177,6 +186,9 @@ private:
     std::vector<int> search_;
     std::size_t n_search_ = 0;
     std::vector<char> searched_;       // per marker: searching this frame
+    std::vector<char> contested_;      // per marker: close to a tracked one of its colour
+    bool model_seen_ = false;          // the last recover() had a model
+    bool order_checked_ = false;       // follow() checked the rest order (no model last frame)
     std::vector<Vec2> expected_;       // per search row
     std::vector<Candidate> candidates_;
     std::size_t n_candidates_ = 0;

@@ -195,10 +195,100 @@ TEST(Recovery, TrackedMarkerTheModelDisagreesWithMovesToTheRightDot) {
     EXPECT_NEAR(out[1].pos.y, 124.0F, 0.1F);
 }
 
-// Two lost neighbours whose model predictions are swapped (a model pulled by a wrong marker):
-// the assignment would give each the other's dot; their order against the rest pose (a above
-// b) puts them back.
-TEST(Recovery, NeighboursWhoseOrderFlippedAreSwappedBack) {
+// The lower lip's dot comes down onto the chin's in one frame, both seen at a slant (smaller
+// than at rest: together less than 1.3 rest dots' mass). The chin's dot-sized window holds
+// one dot's mass; the lost lip's dot is still split off the blob, since the halves lie
+// farther apart than any one dot's could.
+TEST(Recovery, ASmallerDotMergedIntoANeighboursBlobIsSplitOff) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 24, 0});
+    l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {101, 70}, 24, 24, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 120);
+    std::vector<MarkerObservation> out(2);
+    for (int i = 0; i < 3; ++i) {
+        f.clear();
+        f.draw({{100, 40}, 5.0, testing::kGreenPaint});
+        f.draw({{101, 70}, 5.0, testing::kGreenPaint});
+        t.track(f.view(i), out);
+    }
+    f.clear();
+    f.draw({{100, 62.5F}, 3.6, testing::kGreenPaint});
+    f.draw({{101, 70}, 3.6, testing::kGreenPaint});
+    t.follow(f.view(3), out);
+    ASSERT_TRUE(out[0].lost);
+    const std::vector<Vec2> model = {{100, 62}, {101, 70}};
+    t.recover(f.view(3), model, out);
+    ASSERT_FALSE(out[0].lost);
+    ASSERT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[0].pos.y, 62.5F, 0.7F);
+    EXPECT_NEAR(out[1].pos.y, 70.0F, 0.7F);
+    EXPECT_NEAR(out[1].pos.x, 101.0F, 0.3F);
+}
+
+// One dot where two markers of one colour are expected (the lip's dot covers the chin's):
+// it goes to the marker the model puts nearer, the other is lost.
+TEST(Recovery, OneDotTwoClaimsGoesToTheMarkerTheModelPutsNearer) {
+    for (const bool lip_in_front : {true, false}) {
+        Layout l;
+        l.regions = {"all"};
+        l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 24, 0});
+        l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {101, 70}, 24, 24, 0});
+        Tracker t(l, TrackingParams{});
+        TestFrame f(200, 120);
+        std::vector<MarkerObservation> out(2);
+        for (int i = 0; i < 3; ++i) {
+            f.clear();
+            f.draw({{100, 40}, 5.0, testing::kGreenPaint});
+            f.draw({{101, 70}, 5.0, testing::kGreenPaint});
+            t.track(f.view(i), out);
+        }
+        f.clear();
+        f.draw({{101, 69}, 5.0, testing::kGreenPaint});
+        t.follow(f.view(3), out);
+        ASSERT_TRUE(out[0].lost);
+        ASSERT_FALSE(out[1].lost) << "the chin's window holds the dot";
+        const std::vector<Vec2> model = lip_in_front ? std::vector<Vec2>{{101, 69}, {101, 74}}
+                                                     : std::vector<Vec2>{{100, 63}, {101, 69}};
+        for (int i = 3; i < 6; ++i) {  // and it stays so
+            if (i > 3) t.follow(f.view(i), out);
+            t.recover(f.view(i), model, out);
+            EXPECT_EQ(out[0].lost, !lip_in_front) << "frame " << i;
+            EXPECT_EQ(out[1].lost, lip_in_front) << "frame " << i;
+            const MarkerObservation& on = out[lip_in_front ? 0 : 1];
+            EXPECT_NEAR(on.pos.y, 69.0F, 0.3F) << "frame " << i;
+        }
+    }
+}
+
+// Markers near another tracked one of their colour are contested (the pipeline solves its
+// model prediction without them); a different colour, or far enough apart, is not.
+TEST(Recovery, MarkersCloseToOneOfTheirColourAreContested) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"a", MarkerColor::Green, {40, 40}, 24, 24, 0});
+    l.markers.push_back(MarkerDef{"b", MarkerColor::Green, {40, 55}, 24, 24, 0});
+    l.markers.push_back(MarkerDef{"c", MarkerColor::Blue, {55, 40}, 24, 24, 0});
+    l.markers.push_back(MarkerDef{"d", MarkerColor::Green, {120, 40}, 24, 24, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 120);
+    std::vector<MarkerObservation> out(4);
+    for (int i = 0; i < 3; ++i) {
+        f.clear();
+        for (const MarkerDef& m : l.markers) f.draw({m.at, 5.0, paint(m.color)});
+        t.track(f.view(i), out);
+    }
+    EXPECT_TRUE(t.contested(0));
+    EXPECT_TRUE(t.contested(1));
+    EXPECT_FALSE(t.contested(2)) << "another colour";
+    EXPECT_FALSE(t.contested(3)) << "80 px away";
+}
+
+// Whose dot is whose between two neighbours of one colour: the model's order when it predicts
+// both (a lower lip curling down over the chin, seen from above, passes the chin's dot: the
+// rest order is then wrong), the order against the rest pose (a above b) without one.
+TEST(Recovery, NeighboursKeepTheModelsOrderElseTheRestOrder) {
     Layout l;
     l.regions = {"all"};
     l.markers.push_back(MarkerDef{"a", MarkerColor::Green, {100, 50}, 20, 20, 0});
@@ -209,7 +299,7 @@ TEST(Recovery, NeighboursWhoseOrderFlippedAreSwappedBack) {
     f.draw({{100, 50}, 5.0, testing::kGreenPaint});
     f.draw({{100, 80}, 5.0, testing::kGreenPaint});
     t.track(f.view(), out);
-    // Both drop beyond their windows; the model puts a on b's dot and b on a's.
+    // Both drop beyond their windows; the model puts a below b.
     f.clear();
     f.draw({{100, 105}, 5.0, testing::kGreenPaint});
     f.draw({{100, 135}, 5.0, testing::kGreenPaint});
@@ -220,12 +310,44 @@ TEST(Recovery, NeighboursWhoseOrderFlippedAreSwappedBack) {
     t.recover(f.view(1), model, out);
     ASSERT_FALSE(out[0].lost);
     ASSERT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[0].pos.y, 135.0F, 0.1F) << "the model's order";
+    EXPECT_NEAR(out[1].pos.y, 105.0F, 0.1F);
+    // The same model again: kept (no swap back and forth).
+    t.follow(f.view(2), out);
+    t.recover(f.view(2), model, out);
+    EXPECT_NEAR(out[0].pos.y, 135.0F, 0.1F);
+    EXPECT_NEAR(out[1].pos.y, 105.0F, 0.1F);
+    // No model (the profile cleared): a above b again, as at rest, and they follow their own
+    // dots from there.
+    t.track(f.view(3), out);
+    EXPECT_NEAR(out[0].pos.y, 105.0F, 0.1F) << "the rest order";
+    EXPECT_NEAR(out[1].pos.y, 135.0F, 0.1F);
+    t.track(f.view(4), out);
     EXPECT_NEAR(out[0].pos.y, 105.0F, 0.1F);
     EXPECT_NEAR(out[1].pos.y, 135.0F, 0.1F);
-    // And they follow their own dots from there.
-    t.track(f.view(2), out);
-    EXPECT_NEAR(out[0].pos.y, 105.0F, 0.1F);
-    EXPECT_NEAR(out[1].pos.y, 135.0F, 0.1F);
+}
+
+// A jaw drop takes a dot below a neighbour that sat beside and above it at rest (a lower lip
+// dot passing a jaw dot): their direction turned by about 90 degrees, which is not a swap.
+TEST(Recovery, NeighboursThatTurnedASideAreNotSwapped) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {80, 40}, 24, 40, 0});
+    l.markers.push_back(MarkerDef{"jaw", MarkerColor::Green, {100, 80}, 24, 40, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 160);
+    std::vector<MarkerObservation> out(2);
+    for (int i = 0; i <= 55; ++i) {
+        const float lip_y = 40.0F + static_cast<float>(i);  // to 95: 15 px below the jaw's dot
+        f.clear();
+        f.draw({{80.0F, lip_y}, 5.0, testing::kGreenPaint});
+        f.draw({{100.0F, 80.0F}, 5.0, testing::kGreenPaint});
+        t.track(f.view(i), out);
+        ASSERT_FALSE(out[0].lost) << "frame " << i;
+        ASSERT_FALSE(out[1].lost) << "frame " << i;
+        ASSERT_NEAR(out[0].pos.y, lip_y, 0.2F) << "frame " << i;
+        ASSERT_NEAR(out[1].pos.x, 100.0F, 0.2F) << "frame " << i;
+    }
 }
 
 // The lower lip's dot rolls onto the chin's (same colour): the two dots touch, then overlap

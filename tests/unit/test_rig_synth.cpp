@@ -654,10 +654,11 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
 }
 
 // Issue 12's targets on the recorded performance, through both of its lip curls (the first
-// 6.5 s; quick calibration). Met and asserted: weight RMSE <= 0.04. Not met, and held here as
-// regression bounds at today's figures (docs/SYNTH.md says why): frames with a visible dot
-// lost (target <= 1 %: 18 % today, a dot hidden exactly behind a same-colour one), re-acquired
-// in 3 frames (56), marker RMSE <= 0.5 px (1.96), worst error <= 0.35 (0.71).
+// 6.5 s; quick calibration). Met and asserted: marker RMSE <= 0.5 px, weight RMSE <= 0.04,
+// worst error <= 0.35. Not met, and held here as regression bounds at today's figures
+// (docs/SYNTH.md says why): frames with a visible dot lost (target <= 1 %: 7 % today, the lower
+// lip's dot covering the chin's within 1-3 px, where the model cannot tell which is in front)
+// and re-acquired in 3 frames (25).
 TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
     REQUIRE_RIG();
     FACEBOX_SKIP_UNDER_SANITIZER();
@@ -668,12 +669,13 @@ TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
               0);
     const Figures fig = calibrateAndReplay(dir);
     ASSERT_EQ(fig.frames, 391);
-    EXPECT_LE(fig.weight_rmse, 0.04);                // the issue's target
+    EXPECT_LE(fig.weight_rmse, 0.04);                // the issue's targets
+    EXPECT_LE(fig.marker_rmse, 0.5);
+    EXPECT_LE(fig.worst, 0.35);
     EXPECT_LE(fig.weight_rmse_other, 0.03);          // frames with every marker held
-    EXPECT_LE(fig.lost_visible, 80);                 // regression bounds, not the targets
-    EXPECT_LE(fig.captured_frames, 60);
-    EXPECT_LE(fig.marker_rmse, 2.5);
-    EXPECT_LE(fig.worst, 0.8);
+    EXPECT_LE(fig.lost_visible, 32);                 // regression bounds, not the targets
+    EXPECT_LE(fig.longest_visible_run, 30);
+    EXPECT_LE(fig.captured_frames, 8);
     fs::remove_all(dir);
 }
 
