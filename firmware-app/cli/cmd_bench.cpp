@@ -193,7 +193,7 @@ int runBench(const BenchArgs& a) {
     FrameResult result = pipeline.makeResult();
     for (const FrameView& f : frames) pipeline.process(f, result);  // warm-up
     pipeline.reset();
-    std::vector<double> track, eyes, smooth, solve, total, naive, floor;
+    std::vector<double> track, eyes, smooth, solve, total, naive, floor, markers_only;
     const std::size_t n_markers = config.layout.markers.size();
     std::vector<Rect> windows(frames.size() * n_markers);
     std::vector<double> bytes_read;
@@ -203,6 +203,7 @@ int runBench(const BenchArgs& a) {
         const std::int64_t t0 = nowNs();
         pipeline.process(f, result);
         total.push_back(static_cast<double>(nowNs() - t0));
+        markers_only.push_back(total.back() - static_cast<double>(result.eyes_ns));
         track.push_back(static_cast<double>(result.track_ns));
         eyes.push_back(static_cast<double>(result.eyes_ns));
         smooth.push_back(static_cast<double>(result.smooth_ns));
@@ -241,6 +242,15 @@ int runBench(const BenchArgs& a) {
     std::sort(bytes_read.begin(), bytes_read.end());
     const double bytes_median = bytes_read[bytes_read.size() / 2];
     const double speedup = st_total.median_us > 0 ? st_naive.median_us / st_total.median_us : 0.0;
+    // The naive pipeline measures no eyes: the like-for-like figure leaves them out.
+    const Stat st_markers = statOf(markers_only);
+    const double speedup_markers =
+        st_markers.median_us > 0 ? st_naive.median_us / st_markers.median_us : 0.0;
+    // The floor scaled to the bytes the tracker really read (a per-byte estimate: the floor
+    // of its own, smaller windows would also pay per-window costs this leaves out).
+    const double floor_read_us =
+        window_bytes > 0 ? st_floor.median_us * bytes_median / window_bytes : 0.0;
+    const double of_floor_read = floor_read_us > 0 ? st_track.median_us / floor_read_us : 0.0;
     const std::pair<const char*, Stat> stages[] = {{"track", st_track},
                                                    {"eyes", statOf(eyes)},
                                                    {"smooth", statOf(smooth)},
@@ -252,11 +262,14 @@ int runBench(const BenchArgs& a) {
         j["total"] = {{"median_us", st_total.median_us}, {"p99_us", st_total.p99_us}};
         j["opencv_naive"] = {{"median_us", st_naive.median_us}, {"p99_us", st_naive.p99_us}};
         j["speedup"] = speedup;
+        j["speedup_without_eyes"] = speedup_markers;
         j["floor"] = {{"median_us", st_floor.median_us}, {"p99_us", st_floor.p99_us},
                       {"window_bytes", window_bytes}};
         j["track_over_floor"] = of_floor;
         j["track_bytes_read"] = {{"median", bytes_median},
-                                 {"of_windows", window_bytes > 0 ? bytes_median / window_bytes : 0.0}};
+                                 {"of_windows", window_bytes > 0 ? bytes_median / window_bytes : 0.0},
+                                 {"floor_us", floor_read_us},
+                                 {"track_over_floor", of_floor_read}};
         std::printf("%s\n", j.dump().c_str());
         return kExitOk;
     }
@@ -269,11 +282,14 @@ int runBench(const BenchArgs& a) {
     std::printf("%-14s %10.2f %10.2f\n", "total", st_total.median_us, st_total.p99_us);
     std::printf("%-14s %10.2f %10.2f\n", "opencv_naive", st_naive.median_us, st_naive.p99_us);
     std::printf("%-14s %10.2f %10.2f\n", "floor", st_floor.median_us, st_floor.p99_us);
-    std::printf("speedup %.1fx\n", speedup);
+    std::printf("speedup %.1fx (%.1fx without the eyes, which the naive pipeline does not measure)\n",
+                speedup, speedup_markers);
     std::printf("track %.2fx the floor (reading the configured windows once, %.0f bytes); "
                 "tracker read %.0f bytes per frame (median), %.0f %% of those\n",
                 of_floor, window_bytes, bytes_median,
                 window_bytes > 0 ? 100.0 * bytes_median / window_bytes : 0.0);
+    std::printf("track %.2fx the floor scaled to the bytes it read (%.2f us)\n", of_floor_read,
+                floor_read_us);
     return kExitOk;
 }
 

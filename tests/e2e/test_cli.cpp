@@ -183,6 +183,38 @@ TEST(Cli, CalibrateThenReplayRecoversWeights) {
     EXPECT_NEAR(m[15][5], 30.0, 0.1);
 }
 
+// `facebox bench --json`: the stages, the naive pipeline, the floor and the bytes the tracker
+// read, consistent with each other (what is fast enough is for the benchmark to say, not this).
+TEST(Cli, BenchJsonHasItsFigures) {
+    TempDir dir("cli_bench");
+    writeMiniSession(dir);
+    const std::string input = " --input yuyv:" + (dir / "frames.yuyv") + "@64x48";
+    CommandResult r = testing::facebox("calibrate --config " + (dir / "facebox.toml") + input +
+                                       " --rest 0-9 --pose open=10-19 --out " + (dir / "p.json"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = testing::facebox("bench --json --frames 20 --config " + (dir / "facebox.toml") +
+                         " --profile " + (dir / "p.json") + input);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j.at("frames").get<int>(), 20);
+    for (const char* stage : {"track", "eyes", "smooth", "solve"}) {
+        EXPECT_GE(j.at("stages").at(stage).at("median_us").get<double>(), 0.0) << stage;
+    }
+    const double total = j.at("total").at("median_us").get<double>();
+    const double naive = j.at("opencv_naive").at("median_us").get<double>();
+    EXPECT_GT(total, 0.0);
+    EXPECT_NEAR(j.at("speedup").get<double>(), naive / total, 1e-6 * naive / total);
+    EXPECT_GE(j.at("speedup_without_eyes").get<double>(), j.at("speedup").get<double>() * 0.999);
+    // Two 16x16 windows in YUYV: 1024 bytes; the tracker's dot-sized windows read less.
+    EXPECT_EQ(j.at("floor").at("window_bytes").get<double>(), 1024.0);
+    const auto& read = j.at("track_bytes_read");
+    EXPECT_GT(read.at("median").get<double>(), 0.0);
+    EXPECT_LE(read.at("of_windows").get<double>(), 1.0);
+    EXPECT_NEAR(read.at("floor_us").get<double>(),
+                j.at("floor").at("median_us").get<double>() * read.at("of_windows").get<double>(),
+                1e-9 + 1e-6 * read.at("floor_us").get<double>());
+}
+
 TEST(Cli, ReplayOfTruncatedInputWritesNothing) {
     TempDir dir("cli_truncated");
     writeMiniSession(dir);
