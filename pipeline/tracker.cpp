@@ -328,15 +328,19 @@ void Tracker::markContested(std::span<const MarkerObservation> out) {
     const float reach = 4.0F * r_max + kFineMargin;
     for (std::size_t a = 0; a < n; ++a) {
         const auto i = static_cast<std::size_t>(by_x_[a]);
-        if (out[i].lost || state_[i].dot_ref <= 0.0F) continue;
+        if (state_[i].dot_ref <= 0.0F) continue;
         for (std::size_t b = a + 1; b < n; ++b) {
             const auto j = static_cast<std::size_t>(by_x_[b]);
             if (out[j].pos.x - out[i].pos.x > reach) break;
-            if (out[j].lost || state_[j].dot_ref <= 0.0F || markers_[j].color != markers_[i].color) {
+            if ((out[i].lost && out[j].lost) || state_[j].dot_ref <= 0.0F ||
+                markers_[j].color != markers_[i].color) {
                 continue;
             }
             const float near = 2.0F * (dotRadius(i) + dotRadius(j)) + kFineMargin;
-            if (dist2(out[i].pos, out[j].pos) < near * near) contested_[i] = contested_[j] = 1;
+            if (dist2(out[i].pos, out[j].pos) < near * near) {
+                contested_[i] = out[i].lost ? 0 : 1;
+                contested_[j] = out[j].lost ? 0 : 1;
+            }
         }
     }
 }

@@ -262,8 +262,9 @@ TEST(Recovery, OneDotTwoClaimsGoesToTheMarkerTheModelPutsNearer) {
     }
 }
 
-// Markers near another tracked one of their colour are contested (the pipeline solves its
-// model prediction without them); a different colour, or far enough apart, is not.
+// Tracked markers near another marker of their colour, tracked or lost where it was last
+// seen, are contested (the pipeline solves its model prediction without them: which dot is
+// whose is the question); a different colour, or far enough apart, is not.
 TEST(Recovery, MarkersCloseToOneOfTheirColourAreContested) {
     Layout l;
     l.regions = {"all"};
@@ -283,6 +284,17 @@ TEST(Recovery, MarkersCloseToOneOfTheirColourAreContested) {
     EXPECT_TRUE(t.contested(1));
     EXPECT_FALSE(t.contested(2)) << "another colour";
     EXPECT_FALSE(t.contested(3)) << "80 px away";
+    // b's dot gone (hidden behind a's, say): a stays contested while b is lost near it, the
+    // lost b is not (it is out of the model's solve anyway).
+    f.clear();
+    for (const MarkerDef& m : l.markers) {
+        if (m.name != "b") f.draw({m.at, 5.0, paint(m.color)});
+    }
+    t.track(f.view(3), out);
+    ASSERT_TRUE(out[1].lost);
+    EXPECT_TRUE(t.contested(0));
+    EXPECT_FALSE(t.contested(1));
+    EXPECT_FALSE(t.contested(3));
 }
 
 // Whose dot is whose between two neighbours of one colour: the model's order when it predicts

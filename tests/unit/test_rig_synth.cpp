@@ -656,9 +656,9 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
 // Issue 12's targets on the recorded performance, through both of its lip curls (the first
 // 6.5 s; quick calibration). Met and asserted: marker RMSE <= 0.5 px, weight RMSE <= 0.04,
 // worst error <= 0.35. Not met, and held here as regression bounds at today's figures
-// (docs/SYNTH.md says why): frames with a visible dot lost (target <= 1 %: 7 % today, the lower
-// lip's dot covering the chin's within 1-3 px, where the model cannot tell which is in front)
-// and re-acquired in 3 frames (25).
+// (docs/SYNTH.md says why): frames with a visible dot lost (target <= 1 %: 2.8 % today, the
+// lower lip's dot covering the chin's within 1-3 px as the curl begins, before the model tells
+// which is in front) and re-acquired in 3 frames (5).
 TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
     REQUIRE_RIG();
     FACEBOX_SKIP_UNDER_SANITIZER();
@@ -673,9 +673,9 @@ TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
     EXPECT_LE(fig.marker_rmse, 0.5);
     EXPECT_LE(fig.worst, 0.35);
     EXPECT_LE(fig.weight_rmse_other, 0.03);          // frames with every marker held
-    EXPECT_LE(fig.lost_visible, 32);                 // regression bounds, not the targets
-    EXPECT_LE(fig.longest_visible_run, 30);
-    EXPECT_LE(fig.captured_frames, 8);
+    EXPECT_LE(fig.lost_visible, 14);                 // regression bounds, not the targets
+    EXPECT_LE(fig.longest_visible_run, 7);
+    EXPECT_LE(fig.captured_frames, 6);
     fs::remove_all(dir);
 }
 
