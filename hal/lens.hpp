@@ -12,6 +12,9 @@
 #include <string>
 
 #include "hal/camera_config.hpp"
+#include <optional>
+#include <string>
+
 #include "pipeline/lens.hpp"
 
 namespace facebox {
@@ -46,5 +49,9 @@ const char* lensModelName(LensConfig::Model model);
 
 // The [camera.lens] block as TOML text (what `facebox lens` prints and check-config shows).
 std::string lensToml(const LensConfig& lens);
+// One line naming a camera's lens correction, model and every coefficient ("none" without a
+// [camera.lens]): what a profile records it was calibrated through, so a profile is not used
+// through another lens (its positions are in the space of the lens it was made with).
+std::string lensFingerprint(const std::optional<LensConfig>& lens);
 
 }  // namespace facebox

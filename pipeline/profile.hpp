@@ -70,6 +70,10 @@ struct Profile {
     // One per Layout::eyes, in its order (pipeline/eye_solver.hpp); empty: made without eyes
     // (a layout without [[eye]], or a profile older than them): the eye channels stay 0.
     std::vector<EyeProfile> eyes;
+    // The camera's lens correction it was calibrated through (hal/lens.hpp lensFingerprint:
+    // "none" without a [camera.lens]); empty: not recorded (a profile older than this), not
+    // checked.
+    std::string lens;
     QualityReport quality;
 };
 

@@ -25,10 +25,9 @@ constexpr float kMerge2 = 4.0F;          // px^2: same-colour markers this close
 // remembered prediction error decays per frame (a fast move keeps windows wide for a while).
 constexpr float kFineMargin = 2.5F;
 constexpr float kErrDecay = 0.85F;
-// Touching dots (Tracker::splitPair): a window holding more than kCrowded dots' mass may hold a
-// neighbour's dot too; at least kTwoDots dots' mass between two touching markers is two dots
-// (two 9-px dots 5 px apart, overlapping, key to 1.67 dots). 2-means iterations at most.
-constexpr float kCrowded = 1.3F;
+// Touching dots (Tracker::splitPair): at least kTwoDots dots' mass between two touching markers
+// is two dots (two 9-px dots 5 px apart, overlapping, key to 1.67 dots). 2-means iterations at
+// most.
 constexpr float kTwoDots = 1.3F;
 constexpr int kSplitIterations = 8;
 constexpr float kOneDotSpread = 0.95F;  // x radius: one disc's halves are 0.85 radius apart
@@ -572,9 +571,9 @@ bool Tracker::splitPair(const FrameView& frame, std::size_t i, std::size_t j, Re
 void Tracker::keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
                             float& mass_b, std::span<const Vec2> model) const {
     Vec2 rest = reference_[j] - reference_[i];
-    if (model.size() == markers_.size()) {
+    if (model.size() == markers_.size()) {  // the model's order, not the rest's
         const Vec2 d = model[j] - model[i];
-        if (std::isfinite(d.x) && std::isfinite(d.y)) rest = d;  // the model's order, not the rest's
+        if (std::isfinite(d.x) && std::isfinite(d.y)) rest = d;
     }
     const Vec2 now = b - a;
     if (now.x * rest.x + now.y * rest.y < 0.0F) {
@@ -1050,7 +1049,8 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         const auto i = static_cast<std::size_t>(search_[r]);
         const int row = static_cast<int>(r);
         assigned_[r] = -1;
-        const bool split = splitFromNeighbour(frame, i, row, have_model ? model : std::span<const Vec2>{}, out);
+        const bool split =
+            splitFromNeighbour(frame, i, row, have_model ? model : std::span<const Vec2>{}, out);
         const bool found = findCandidates(frame, i, row, expected_[r], out) || split;
         const MarkerDef& m = markers_[i];
         const float ww = std::ceil(static_cast<float>(m.window_w) * params_.reacquire_scale);

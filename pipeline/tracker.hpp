@@ -76,9 +76,9 @@ public:
     // its window): a centroid that ran to the window's edge may be a neighbour's dot or part
     // of one, and the model prediction is solved without it.
     [[nodiscard]] bool trusted(std::size_t marker, const MarkerObservation& o) const;
-    // Whether follow() left the marker close to another tracked marker of its colour (two
-    // dot diameters): which of the two dots is whose is for the model to say, so the model
-    // prediction is solved without both.
+    // Whether follow() left the marker, tracked, close to another marker of its colour (two
+    // dot diameters; a lost one where it was last seen): which dot is whose is for the model
+    // to say, so the model prediction is solved without it.
     [[nodiscard]] bool contested(std::size_t marker) const { return contested_[marker] != 0; }
     [[nodiscard]] const ChromaKernels& kernels() const { return *kernels_; }
     // Frame bytes the chroma kernels read for the last frame (follow() and recover(); a
@@ -148,9 +148,10 @@ private:
     // predictions), else when their order has flipped against the rest pose.
     void restoreOrder(std::span<MarkerObservation> out, std::span<const Vec2> model);
     void markContested(std::span<const MarkerObservation> out);
-    // Before a searching marker looks for candidates: is its dot merged into the blob of a
-    // tracked neighbour (whose window holds more than one dot's mass)? Adds the split half.
     bool touchesTracked(std::size_t j, std::span<const MarkerObservation> out) const;
+    // Before a searching marker looks for candidates: is its dot merged into the blob of a
+    // tracked neighbour expected near it? Adds the split half; if the blob is one dot, it is
+    // the one the model puts nearer (the neighbour may be dropped for it).
     bool splitFromNeighbour(const FrameView& frame, std::size_t m, int row,
                             std::span<const Vec2> model, std::span<MarkerObservation> out);
     void dropMarker(std::size_t m, std::span<MarkerObservation> out);
@@ -186,7 +187,7 @@ private:
     std::vector<int> search_;
     std::size_t n_search_ = 0;
     std::vector<char> searched_;       // per marker: searching this frame
-    std::vector<char> contested_;      // per marker: close to a tracked one of its colour
+    std::vector<char> contested_;      // per marker: see contested()
     bool model_seen_ = false;          // the last recover() had a model
     bool order_checked_ = false;       // follow() checked the rest order (no model last frame)
     std::vector<Vec2> expected_;       // per search row

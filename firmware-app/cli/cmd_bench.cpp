@@ -171,8 +171,7 @@ int runBench(const BenchArgs& a) {
     }
     const Config config = loadConfig(a.config);
     auto profile = std::make_shared<Profile>(loadProfile(a.profile));
-    checkProfileMatches(*profile, config.layout, a.profile, config.camera.width,
-                        config.camera.height);
+    checkProfileFits(*profile, config, a.profile);
     auto source = openOfflineInput(config, a.input);
 
     // Preload: frames copied out of the source so no I/O is timed.
@@ -267,7 +266,8 @@ int runBench(const BenchArgs& a) {
                       {"window_bytes", window_bytes}};
         j["track_over_floor"] = of_floor;
         j["track_bytes_read"] = {{"median", bytes_median},
-                                 {"of_windows", window_bytes > 0 ? bytes_median / window_bytes : 0.0},
+                                 {"of_windows",
+                                  window_bytes > 0 ? bytes_median / window_bytes : 0.0},
                                  {"floor_us", floor_read_us},
                                  {"track_over_floor", of_floor_read}};
         std::printf("%s\n", j.dump().c_str());
@@ -282,7 +282,8 @@ int runBench(const BenchArgs& a) {
     std::printf("%-14s %10.2f %10.2f\n", "total", st_total.median_us, st_total.p99_us);
     std::printf("%-14s %10.2f %10.2f\n", "opencv_naive", st_naive.median_us, st_naive.p99_us);
     std::printf("%-14s %10.2f %10.2f\n", "floor", st_floor.median_us, st_floor.p99_us);
-    std::printf("speedup %.1fx (%.1fx without the eyes, which the naive pipeline does not measure)\n",
+    std::printf("speedup %.1fx (%.1fx without the eyes, which the naive pipeline does not "
+                "measure)\n",
                 speedup, speedup_markers);
     std::printf("track %.2fx the floor (reading the configured windows once, %.0f bytes); "
                 "tracker read %.0f bytes per frame (median), %.0f %% of those\n",

@@ -26,8 +26,7 @@ struct ReplayArgs {
 int runReplay(const ReplayArgs& a) {
     const Config config = loadConfig(a.config);
     auto profile = std::make_shared<Profile>(loadProfile(a.profile));
-    checkProfileMatches(*profile, config.layout, a.profile, config.camera.width,
-                        config.camera.height);
+    checkProfileFits(*profile, config, a.profile);
     auto source = openOfflineInput(config, a.input);
 
     const auto lens = makeLens(config.camera);

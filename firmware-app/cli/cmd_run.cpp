@@ -18,6 +18,7 @@
 #include "firmware-app/storage/profile_io.hpp"
 #include "hal/camera_source.hpp"
 #include "hal/demo_source.hpp"
+#include "hal/lens.hpp"
 #include "pipeline/error.hpp"
 #include "pipeline/pipeline.hpp"
 
@@ -86,8 +87,7 @@ int runDaemon(const RunArgs& a) {
         textHash(config.path.empty() ? std::string(defaultConfigText()) : readText(config.path));
     if (!a.profile.empty()) {
         auto profile = std::make_shared<Profile>(loadProfile(a.profile));
-        checkProfileMatches(*profile, config.layout, a.profile, config.camera.width,
-                        config.camera.height);
+        checkProfileFits(*profile, config, a.profile);
         options.initial_profile = profile;
         options.initial_profile_origin = a.profile;
     } else if (demo) {
@@ -96,7 +96,9 @@ int runDaemon(const RunArgs& a) {
         ProfileStore store(config.calibration.profile_dir);
         std::string warning;
         const auto active = store.activePath();
-        if (!active || !loadUsableProfile(*active, config.layout, warning, config.camera.width, config.camera.height)) {
+        if (!active || !loadUsableProfile(*active, config.layout, warning, config.camera.width,
+                                          config.camera.height,
+                                          lensFingerprint(config.camera.lens))) {
             spdlog::info("demo: calibrating from the demo's own calibration segment");
             options.initial_profile = calibrateDemo(config);
             options.initial_profile_origin = "demo self-calibration";

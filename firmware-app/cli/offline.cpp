@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "firmware-app/storage/profile_io.hpp"
 #include "hal/lens.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/error.hpp"
@@ -174,6 +175,7 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
         poses.push_back(group_acc[g].mean());
     }
     Profile profile = makeProfile(layout, rest_pose, std::move(poses));
+    profile.lens = lensFingerprint(config.camera.lens);
     if (layout.eyes.empty()) return profile;
     // The eyes: the rest sample, then each eye step's, its slip against the rest pose undone.
     std::vector<EyeProfile> eyes(layout.eyes.size());
@@ -221,6 +223,11 @@ std::string qualitySummary(const Profile& profile) {
     }
     for (const std::string& w : profile.quality.warnings) out << "warning: " << w << "\n";
     return out.str();
+}
+
+void checkProfileFits(const Profile& profile, const Config& config, const std::string& path) {
+    checkProfileMatches(profile, config.layout, path, config.camera.width, config.camera.height);
+    checkProfileLens(profile, lensFingerprint(config.camera.lens), path);
 }
 
 }  // namespace facebox

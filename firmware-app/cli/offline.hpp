@@ -41,4 +41,8 @@ Profile calibrateFromSource(const Config& config, FrameSource& source, const Fra
 // One line per quality finding, for the terminal.
 std::string qualitySummary(const Profile& profile);
 
+// Throws unless `profile` (read from `path`) fits the config: its layout, every position inside
+// the camera's frame, and made through the config's [camera.lens] (storage/profile_io.hpp).
+void checkProfileFits(const Profile& profile, const Config& config, const std::string& path);
+
 }  // namespace facebox

@@ -13,6 +13,7 @@
 #include <cstring>
 
 #include "firmware-app/daemon/daemon.hpp"
+#include "hal/lens.hpp"
 #include "pipeline/error.hpp"
 
 namespace facebox {
@@ -204,7 +205,8 @@ void ControlLoop::activateNow(const std::string& name, CommandDone done) {
         const std::string path = *store_.activePath();
         std::string warning;
         auto profile = loadUsableProfile(path, config_.layout, warning, config_.camera.width,
-                                         config_.camera.height);
+                                         config_.camera.height,
+                                         lensFingerprint(config_.camera.lens));
         if (!profile) throw Error(warning);
         spdlog::info("profile: {} activated", name);
         box_.activate(std::make_shared<const Profile>(std::move(*profile)), path, std::move(done));

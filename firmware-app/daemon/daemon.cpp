@@ -24,6 +24,7 @@
 #include "firmware-app/storage/profile_io.hpp"
 #include "hal/clock.hpp"
 #include "hal/fd.hpp"
+#include "hal/lens.hpp"
 #include "hal/ltc_input.hpp"
 #include "pipeline/error.hpp"
 
@@ -116,7 +117,8 @@ Daemon::Daemon(DaemonOptions options)
         if (const auto path = store_.activePath()) {
             std::string warning;
             if (auto p = loadUsableProfile(*path, config.layout, warning, config.camera.width,
-                                           config.camera.height)) {
+                                           config.camera.height,
+                                           lensFingerprint(config.camera.lens))) {
                 profile = std::make_shared<const Profile>(std::move(*p));
                 profile_path = *path;
             } else {

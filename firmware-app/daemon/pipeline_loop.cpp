@@ -156,6 +156,7 @@ void PipelineLoop::loop(bool watchdog, std::int64_t max_frames) {
             if (std::optional<Profile> finished = calibration.takeProfile()) {
                 // Active at once; saved by the control thread (file I/O stays off this one).
                 finished->name = ProfileStore::timeName();
+                finished->lens = lensFingerprint(config_.camera.lens);
                 auto p = std::make_shared<const Profile>(std::move(*finished));
                 pipeline.setProfile(p, false);
                 profiles_.setActive(p, "");

@@ -582,6 +582,12 @@ Profile profileFromJson(const std::string& text, const std::string& name) {
     if (hasControlCharacter(p.name)) in.fail("name: " + quote(p.name) + " contains a control character");
     p.created_utc = in.string(root, "created_utc", "");
     p.layout_fingerprint = in.string(root, "layout_fingerprint", "");
+    if (root.contains("lens")) {
+        p.lens = in.string(root, "lens", "");
+        if (p.lens.size() > 400 || hasControlCharacter(p.lens)) {
+            in.fail("lens: not a lens description (over 400 bytes, or control characters)");
+        }
+    }
     p.markers = in.names(root, "markers", LayoutLimits::kMarkers);
     p.groups = in.names(root, "groups", LayoutLimits::kGroups);
     p.rest = in.points(in.need(root, "rest", ""), "rest", p.markers.size());
@@ -623,6 +629,14 @@ void checkInsideFrame(const std::vector<Vec2>& points, const std::vector<std::st
 }
 
 }  // namespace
+
+void checkProfileLens(const Profile& profile, const std::string& lens, const std::string& path) {
+    if (profile.lens.empty() || lens.empty() || profile.lens == lens) return;
+    throw Error(path + ": calibrated through another lens correction than the config's ([camera.lens] " +
+                (profile.lens == "none" ? std::string("none") : quote(profile.lens)) + ", the config has " +
+                (lens == "none" ? std::string("none") : quote(lens)) +
+                "); recalibrate, or use the [camera.lens] the profile was made with");
+}
 
 void checkProfileMatches(const Profile& profile, const Layout& layout, const std::string& path,
                          int frame_width, int frame_height) {
@@ -677,6 +691,7 @@ std::string profileToJson(const Profile& profile) {
                  {"rest", pointsToJson(profile.rest, "rest")},
                  {"poses", poses}};
     if (!profile.eyes.empty()) root["eyes"] = eyesToJson(profile.eyes);
+    if (!profile.lens.empty()) root["lens"] = profile.lens;
     root["quality"] = qualityToJson(profile.quality);
     std::ostringstream out;
     writePretty(out, root, 0);

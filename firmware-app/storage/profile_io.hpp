@@ -25,6 +25,9 @@ Profile loadProfile(const std::string& path);
 // size (the configured camera's), every rest and pose position must lie inside it too.
 void checkProfileMatches(const Profile& profile, const Layout& layout, const std::string& path,
                          int frame_width = 0, int frame_height = 0);
+// A profile records the lens correction it was calibrated through (Profile::lens); `lens` is
+// the config's (lensFingerprint). Throws if both are known and differ.
+void checkProfileLens(const Profile& profile, const std::string& lens, const std::string& path);
 
 // The JSON text saveProfile writes, and its parser (`name` stands for the file in messages).
 std::string profileToJson(const Profile& profile);

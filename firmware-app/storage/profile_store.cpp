@@ -99,10 +99,11 @@ std::vector<ProfileEntry> ProfileStore::list() const {
 
 std::optional<Profile> loadUsableProfile(const std::string& path, const Layout& layout,
                                          std::string& warning, int frame_width,
-                                         int frame_height) {
+                                         int frame_height, const std::string& lens) {
     try {
         Profile p = loadProfile(path);
         checkProfileMatches(p, layout, path, frame_width, frame_height);
+        checkProfileLens(p, lens, path);
         return p;
     } catch (const Error& e) {
         warning = e.what();

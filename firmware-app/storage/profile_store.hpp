@@ -47,10 +47,11 @@ class ProfileStore {
     std::string dir_;
 };
 
-// Loads the profile at `path` and checks it against `layout`; nullopt and `warning` set when it
-// cannot be used (the daemon then runs uncalibrated).
+// Loads the profile at `path` and checks it against `layout` (and `lens`, the config's
+// lensFingerprint, when given); nullopt and `warning` set when it cannot be used (the daemon
+// then runs uncalibrated).
 std::optional<Profile> loadUsableProfile(const std::string& path, const Layout& layout,
-                                         std::string& warning,
-                                         int frame_width = 0, int frame_height = 0);
+                                         std::string& warning, int frame_width = 0,
+                                         int frame_height = 0, const std::string& lens = "");
 
 }  // namespace facebox

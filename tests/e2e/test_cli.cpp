@@ -215,6 +215,54 @@ TEST(Cli, BenchJsonHasItsFigures) {
                 1e-9 + 1e-6 * read.at("floor_us").get<double>());
 }
 
+// A profile records the [camera.lens] it was calibrated through: used through another lens
+// (or none) it is refused with both named, as a profile of another layout is.
+TEST(Cli, AProfileIsNotUsedThroughAnotherLens) {
+    TempDir dir("cli_lens_profile");
+    writeMiniSession(dir);
+    const std::string lens_block =
+        "\n[camera.lens]\nmodel = \"pinhole\"\nfx = 60\nfy = 60\ncx = 32\ncy = 24\nk1 = -0.1\n";
+    {
+        std::string toml = kMiniConfig;
+        toml.insert(toml.find("\n[smoothing]"), lens_block);
+        std::ofstream(dir / "lens.toml") << toml;
+    }
+    const std::string input = " --input yuyv:" + (dir / "frames.yuyv") + "@64x48";
+    CommandResult r = testing::facebox("calibrate --config " + (dir / "lens.toml") + input +
+                                       " --rest 0-9 --pose open=10-19 --out " + (dir / "p.json"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::ifstream in(dir / "p.json");
+    const auto j = nlohmann::json::parse(in);
+    ASSERT_TRUE(j.contains("lens"));
+    EXPECT_EQ(j.at("lens").get<std::string>().rfind("pinhole fx=60 fy=60 cx=32 cy=24 k1=-0.1 ", 0), 0U)
+        << j.at("lens");
+    r = testing::facebox("replay --config " + (dir / "lens.toml") + " --profile " +
+                         (dir / "p.json") + input + " --out " + (dir / "w.csv"));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    r = testing::facebox("replay --config " + (dir / "facebox.toml") + " --profile " +
+                         (dir / "p.json") + input + " --out " + (dir / "w2.csv"));
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.err.find("calibrated through another lens correction than the config's"),
+              std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("the config has none"), std::string::npos) << r.err;
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir / "w2.csv"));
+    // A profile without the record (older than it) is not checked.
+    r = testing::facebox("calibrate --config " + (dir / "facebox.toml") + input +
+                         " --rest 0-9 --pose open=10-19 --out " + (dir / "plain.json"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    {
+        std::ifstream pin(dir / "plain.json");
+        auto old = nlohmann::json::parse(pin);
+        EXPECT_EQ(old.at("lens"), "none");
+        old.erase("lens");
+        std::ofstream(dir / "old.json") << old.dump();
+    }
+    r = testing::facebox("replay --config " + (dir / "lens.toml") + " --profile " +
+                         (dir / "old.json") + input + " --out " + (dir / "w3.csv"));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
 TEST(Cli, ReplayOfTruncatedInputWritesNothing) {
     TempDir dir("cli_truncated");
     writeMiniSession(dir);

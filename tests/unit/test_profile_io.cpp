@@ -455,6 +455,37 @@ TEST(ProfileMatch, PositionsOutsideTheCameraFrameAreRefused) {
     EXPECT_NO_THROW(checkProfileMatches(p, layout, "P.json"));  // frame size unknown
 }
 
+TEST(ProfileMatch, TheLensItWasMadeThroughIsRecordedAndChecked) {
+    const Layout layout = testLayout();
+    Profile p = testProfile(layout);
+    p.lens = "pinhole fx=900 fy=900 cx=640 cy=360 k1=-0.25 k2=0.08 p1=0.001 p2=-0.001 k3=0";
+    const Profile back = profileFromJson(profileToJson(p), "P.json");
+    EXPECT_EQ(back.lens, p.lens);
+    EXPECT_NO_THROW(checkProfileLens(back, p.lens, "P.json"));
+    EXPECT_NO_THROW(checkProfileLens(back, "", "P.json")) << "the config's lens not known";
+    try {
+        checkProfileLens(back, "none", "P.json");
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(std::string(e.what()),
+                  "P.json: calibrated through another lens correction than the config's "
+                  "([camera.lens] \"" + p.lens + "\", the config has none); recalibrate, or use "
+                  "the [camera.lens] the profile was made with");
+    }
+    // Older profiles carry no record: not checked, and not written back with one.
+    p.lens.clear();
+    const Profile older = profileFromJson(profileToJson(p), "P.json");
+    EXPECT_TRUE(older.lens.empty());
+    EXPECT_NO_THROW(checkProfileLens(older, "none", "P.json"));
+    EXPECT_EQ(profileToJson(p).find("\"lens\""), std::string::npos);
+    // A damaged record is an error with the file's name.
+    auto j = nlohmann::json::parse(profileToJson(p));
+    j["lens"] = std::string("pinhole\x01");
+    EXPECT_THROW(profileFromJson(j.dump(), "P.json"), Error);
+    j["lens"] = 5;
+    EXPECT_THROW(profileFromJson(j.dump(), "P.json"), Error);
+}
+
 TEST(ProfileIoErrors, MissingFile) {
     try {
         loadProfile("/nonexistent/P.json");

@@ -113,6 +113,14 @@ TEST(ProfileStore, AMismatchedOrBrokenActiveProfileIsAWarning) {
     EXPECT_NE(warning.find("broken.json"), std::string::npos) << warning;
     std::ofstream(dir / "active") << "../../etc/passwd\n";
     EXPECT_FALSE(store.activePath()) << "the pointer never leaves the directory";
+    // Made through another [camera.lens] than the config's: a warning, not used.
+    Profile lensed = someProfile(config.layout, 4.0F);
+    lensed.name = "lensed";
+    lensed.lens = "pinhole fx=900 fy=900 cx=640 cy=360 k1=-0.2 k2=0 p1=0 p2=0 k3=0";
+    const std::string path = store.saveAndActivate(lensed);
+    EXPECT_TRUE(loadUsableProfile(path, config.layout, warning, 0, 0, lensed.lens)) << warning;
+    EXPECT_FALSE(loadUsableProfile(path, config.layout, warning, 0, 0, "none"));
+    EXPECT_NE(warning.find("another lens correction"), std::string::npos) << warning;
 }
 
 }  // namespace
