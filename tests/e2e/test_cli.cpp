@@ -82,6 +82,13 @@ void writeMiniSession(const TempDir& dir) {
     }
 }
 
+// `facebox calibrate` on the mini session (writeMiniSession) with `config`, into `out`.
+CommandResult calibrateMini(const TempDir& dir, const std::string& config, const std::string& out) {
+    return testing::facebox("calibrate --config " + (dir / config) + " --input yuyv:" +
+                            (dir / "frames.yuyv") + "@64x48 --rest 0-9 --pose open=10-19 --out " +
+                            (dir / out));
+}
+
 std::vector<std::vector<double>> readCsv(const std::string& path, std::string* header) {
     std::ifstream in(path);
     std::string line;
@@ -189,8 +196,7 @@ TEST(Cli, BenchJsonHasItsFigures) {
     TempDir dir("cli_bench");
     writeMiniSession(dir);
     const std::string input = " --input yuyv:" + (dir / "frames.yuyv") + "@64x48";
-    CommandResult r = testing::facebox("calibrate --config " + (dir / "facebox.toml") + input +
-                                       " --rest 0-9 --pose open=10-19 --out " + (dir / "p.json"));
+    CommandResult r = calibrateMini(dir, "facebox.toml", "p.json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     r = testing::facebox("bench --json --frames 20 --config " + (dir / "facebox.toml") +
                          " --profile " + (dir / "p.json") + input);
@@ -228,8 +234,7 @@ TEST(Cli, AProfileIsNotUsedThroughAnotherLens) {
         std::ofstream(dir / "lens.toml") << toml;
     }
     const std::string input = " --input yuyv:" + (dir / "frames.yuyv") + "@64x48";
-    CommandResult r = testing::facebox("calibrate --config " + (dir / "lens.toml") + input +
-                                       " --rest 0-9 --pose open=10-19 --out " + (dir / "p.json"));
+    CommandResult r = calibrateMini(dir, "lens.toml", "p.json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     std::ifstream in(dir / "p.json");
     const auto j = nlohmann::json::parse(in);
@@ -248,8 +253,7 @@ TEST(Cli, AProfileIsNotUsedThroughAnotherLens) {
     EXPECT_EQ(lineCount(r.err), 1) << r.err;
     EXPECT_FALSE(std::filesystem::exists(dir / "w2.csv"));
     // A profile without the record (older than it) is not checked.
-    r = testing::facebox("calibrate --config " + (dir / "facebox.toml") + input +
-                         " --rest 0-9 --pose open=10-19 --out " + (dir / "plain.json"));
+    r = calibrateMini(dir, "facebox.toml", "plain.json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     {
         std::ifstream pin(dir / "plain.json");

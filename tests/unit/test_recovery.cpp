@@ -195,24 +195,33 @@ TEST(Recovery, TrackedMarkerTheModelDisagreesWithMovesToTheRightDot) {
     EXPECT_NEAR(out[1].pos.y, 124.0F, 0.1F);
 }
 
-// The lower lip's dot comes down onto the chin's in one frame, both seen at a slant (smaller
-// than at rest: together less than 1.3 rest dots' mass). The chin's dot-sized window holds
-// one dot's mass; the lost lip's dot is still split off the blob, since the halves lie
-// farther apart than any one dot's could.
-TEST(Recovery, ASmallerDotMergedIntoANeighboursBlobIsSplitOff) {
+// A lower-lip dot above a chin dot of the same colour, 30 px apart, 24 px windows; and three
+// frames at rest so the tracker knows both dots' size.
+Layout lipAndChin() {
     Layout l;
     l.regions = {"all"};
     l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 24, 0});
     l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {101, 70}, 24, 24, 0});
-    Tracker t(l, TrackingParams{});
-    TestFrame f(200, 120);
-    std::vector<MarkerObservation> out(2);
+    return l;
+}
+void trackAtRest(Tracker& t, TestFrame& f, std::vector<MarkerObservation>& out) {
     for (int i = 0; i < 3; ++i) {
         f.clear();
         f.draw({{100, 40}, 5.0, testing::kGreenPaint});
         f.draw({{101, 70}, 5.0, testing::kGreenPaint});
         t.track(f.view(i), out);
     }
+}
+
+// The lower lip's dot comes down onto the chin's in one frame, both seen at a slant (smaller
+// than at rest: together less than 1.3 rest dots' mass). The chin's dot-sized window holds
+// one dot's mass; the lost lip's dot is still split off the blob, since the halves lie
+// farther apart than any one dot's could.
+TEST(Recovery, ASmallerDotMergedIntoANeighboursBlobIsSplitOff) {
+    Tracker t(lipAndChin(), TrackingParams{});
+    TestFrame f(200, 120);
+    std::vector<MarkerObservation> out(2);
+    trackAtRest(t, f, out);
     f.clear();
     f.draw({{100, 62.5F}, 3.6, testing::kGreenPaint});
     f.draw({{101, 70}, 3.6, testing::kGreenPaint});
@@ -231,19 +240,10 @@ TEST(Recovery, ASmallerDotMergedIntoANeighboursBlobIsSplitOff) {
 // it goes to the marker the model puts nearer, the other is lost.
 TEST(Recovery, OneDotTwoClaimsGoesToTheMarkerTheModelPutsNearer) {
     for (const bool lip_in_front : {true, false}) {
-        Layout l;
-        l.regions = {"all"};
-        l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 24, 0});
-        l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {101, 70}, 24, 24, 0});
-        Tracker t(l, TrackingParams{});
+        Tracker t(lipAndChin(), TrackingParams{});
         TestFrame f(200, 120);
         std::vector<MarkerObservation> out(2);
-        for (int i = 0; i < 3; ++i) {
-            f.clear();
-            f.draw({{100, 40}, 5.0, testing::kGreenPaint});
-            f.draw({{101, 70}, 5.0, testing::kGreenPaint});
-            t.track(f.view(i), out);
-        }
+        trackAtRest(t, f, out);
         f.clear();
         f.draw({{101, 69}, 5.0, testing::kGreenPaint});
         t.follow(f.view(3), out);
@@ -366,11 +366,7 @@ TEST(Recovery, NeighboursThatTurnedASideAreNotSwapped) {
 // (8 then 7 px apart, 10 px across). A centre of mass per window would put both between them,
 // and then drop one as merged; resolved jointly, each stays on its own dot.
 TEST(Recovery, TouchingDotsOfOneColourAreTrackedApart) {
-    Layout l;
-    l.regions = {"all"};
-    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 24, 0});
-    l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {101, 70}, 24, 24, 0});
-    Tracker t(l, TrackingParams{});
+    Tracker t(lipAndChin(), TrackingParams{});
     TestFrame f(200, 120);
     std::vector<MarkerObservation> out(2);
     for (int i = 0; i < 40; ++i) {
