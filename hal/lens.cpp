@@ -125,11 +125,13 @@ std::string lensFingerprint(const std::optional<LensConfig>& lens) {
     const LensConfig& l = *lens;
     char b[400];
     if (l.model == LensConfig::Model::Fisheye) {
-        std::snprintf(b, sizeof b, "fisheye fx=%.9g fy=%.9g cx=%.9g cy=%.9g k1=%.9g k2=%.9g k3=%.9g k4=%.9g",
+        std::snprintf(b, sizeof b,
+                      "fisheye fx=%.9g fy=%.9g cx=%.9g cy=%.9g k1=%.9g k2=%.9g k3=%.9g k4=%.9g",
                       l.fx, l.fy, l.cx, l.cy, l.k1, l.k2, l.k3, l.k4);
     } else {
         std::snprintf(b, sizeof b,
-                      "pinhole fx=%.9g fy=%.9g cx=%.9g cy=%.9g k1=%.9g k2=%.9g p1=%.9g p2=%.9g k3=%.9g",
+                      "pinhole fx=%.9g fy=%.9g cx=%.9g cy=%.9g k1=%.9g k2=%.9g p1=%.9g p2=%.9g "
+                      "k3=%.9g",
                       l.fx, l.fy, l.cx, l.cy, l.k1, l.k2, l.p1, l.p2, l.k3);
     }
     return b;

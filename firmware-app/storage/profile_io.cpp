@@ -632,9 +632,9 @@ void checkInsideFrame(const std::vector<Vec2>& points, const std::vector<std::st
 
 void checkProfileLens(const Profile& profile, const std::string& lens, const std::string& path) {
     if (profile.lens.empty() || lens.empty() || profile.lens == lens) return;
-    throw Error(path + ": calibrated through another lens correction than the config's ([camera.lens] " +
-                (profile.lens == "none" ? std::string("none") : quote(profile.lens)) + ", the config has " +
-                (lens == "none" ? std::string("none") : quote(lens)) +
+    const auto name = [](const std::string& l) { return l == "none" ? l : quote(l); };
+    throw Error(path + ": calibrated through another lens correction than the config's " +
+                "([camera.lens] " + name(profile.lens) + ", the config has " + name(lens) +
                 "); recalibrate, or use the [camera.lens] the profile was made with");
 }
 

@@ -239,8 +239,8 @@ TEST(Cli, AProfileIsNotUsedThroughAnotherLens) {
     std::ifstream in(dir / "p.json");
     const auto j = nlohmann::json::parse(in);
     ASSERT_TRUE(j.contains("lens"));
-    EXPECT_EQ(j.at("lens").get<std::string>().rfind("pinhole fx=60 fy=60 cx=32 cy=24 k1=-0.1 ", 0), 0U)
-        << j.at("lens");
+    const std::string recorded = j.at("lens").get<std::string>();
+    EXPECT_EQ(recorded.rfind("pinhole fx=60 fy=60 cx=32 cy=24 k1=-0.1 ", 0), 0U) << recorded;
     r = testing::facebox("replay --config " + (dir / "lens.toml") + " --profile " +
                          (dir / "p.json") + input + " --out " + (dir / "w.csv"));
     EXPECT_EQ(r.exit_code, 0) << r.err;
