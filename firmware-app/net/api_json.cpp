@@ -283,7 +283,8 @@ json statusJson(const DaemonStatus& s, const Config& config, const NetStats& net
               {"refused", net.remote.refused},
               {"bad", net.remote.bad},
               {"send_target", net.remote.send_target},
-              {"livelink_addresses", net.remote.livelink_addresses}}},
+              {"livelink_addresses", net.remote.livelink_addresses},
+              {"transfers", net.remote.transfers}}},
             {"stage", {{"slate", s.take.slate}, {"next_take", s.take.next_take}}},
             {"timecode", timecodeJson(s.timecode)}};
 }

@@ -64,6 +64,7 @@ struct RemoteStats {
     std::uint64_t bad = 0;       // not OSC, or unknown verbs / wrong arguments
     std::string send_target;     // where answers go ("" = the sender)
     int livelink_addresses = 0;  // added by /AddLiveLinkAddress
+    int transfers = 0;           // /Transport files being sent now
 };
 
 struct NetStats {

@@ -6,9 +6,11 @@
 #include <netinet/in.h>
 #include <spdlog/spdlog.h>
 #include <sys/socket.h>
+#include <sys/time.h>
 #include <unistd.h>
 
 #include <array>
+#include <atomic>
 #include <boost/asio.hpp>
 #include <cerrno>
 #include <cstring>
@@ -128,8 +130,28 @@ struct RemoteControl::Impl : std::enable_shared_from_this<RemoteControl::Impl> {
     mutable std::mutex stats_mutex;
     RemoteStats stats;
 
-    std::mutex transfers_mutex;
-    std::vector<std::thread> transfers;
+    // /Transport: one thread a file, at most kMaxTransfers at once; a finished one is joined
+    // at the next request (or at stop), so a box that sends takes all day keeps no threads.
+    static constexpr std::size_t kMaxTransfers = 4;
+    static constexpr int kTransferTimeoutSeconds = 10;
+    struct Transfer {
+        std::thread thread;
+        std::shared_ptr<std::atomic<bool>> done;
+    };
+    mutable std::mutex transfers_mutex;
+    std::vector<Transfer> transfers;
+    // The running ones, after joining those that have finished (transfers_mutex held).
+    std::size_t reapTransfers() {
+        for (auto it = transfers.begin(); it != transfers.end();) {
+            if (it->done->load()) {
+                it->thread.join();
+                it = transfers.erase(it);
+            } else {
+                ++it;
+            }
+        }
+        return transfers.size();
+    }
 
     void receive() {
         socket.async_receive_from(
@@ -334,22 +356,69 @@ struct RemoteControl::Impl : std::enable_shared_from_this<RemoteControl::Impl> {
         const auto size = fs::file_size(p, fec);
         if (fec || size > 0x7fffffffULL) return bad("/Transport", "file too large for the protocol");
         std::lock_guard lock(transfers_mutex);
+        if (reapTransfers() >= kMaxTransfers) {
+            return bad("/Transport", std::to_string(kMaxTransfers) +
+                                         " transfers are running already; ask again when one ends");
+        }
+        auto done = std::make_shared<std::atomic<bool>>(false);
         // Its own thread: a slow receiver never holds the network loop.
-        transfers.emplace_back([host = hp->host, port = hp->port, p, size] {
+        std::thread t([host = hp->host, port = hp->port, p, size, done] {
+            struct Done {
+                std::atomic<bool>& flag;
+                ~Done() { flag = true; }
+            } mark{*done};
             try {
                 asio::io_context io;
                 asio::ip::tcp::socket s(io);
                 asio::ip::tcp::resolver resolver(io);
-                asio::connect(s, resolver.resolve(host, std::to_string(port)));
+                // A receiver that does not answer or stops reading fails the transfer after
+                // kTransferTimeoutSeconds instead of holding its thread (and the box's stop)
+                // forever: SO_SNDTIMEO bounds connect() and each send() on Linux. Plain
+                // connect()/send() on the socket, since asio's blocking calls wait out a
+                // timeout and try again.
+                std::string why = "cannot resolve " + host;
+                bool connected = false;
+                for (const auto& entry : resolver.resolve(host, std::to_string(port))) {
+                    boost::system::error_code ec;
+                    s.close(ec);
+                    s.open(entry.endpoint().protocol(), ec);
+                    if (ec) continue;
+                    const timeval tv{kTransferTimeoutSeconds, 0};
+                    ::setsockopt(s.native_handle(), SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+                    if (::connect(s.native_handle(), entry.endpoint().data(),
+                                  static_cast<socklen_t>(entry.endpoint().size())) == 0) {
+                        connected = true;
+                        break;
+                    }
+                    why = errno == EINPROGRESS ? "no answer in " +
+                                                     std::to_string(kTransferTimeoutSeconds) + " s"
+                                               : std::strerror(errno);
+                }
+                if (!connected) throw std::runtime_error(why);
+                const auto sendAll = [fd = s.native_handle()](const char* data, std::size_t len) {
+                    while (len > 0) {
+                        const ssize_t k = ::send(fd, data, len, MSG_NOSIGNAL);
+                        if (k < 0 && errno == EINTR) continue;
+                        if (k < 0) {
+                            throw std::runtime_error(
+                                errno == EAGAIN || errno == EWOULDBLOCK
+                                    ? "the receiver stopped reading for " +
+                                          std::to_string(kTransferTimeoutSeconds) + " s"
+                                    : std::string(std::strerror(errno)));
+                        }
+                        data += k;
+                        len -= static_cast<std::size_t>(k);
+                    }
+                };
                 const std::uint32_t n = htonl(static_cast<std::uint32_t>(size));
-                asio::write(s, asio::buffer(&n, 4));
+                sendAll(reinterpret_cast<const char*>(&n), 4);
                 std::ifstream in(p, std::ios::binary);
                 std::vector<char> block(1 << 16);
                 while (in) {
                     in.read(block.data(), static_cast<std::streamsize>(block.size()));
                     const auto got = static_cast<std::size_t>(in.gcount());
                     if (got == 0) break;
-                    asio::write(s, asio::buffer(block.data(), got));
+                    sendAll(block.data(), got);
                 }
                 spdlog::info("remote: sent {} ({} bytes) to {}:{}", p.string(), size, host, port);
             } catch (const std::exception& e) {
@@ -357,6 +426,7 @@ struct RemoteControl::Impl : std::enable_shared_from_this<RemoteControl::Impl> {
                              e.what());
             }
         });
+        transfers.push_back(Transfer{std::move(t), std::move(done)});
     }
 };
 
@@ -422,13 +492,13 @@ void RemoteControl::stop() {
     impl_->stopped = true;
     boost::system::error_code ec;
     impl_->socket.close(ec);
-    std::vector<std::thread> transfers;
+    std::vector<Impl::Transfer> transfers;
     {
         std::lock_guard lock(impl_->transfers_mutex);
         transfers.swap(impl_->transfers);
     }
     for (auto& t : transfers) {
-        if (t.joinable()) t.join();
+        if (t.thread.joinable()) t.thread.join();
     }
 }
 
@@ -439,8 +509,14 @@ std::uint16_t RemoteControl::port() const {
 }
 
 RemoteStats RemoteControl::stats() const {
-    std::lock_guard lock(impl_->stats_mutex);
-    return impl_->stats;
+    RemoteStats s;
+    {
+        std::lock_guard lock(impl_->stats_mutex);
+        s = impl_->stats;
+    }
+    std::lock_guard lock(impl_->transfers_mutex);
+    for (const auto& t : impl_->transfers) s.transfers += t.done->load() ? 0 : 1;
+    return s;
 }
 
 }  // namespace facebox::net

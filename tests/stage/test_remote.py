@@ -295,6 +295,37 @@ class Remote(unittest.TestCase):
             dump.close()
             box.close()
 
+    def test_transfers_are_capped_and_time_out(self):
+        # A receiver that takes the connection but never reads: each transfer blocks once the
+        # socket buffers are full. Four run at once, a fifth is refused (counted as bad); each
+        # fails after the box's 10 s send timeout, and none is left running.
+        takes = os.path.join(BOX.dir, "takes")
+        os.makedirs(takes, exist_ok=True)
+        big = os.path.join(takes, "big.bin")
+        with open(big, "wb") as f:
+            f.truncate(256 << 20)  # sparse: fast to read, far more than loopback buffers hold
+        srv = socket.socket()
+        srv.bind(("127.0.0.1", 0))
+        srv.listen(16)
+        try:
+            bad_before = BOX.status()["remote"]["bad"]
+            for _ in range(5):
+                BOX.send("/Transport", "127.0.0.1:%d" % srv.getsockname()[1], big)
+                time.sleep(0.2)
+            time.sleep(1.0)
+            remote = BOX.status()["remote"]
+            self.assertEqual(remote["transfers"], 4)
+            self.assertEqual(remote["bad"], bad_before + 1)
+            deadline = time.time() + 25
+            while time.time() < deadline and BOX.status()["remote"]["transfers"] > 0:
+                time.sleep(0.5)
+            self.assertEqual(BOX.status()["remote"]["transfers"], 0, "the stuck ones timed out")
+            BOX.log.seek(0)
+            self.assertIn("the receiver stopped reading for 10 s", BOX.log.read())
+        finally:
+            srv.close()
+            os.remove(big)
+
     def test_senders_outside_the_allow_list_are_refused_and_counted(self):
         box = Box("stage-closed", 'allow = ["10.99.0.0/16"]')
         try:
