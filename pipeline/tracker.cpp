@@ -564,19 +564,20 @@ bool Tracker::splitPair(const FrameView& frame, std::size_t i, std::size_t j, Re
     return dist2(a, b) > one_dot * one_dot;
 }
 
-// Which half is whose: neighbouring dots on skin keep their order (a fast jaw drop can carry
-// the lower lip's dot past its prediction onto the chin's, swapping the two, but the lip's dot
-// stays above the chin's): the halves are given so that b - a points the way the markers' rest
-// positions do.
-void Tracker::keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
-                            float& mass_b, std::span<const Vec2> model) const {
-    Vec2 rest = reference_[j] - reference_[i];
-    if (model.size() == markers_.size()) {  // the model's order, not the rest's
+// Which half is whose: the halves are given so that b - a points the way the model's
+// predictions of the two markers do, or without them the way their rest positions do
+// (neighbouring dots on skin mostly keep their order: a fast jaw drop can carry the lower
+// lip's dot past its prediction onto the chin's, but the lip's dot stays above the chin's
+// unless it curls past it, which the model knows).
+void Tracker::keepOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
+                        float& mass_b, std::span<const Vec2> model) const {
+    Vec2 order = reference_[j] - reference_[i];
+    if (model.size() == markers_.size()) {
         const Vec2 d = model[j] - model[i];
-        if (std::isfinite(d.x) && std::isfinite(d.y)) rest = d;
+        if (std::isfinite(d.x) && std::isfinite(d.y)) order = d;
     }
     const Vec2 now = b - a;
-    if (now.x * rest.x + now.y * rest.y < 0.0F) {
+    if (now.x * order.x + now.y * order.y < 0.0F) {
         std::swap(a, b);
         std::swap(mass_a, mass_b);
     }
@@ -669,7 +670,7 @@ void Tracker::resolveTouching(const FrameView& frame, std::span<MarkerObservatio
             float mi = 0.0F;
             float mj = 0.0F;
             if (splitPair(frame, i, j, box, ci, cj, mi, mj)) {
-                keepRestOrder(i, j, ci, cj, mi, mj, {});
+                keepOrder(i, j, ci, cj, mi, mj, {});
                 place(i, ci, mi);
                 place(j, cj, mj);
                 continue;
@@ -725,7 +726,7 @@ bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row
             }
             continue;
         }
-        keepRestOrder(mi, j, ca, cb, ma, mb, model);
+        keepOrder(mi, j, ca, cb, ma, mb, model);
         out[j].pos = cb;
         out[j].mass = mb;
         state_[j].p0 = cb;
@@ -1049,8 +1050,7 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
         const auto i = static_cast<std::size_t>(search_[r]);
         const int row = static_cast<int>(r);
         assigned_[r] = -1;
-        const bool split =
-            splitFromNeighbour(frame, i, row, have_model ? model : std::span<const Vec2>{}, out);
+        const bool split = splitFromNeighbour(frame, i, row, model, out);
         const bool found = findCandidates(frame, i, row, expected_[r], out) || split;
         const MarkerDef& m = markers_[i];
         const float ww = std::ceil(static_cast<float>(m.window_w) * params_.reacquire_scale);

@@ -140,8 +140,8 @@ private:
                    Vec2& b, float& mass_a, float& mass_b);
     // The halves of a split given so that b - a points the way the markers' rest positions do
     // (or, with a model, the way their predictions do).
-    void keepRestOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a,
-                       float& mass_b, std::span<const Vec2> model) const;
+    void keepOrder(std::size_t i, std::size_t j, Vec2& a, Vec2& b, float& mass_a, float& mass_b,
+                   std::span<const Vec2> model) const;
     void resolveTouching(const FrameView& frame, std::span<MarkerObservation> out);
     // Two tracked neighbours of one colour that have swapped dots get their tracks swapped
     // back: by the model when it predicts both (the swap brings both nearer their
