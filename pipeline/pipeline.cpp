@@ -21,6 +21,12 @@ std::int64_t nowNs() {
         .count();
 }
 
+// The model's offsets (updateResiduals): kept up to this fraction of the marker's window (a
+// larger one is a dot the marker should not be on, or a model pulled off by one), and shrunk
+// by kResidualDecay a frame while the marker is lost (the face moves on; the offset with it).
+constexpr float kResidualCap = 0.25F;
+constexpr float kResidualDecay = 0.8F;
+
 }  // namespace
 
 Pipeline::Pipeline(const Layout& layout, const PipelineParams& params, Lens* lens)
@@ -32,6 +38,8 @@ Pipeline::Pipeline(const Layout& layout, const PipelineParams& params, Lens* len
       positions_(layout.markers.size()),
       predicted_(layout.markers.size()),
       scratch_(layout.markers.size()),
+      residual_(layout.markers.size()),
+      corrected_(layout.markers.size()),
       trusted_(layout.markers.size()),
       rigid_use_(layout.markers.size()),
       stabilised_(layout.markers.size()),
@@ -77,6 +85,7 @@ void Pipeline::setProfile(std::shared_ptr<const Profile> profile, bool reseed) {
     profile_ = std::move(profile);
     solver_.reset();
     if (profile_) solver_.emplace(layout_, params_.solver, *profile_);
+    std::fill(residual_.begin(), residual_.end(), Vec2{});  // offsets from the old model
     eye_solver_.setProfile(profile_ ? std::span<const EyeProfile>(profile_->eyes)
                                     : std::span<const EyeProfile>());
     if (reseed) reset();
@@ -95,9 +104,26 @@ void Pipeline::reset() {
     }
     smoother_.reset();
     last_slip_ = Similarity{};
+    std::fill(residual_.begin(), residual_.end(), Vec2{});
     for (EyeMeasurer& m : eye_measurers_) m.reset();
     std::fill(last_eyes_.begin(), last_eyes_.end(), EyeObservation{});
     eye_solver_.reset();
+}
+
+void Pipeline::updateResiduals(std::span<const Vec2> model,
+                               std::span<const MarkerObservation> markers) {
+    for (std::size_t i = 0; i < markers.size(); ++i) {
+        const MarkerDef& m = layout_.markers[i];
+        const Vec2 r = markers[i].pos - model[i];
+        if (markers[i].lost) {
+            residual_[i] = kResidualDecay * residual_[i];
+        } else if (std::abs(r.x) <= kResidualCap * static_cast<float>(m.window_w) &&
+                   std::abs(r.y) <= kResidualCap * static_cast<float>(m.window_h)) {
+            residual_[i] = r;
+        } else {
+            residual_[i] = Vec2{};  // on another dot, or the model was pulled: no offset
+        }
+    }
 }
 
 void Pipeline::toProfileSpace() {
@@ -184,13 +210,16 @@ void Pipeline::process(const FrameView& frame, FrameResult& out) {
         if (has_rigid_) {
             for (Vec2& p : predicted_) p = last_slip_.apply(p);
         }
-        if (lens_ != nullptr) {
-            // The model predicts in profile space; the search windows are in the picture.
-            lens_->distort(predicted_, scratch_);
-            tracker_.recover(frame, scratch_, out.markers);
-        } else {
-            tracker_.recover(frame, predicted_, out.markers);
-        }
+        // The model predicts in profile space; the search windows are in the picture.
+        if (lens_ != nullptr) lens_->distort(predicted_, scratch_);
+        const std::span<const Vec2> model = lens_ != nullptr ? scratch_ : predicted_;
+        // Each search is centred on the model's prediction plus the marker's offset from it
+        // when last seen: a linear model misses a lip's roll by a few px, and that miss is
+        // much the same from one frame to the next (it is the face's nonlinearity, a smooth
+        // function of the pose), so one dot two markers claim goes to its owner.
+        for (std::size_t i = 0; i < model.size(); ++i) corrected_[i] = model[i] + residual_[i];
+        tracker_.recover(frame, corrected_, out.markers);
+        updateResiduals(model, out.markers);
     } else {
         tracker_.recover(frame, {}, out.markers);
     }

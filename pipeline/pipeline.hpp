@@ -107,6 +107,8 @@ public:
 private:
     // positions_ (image space) -> positions_ in profile space: undistorted with a lens.
     void toProfileSpace();
+    // residual_ from where recovery left the markers against the model's predictions.
+    void updateResiduals(std::span<const Vec2> model, std::span<const MarkerObservation> markers);
     // out.eyes from this frame's tracked markers (image space).
     void measureEyes(const FrameView& frame, FrameResult& out);
 
@@ -120,6 +122,8 @@ private:
     std::vector<Vec2> positions_;  // tracked positions, scratch for the smoother
     std::vector<Vec2> predicted_;  // the model's marker positions this frame (recovery)
     std::vector<Vec2> scratch_;    // lens scratch: undistorted positions, distorted predictions
+    std::vector<Vec2> residual_;   // each marker's last seen offset from the model (picture)
+    std::vector<Vec2> corrected_;  // the model's predictions plus those offsets (recovery)
     std::vector<MarkerObservation> trusted_;  // the markers the prediction is solved with
     std::vector<char> rigid_use_;             // rigid and tracked this frame
     std::vector<Vec2> stabilised_;            // smoothed positions with the slip removed

@@ -45,6 +45,9 @@ constexpr float kFlipCos = -0.5F;  // cos(kFlipAngle = 120 degrees)
 // this much (squared px).
 constexpr float kModelSwap2 = 4.0F;
 constexpr float kContest2 = 1.0F;
+// A contested marker (recover) farther than this many of its dot's radii from the model's
+// prediction searches: its dot may be the neighbour's it is close to.
+constexpr float kContestedReach = 3.0F;
 // Re-acquisition keys its window in bands of this many rows: the kernel is most efficient on
 // whole rows, and a dot (about 10 px) then makes only 2 or 3 bands worth keying. (callgrind:
 // 40 % fewer instructions than 16x16-px tiles, whose many small kernel calls cost more than
@@ -1007,6 +1010,12 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
                      std::abs(motion_[i].y - model[i].y) > h ||
                      std::abs(out[i].pos.x - model[i].x) > 0.5F * w ||
                      std::abs(out[i].pos.y - model[i].y) > 0.5F * h;
+            // A contested one (a dot of its colour close by) searches once it sits more than
+            // kContestedReach of its dot's radii from the model: it may hold the neighbour's.
+            if (!search && contested_[i] != 0) {
+                const float reach = kContestedReach * dotRadius(i);
+                search = dist2(out[i].pos, model[i]) > reach * reach;
+            }
         }
         searched_[i] = search ? 1 : 0;
         if (search) search_[n_search_++] = static_cast<int>(i);

@@ -132,6 +132,48 @@ TEST(Recovery, ModelFindsTheLowerLipInAFastJawDrop) {
     EXPECT_GT(plain_lost, 0);
 }
 
+// The lower lip rolls 11 px further than the linear model says (jawOpen squared: a nonlinear
+// face). It vanishes for a frame (the upper lip over it) and comes back beside a stray dot of
+// its colour (a glint) where the model alone puts it: the search is centred on the model's
+// prediction plus the offset the lip showed from it, so the lip takes its own dot.
+TEST(Recovery, AMarkersOffsetFromTheModelCarriesIntoItsSearch) {
+    JawFace face;
+    const std::size_t lip = 13;  // lipC
+    ASSERT_EQ(face.layout.markers[lip].name, "lipC");
+    face.layout.markers[lip].window_w = face.layout.markers[lip].window_h = 48;
+    PipelineParams params;
+    Pipeline pipeline(face.layout, params);
+    pipeline.setProfile(std::make_shared<Profile>(face.profile), true);
+    TestFrame f(320, 340);
+    FrameResult out = pipeline.makeResult();
+    const auto truthAt = [&](float jaw) {
+        std::vector<Vec2> p = face.at(jaw);
+        p[lip].y += 11.0F * jaw * jaw;
+        return p;
+    };
+    const Vec2 stray = face.at(1.0F)[lip];  // where the linear model puts the lip
+    std::vector<float> jaw = {0, 0, 0, 0, 0, 0.5F, 1, 1, 1, 1};
+    const std::size_t hidden = jaw.size();
+    for (int i = 0; i < 5; ++i) jaw.push_back(1.0F);
+    std::uint64_t seq = 0;
+    for (std::size_t k = 0; k < jaw.size(); ++k) {
+        const std::vector<Vec2> truth = truthAt(jaw[k]);
+        f.clear();
+        for (std::size_t i = 0; i < truth.size(); ++i) {
+            if (i == lip && k == hidden) continue;
+            f.draw({truth[i], 4.0, paint(face.layout.markers[i].color)});
+        }
+        if (k == hidden + 1) f.draw({stray, 4.0, paint(face.layout.markers[lip].color)});
+        pipeline.process(f.view(seq++), out);
+        if (k == hidden) {
+            EXPECT_TRUE(out.markers[lip].lost);
+        } else {
+            ASSERT_FALSE(out.markers[lip].lost) << "frame " << k;
+            EXPECT_LT(dist(out.markers[lip].pos, truth[lip]), 0.3F) << "frame " << k;
+        }
+    }
+}
+
 // Two lost dots of one colour, both inside both markers' search windows, with predictions
 // that are off: nearest-first would give marker 0 the dot of marker 1 and leave 1 lost (or
 // swap them). The assignment of least total squared distance keeps their order.
@@ -295,6 +337,40 @@ TEST(Recovery, MarkersCloseToOneOfTheirColourAreContested) {
     EXPECT_TRUE(t.contested(0));
     EXPECT_FALSE(t.contested(1));
     EXPECT_FALSE(t.contested(3));
+}
+
+// A contested marker on the wrong dot, too near the model for the half-window test: the lip's
+// dot has gone up out of its small window, a stray dot of its colour (a reflection) sits just
+// below where it was, 18 px above the chin's. The lip is 22 px from the model's prediction
+// (less than half its 64-px window), but that is over 3 dot radii and the chin is close: it
+// searches, and its own dot, where the model puts it, wins.
+TEST(Recovery, AContestedMarkerFarFromTheModelSearches) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 64, 0});
+    l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {100, 64}, 24, 64, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 140);
+    std::vector<MarkerObservation> out(2);
+    for (int i = 0; i < 3; ++i) {
+        f.clear();
+        for (const MarkerDef& m : l.markers) f.draw({m.at, 5.0, testing::kGreenPaint});
+        t.track(f.view(i), out);
+    }
+    f.clear();
+    f.draw({{100, 24}, 5.0, testing::kGreenPaint});  // the lip's dot
+    f.draw({{100, 46}, 5.0, testing::kGreenPaint});  // the stray
+    f.draw({{100, 64}, 5.0, testing::kGreenPaint});  // the chin's
+    t.follow(f.view(3), out);
+    ASSERT_FALSE(out[0].lost);
+    ASSERT_NEAR(out[0].pos.y, 46.0F, 0.5F) << "the lip's window caught the stray";
+    ASSERT_TRUE(t.contested(0));
+    const std::vector<Vec2> model = {{100, 24}, {100, 64}};
+    t.recover(f.view(3), model, out);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_NEAR(out[0].pos.y, 24.0F, 0.2F);
+    EXPECT_FALSE(out[1].lost);
+    EXPECT_NEAR(out[1].pos.y, 64.0F, 0.2F);
 }
 
 // Whose dot is whose between two neighbours of one colour: the model's order when it predicts
