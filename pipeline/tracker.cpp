@@ -45,8 +45,8 @@ constexpr float kFlipCos = -0.5F;  // cos(kFlipAngle = 120 degrees)
 // this much (squared px).
 constexpr float kModelSwap2 = 4.0F;
 constexpr float kContest2 = 1.0F;
-// A contested marker (recover) farther than this many of its dot's radii from the model's
-// prediction searches: its dot may be the neighbour's it is close to.
+// A contested or untrusted marker (recover) farther than this many of its dot's radii from the
+// model's prediction searches: its dot may be another's.
 constexpr float kContestedReach = 3.0F;
 // Re-acquisition keys its window in bands of this many rows: the kernel is most efficient on
 // whole rows, and a dot (about 10 px) then makes only 2 or 3 bands worth keying. (callgrind:
@@ -129,6 +129,7 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
     order_dirs_.resize(markers_.size() * kNeighbours);
     const std::size_t n = markers_.size();
     motion_.resize(n);
+    steady_.resize(n);
     neighbours_.resize(n);
     search_.resize(n);
     expected_.resize(n);
@@ -164,6 +165,7 @@ void Tracker::reset(std::span<const Vec2> start) {
         state_[i] = State{start[i], start[i], start[i], 1, 0, true};
         reference_[i] = start[i];
         motion_[i] = start[i];
+        steady_[i] = start[i];
     }
     // Nearest markers of the same region (an insertion into a short sorted list; O(n^2) once,
     // not per frame).
@@ -232,12 +234,16 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         const MarkerDef& m = markers_[i];
         if (!s.tracked) {
             motion_[i] = s.p0;
+            steady_[i] = s.p0;
             ++s.lost_frames;
             out[i] = MarkerObservation{s.p0, 0.0F, true};
             continue;
         }
         const Vec2 p = predict(s);
         motion_[i] = p;
+        steady_[i] = params_.prediction == Prediction::Acceleration && s.history >= 3
+                         ? s.p0 + (s.p0 - s.p1)
+                         : p;
         Vec2 c = p;
         float mass = 0.0F;
         bool found = false;
@@ -399,8 +405,13 @@ ChromaKey Tracker::keyFor(const FrameView& frame, MarkerColor color, const Rect&
 bool Tracker::trusted(std::size_t i, const MarkerObservation& o) const {
     if (o.lost) return false;
     const MarkerDef& m = markers_[i];
-    return std::abs(o.pos.x - motion_[i].x) <= 0.25F * static_cast<float>(m.window_w) &&
-           std::abs(o.pos.y - motion_[i].y) <= 0.25F * static_cast<float>(m.window_h);
+    const auto near = [&](Vec2 p) {
+        return std::abs(o.pos.x - p.x) <= 0.25F * static_cast<float>(m.window_w) &&
+               std::abs(o.pos.y - p.y) <= 0.25F * static_cast<float>(m.window_h);
+    };
+    // Near the prediction without its acceleration term too: the thesis' term overshoots a
+    // fast reversal, and a window put there can hold a neighbour's dot.
+    return near(motion_[i]) && near(steady_[i]);
 }
 
 void Tracker::dropMarker(std::size_t k, std::span<MarkerObservation> out) {
@@ -1010,9 +1021,10 @@ void Tracker::recover(const FrameView& frame, std::span<const Vec2> model,
                      std::abs(motion_[i].y - model[i].y) > h ||
                      std::abs(out[i].pos.x - model[i].x) > 0.5F * w ||
                      std::abs(out[i].pos.y - model[i].y) > 0.5F * h;
-            // A contested one (a dot of its colour close by) searches once it sits more than
-            // kContestedReach of its dot's radii from the model: it may hold the neighbour's.
-            if (!search && contested_[i] != 0) {
+            // One whose dot is in doubt (contested: a dot of its colour close by; or not
+            // trusted: found away from its motion prediction) searches once it sits more than
+            // kContestedReach of its dot's radii from the model: it may hold another's dot.
+            if (!search && (contested_[i] != 0 || !trusted(i, out[i]))) {
                 const float reach = kContestedReach * dotRadius(i);
                 search = dist2(out[i].pos, model[i]) > reach * reach;
             }

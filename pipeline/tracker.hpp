@@ -73,8 +73,9 @@ public:
     // Frames each marker has been lost for (0 while tracked).
     [[nodiscard]] int lostFrames(std::size_t marker) const { return state_[marker].lost_frames; }
     // Whether follow() found the marker close to its motion prediction (within a quarter of
-    // its window): a centroid that ran to the window's edge may be a neighbour's dot or part
-    // of one, and the model prediction is solved without it.
+    // its window), and, with the acceleration predictor, to the prediction without that term:
+    // a centroid that ran to the window's edge, or followed an overshoot, may be a neighbour's
+    // dot or part of one, and the model prediction is solved without it.
     [[nodiscard]] bool trusted(std::size_t marker, const MarkerObservation& o) const;
     // Whether follow() left the marker, tracked, close to another marker of its colour (two
     // dot diameters; a lost one where it was last seen): which dot is whose is for the model
@@ -177,6 +178,7 @@ private:
     std::vector<State> state_;
     std::vector<Vec2> reference_;      // rest layout for re-acquisition
     std::vector<Vec2> motion_;         // this frame's motion prediction per marker (pass 1)
+    std::vector<Vec2> steady_;         // ... and without its acceleration term
     // Per marker, its nearest markers of the same region in the reference (-1: none), nearest
     // first: the no-model expectation of a lost marker follows them.
     static constexpr int kNeighbours = 8;

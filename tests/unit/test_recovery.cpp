@@ -373,6 +373,66 @@ TEST(Recovery, AContestedMarkerFarFromTheModelSearches) {
     EXPECT_NEAR(out[1].pos.y, 64.0F, 0.2F);
 }
 
+// Trusted (solved into the model's prediction): found near the motion prediction, and, with
+// the thesis' acceleration term, near the prediction without it. A dot that starts moving
+// (40, 40, 40, 50) is predicted at 70 with that term, 60 without: found at 70 it followed the
+// overshoot only (a quarter of the 24-px window is 6 px), at 65 it is near both, and in a
+// steady motion (40, 50, 60, 70) both predictions agree.
+TEST(Recovery, AMarkerFoundOnlyWhereTheAccelerationPutItIsNotTrusted) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 24, 0});
+    const auto trustedAt = [&](std::vector<float> ys) {
+        Tracker t(l, TrackingParams{});
+        TestFrame f(200, 140);
+        std::vector<MarkerObservation> out(1);
+        for (std::size_t k = 0; k < ys.size(); ++k) {
+            f.clear();
+            f.draw({{100, ys[k]}, 5.0, testing::kGreenPaint});
+            t.track(f.view(k), out);
+            EXPECT_FALSE(out[0].lost);
+            EXPECT_NEAR(out[0].pos.y, ys[k], 0.1F);
+        }
+        return t.trusted(0, out[0]);
+    };
+    EXPECT_FALSE(trustedAt({40, 40, 40, 50, 70}));
+    EXPECT_TRUE(trustedAt({40, 40, 40, 50, 65}));
+    EXPECT_TRUE(trustedAt({40, 50, 60, 70, 80}));
+}
+
+// A still dot jumps 28 px down (a fast jaw drop, the window's one pass a frame): its window
+// misses it and catches a stray dot of its colour (a glint) 12 px from its prediction, more
+// than a quarter of its 40-px window, so it is not trusted. 16 px from where the model puts
+// the marker (less than half its window, more than 3 dot radii), it searches, and its own dot,
+// where the model says, wins.
+TEST(Recovery, AnUntrustedMarkerFarFromTheModelSearches) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 40}, 24, 40, 0});
+    TrackingParams params;
+    params.iterations = 1;
+    Tracker t(l, params);
+    TestFrame f(200, 160);
+    std::vector<MarkerObservation> out(1);
+    for (int k = 0; k < 3; ++k) {
+        f.clear();
+        f.draw({{100, 40}, 4.5, testing::kGreenPaint});
+        t.track(f.view(k), out);
+    }
+    f.clear();
+    f.draw({{100, 52}, 4.5, testing::kGreenPaint});  // the stray
+    f.draw({{100, 68}, 4.5, testing::kGreenPaint});  // its dot
+    t.follow(f.view(3), out);
+    ASSERT_FALSE(out[0].lost);
+    ASSERT_NEAR(out[0].pos.y, 52.0F, 0.3F) << "the window caught the stray";
+    ASSERT_FALSE(t.trusted(0, out[0]));
+    ASSERT_FALSE(t.contested(0));
+    const std::vector<Vec2> model = {{100, 68}};
+    t.recover(f.view(3), model, out);
+    EXPECT_FALSE(out[0].lost);
+    EXPECT_NEAR(out[0].pos.y, 68.0F, 0.2F);
+}
+
 // Whose dot is whose between two neighbours of one colour: the model's order when it predicts
 // both (a lower lip curling down over the chin, seen from above, passes the chin's dot: the
 // rest order is then wrong), the order against the rest pose (a above b) without one.
