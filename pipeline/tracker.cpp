@@ -42,7 +42,7 @@ constexpr float kFlipMargin = 2.0F;
 constexpr float kFlipCos = -0.5F;  // cos(kFlipAngle = 120 degrees)
 // With a model: a swap must bring the pair this much nearer (sum of squared px) to the
 // model's predictions; one dot two markers claim goes to the one the model puts nearer by
-// this much (squared px).
+// this much (squared px), else to the upper one (inFront).
 constexpr float kModelSwap2 = 4.0F;
 constexpr float kContest2 = 1.0F;
 // A contested or untrusted marker (recover) farther than this many of its dot's radii from the
@@ -731,10 +731,11 @@ bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row
         float mb = 0.0F;
         if (!splitPair(frame, mi, j, box, ca, cb, ma, mb)) {
             // One dot, two claims (one dot hidden behind the other): it is the one the model
-            // puts nearer. The other is lost, and this marker looks for its dot as usual.
+            // puts nearer (inFront). The other is lost, and this marker looks for its dot as
+            // usual.
             if (ma + mb > 0.0F && model.size() == markers_.size() && std::isfinite(model[j].x) &&
                 std::isfinite(model[j].y) &&
-                dist2(pj, expected) + kContest2 < dist2(pj, model[j])) {
+                inFront(mi, j, dist2(pj, expected), dist2(pj, model[j]))) {
                 dropMarker(j, out);
                 return false;
             }
@@ -751,6 +752,20 @@ bool Tracker::splitFromNeighbour(const FrameView& frame, std::size_t mi, int row
         return true;
     }
     return false;
+}
+
+// One dot that a searching marker i and the tracked j holding it both claim, the dot d2_i and
+// d2_j (squared px) from where each is expected: whether it is i's, the other hidden behind
+// it. The one the model puts nearer by kContest2; within that, the one above the other at
+// rest. Of two dots on a face seen from the helmet the upper one is in front when one covers
+// the other: the lower lip curling down covers the chin's dot, the upper lip the lower lip's,
+// a chin pushed up goes behind the lower lip. (Measured on the rig's recorded performance: a
+// lip dot 1-4 px from a chin dot, the two predictions either side of the blob; the tie went
+// to whoever held the blob, the chin, for 11 frames.) Up is the picture's: the camera is worn
+// upright.
+bool Tracker::inFront(std::size_t i, std::size_t j, float d2_i, float d2_j) const {
+    const bool upper = reference_[i].y < reference_[j].y;
+    return upper ? d2_i < d2_j + kContest2 : d2_i + kContest2 < d2_j;
 }
 
 // A tracked marker touching another tracked one of its colour: the two dots were resolved

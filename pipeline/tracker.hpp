@@ -149,6 +149,8 @@ private:
     // predictions), else when their order has flipped against the rest pose.
     void restoreOrder(std::span<MarkerObservation> out, std::span<const Vec2> model);
     void markContested(std::span<const MarkerObservation> out);
+    // Of one dot two markers claim, whether it is the searching i's (tracked j holds it).
+    [[nodiscard]] bool inFront(std::size_t i, std::size_t j, float d2_i, float d2_j) const;
     bool touchesTracked(std::size_t j, std::span<const MarkerObservation> out) const;
     // Before a searching marker looks for candidates: is its dot merged into the blob of a
     // tracked neighbour expected near it? Adds the split half; if the blob is one dot, it is

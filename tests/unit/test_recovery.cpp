@@ -304,6 +304,34 @@ TEST(Recovery, OneDotTwoClaimsGoesToTheMarkerTheModelPutsNearer) {
     }
 }
 
+// One dot two markers claim, the model putting both within 1 px (squared) of it: the dot is the
+// upper marker's (the lip's, above the chin at rest: the lower lip covers the chin's dot, not
+// the other way round), whichever held it. Nearer by more than that, the model decides (the
+// test above).
+TEST(Recovery, OneDotTwoClaimsNearlyTiedGoesToTheUpperMarker) {
+    for (const bool chin_holds : {true, false}) {
+        Tracker t(lipAndChin(), TrackingParams{});
+        TestFrame f(200, 120);
+        std::vector<MarkerObservation> out(2);
+        trackAtRest(t, f, out);
+        const Vec2 dot = chin_holds ? Vec2{101, 69} : Vec2{100, 41};
+        f.clear();
+        f.draw({dot, 5.0, testing::kGreenPaint});
+        t.follow(f.view(3), out);
+        ASSERT_EQ(out[0].lost, chin_holds);
+        ASSERT_EQ(out[1].lost, !chin_holds);
+        // The lower marker's prediction a little nearer the dot than the upper one's.
+        const std::vector<Vec2> model = {{dot.x, dot.y - 0.6F}, {dot.x, dot.y + 0.4F}};
+        for (int i = 3; i < 6; ++i) {
+            if (i > 3) t.follow(f.view(i), out);
+            t.recover(f.view(i), model, out);
+            EXPECT_FALSE(out[0].lost) << "frame " << i << (chin_holds ? ", chin held it" : "");
+            EXPECT_TRUE(out[1].lost) << "frame " << i;
+            EXPECT_NEAR(out[0].pos.y, dot.y, 0.3F) << "frame " << i;
+        }
+    }
+}
+
 // Tracked markers near another marker of their colour, tracked or lost where it was last
 // seen, are contested (the pipeline solves its model prediction without them: which dot is
 // whose is the question); a different colour, or far enough apart, is not.

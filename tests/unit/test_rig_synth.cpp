@@ -656,12 +656,9 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
 }
 
 // Issue 12's targets on the recorded performance, through both of its lip curls (the first
-// 6.5 s; quick calibration). Met and asserted: marker RMSE <= 0.5 px, weight RMSE <= 0.04,
-// worst error <= 0.35. Not met, and held here as regression bounds at today's figures
-// (docs/SYNTH.md says why): frames with a visible dot lost (target <= 1 %: 2.6 % today) and
-// re-acquired in 3 frames (10: in the first curl `lip_d_c`'s dot comes down onto `chin_c`'s, 4
-// px apart and then 1, one blob whose label neither the rest order nor the model can tell; the
-// marker that holds it is within 1 px of its own dot either way).
+// 6.5 s; quick calibration): marker RMSE <= 0.5 px, weight RMSE <= 0.04, worst error <= 0.35,
+// every loss of a visible dot re-acquired within 3 frames. Frames with a visible dot lost: 4 of
+// 391 here (1.02 %; the whole performance 5 of 671, 0.75 %, docs/SYNTH.md), held at that.
 TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
     REQUIRE_RIG();
     FACEBOX_SKIP_UNDER_SANITIZER();
@@ -675,10 +672,10 @@ TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
     EXPECT_LE(fig.weight_rmse, 0.04);                // the issue's targets
     EXPECT_LE(fig.marker_rmse, 0.5);
     EXPECT_LE(fig.worst, 0.35);
+    EXPECT_LE(fig.longest_visible_run, 3);
+    EXPECT_LE(fig.lost_visible, 4);                  // regression bounds
+    EXPECT_LE(fig.captured_frames, 3);
     EXPECT_LE(fig.weight_rmse_other, 0.03);          // frames with every marker held
-    EXPECT_LE(fig.lost_visible, 14);                 // regression bounds, not the targets
-    EXPECT_LE(fig.longest_visible_run, 11);
-    EXPECT_LE(fig.captured_frames, 6);
     fs::remove_all(dir);
 }
 
