@@ -284,15 +284,21 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
                 small = true;
             }
             // The final centre in a dot-sized window: another dot near the edge of a larger
-            // window would pull the centre of mass toward itself.
+            // window would pull the centre of mass toward itself. Nothing there: the larger
+            // window's centre fell between two dots (its own and a neighbour's, the jaw moving
+            // 20-30 px a frame), which is no dot, and the marker is lost (recover() then looks
+            // where the model puts it) instead of tracked 10-20 px off on the gap.
             if (!small) {
                 Vec2 fine = c;
                 float fine_mass = 0.0F;
-                if (centreOfMass(frame, m, c, fineWidth(i), fineHeight(i), 2, fine, fine_mass)) {
+                found = centreOfMass(frame, m, c, fineWidth(i), fineHeight(i), 2, fine, fine_mass);
+                if (found) {
                     c = fine;
                     mass = fine_mass;
                 }
             }
+        }
+        if (found && params_.adaptive_windows) {
             s.dot_mass = std::clamp(s.dot_mass + 0.1F * (mass - s.dot_mass), 0.3F * s.dot_ref,
                                     1.25F * s.dot_ref);
             const float ex = std::abs(c.x - p.x);

@@ -401,6 +401,36 @@ TEST(Recovery, AContestedMarkerFarFromTheModelSearches) {
     EXPECT_NEAR(out[1].pos.y, 64.0F, 0.2F);
 }
 
+// A fast drop (the lip's dot 20 px down in a frame, past its small window) leaves the
+// configured 110-px window holding the lip's dot and the chin's, 30 px apart, its centre of
+// mass in the gap between them. No dot sits there: the lip is lost, not tracked on the gap,
+// and found where the model puts it.
+TEST(Recovery, ACentreBetweenTwoDotsIsNoDot) {
+    Layout l;
+    l.regions = {"all"};
+    l.markers.push_back(MarkerDef{"lip", MarkerColor::Green, {100, 30}, 24, 110, 0});
+    l.markers.push_back(MarkerDef{"chin", MarkerColor::Green, {100, 80}, 24, 24, 0});
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 160);
+    std::vector<MarkerObservation> out(2);
+    for (int i = 0; i < 3; ++i) {
+        f.clear();
+        for (const MarkerDef& m : l.markers) f.draw({m.at, 5.0, testing::kGreenPaint});
+        t.track(f.view(i), out);
+    }
+    f.clear();
+    f.draw({{100, 50}, 5.0, testing::kGreenPaint});
+    f.draw({{100, 80}, 5.0, testing::kGreenPaint});
+    t.follow(f.view(3), out);
+    EXPECT_TRUE(out[0].lost);
+    ASSERT_FALSE(out[1].lost);
+    const std::vector<Vec2> model = {{100, 50}, {100, 80}};
+    t.recover(f.view(3), model, out);
+    ASSERT_FALSE(out[0].lost);
+    EXPECT_NEAR(out[0].pos.y, 50.0F, 0.2F);
+    EXPECT_NEAR(out[1].pos.y, 80.0F, 0.2F);
+}
+
 // Trusted (solved into the model's prediction): found near the motion prediction, and, with
 // the thesis' acceleration term, near the prediction without it. A dot that starts moving
 // (40, 40, 40, 50) is predicted at 70 with that term, 60 without: found at 70 it followed the

@@ -657,8 +657,9 @@ TEST(RigSynthCommand, ShortClipCalibratesAndReplays) {
 
 // Issue 12's targets on the recorded performance, through both of its lip curls (the first
 // 6.5 s; quick calibration): marker RMSE <= 0.5 px, weight RMSE <= 0.04, worst error <= 0.35,
-// every loss of a visible dot re-acquired within 3 frames. Frames with a visible dot lost: 4 of
-// 391 here (1.02 %; the whole performance 5 of 671, 0.75 %, docs/SYNTH.md), held at that.
+// every loss of a visible dot re-acquired within 3 frames (today 0.34 px, 0.021, 0.13, 2).
+// Frames with a visible dot lost: 4 of 391 here (1.02 %; the whole performance 5 of 671,
+// 0.75 %, docs/SYNTH.md), held at that.
 TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
     REQUIRE_RIG();
     FACEBOX_SKIP_UNDER_SANITIZER();
@@ -674,7 +675,7 @@ TEST(RigSynthCommand, RecordedPerformanceThroughTheLipCurls) {
     EXPECT_LE(fig.worst, 0.35);
     EXPECT_LE(fig.longest_visible_run, 3);
     EXPECT_LE(fig.lost_visible, 4);                  // regression bounds
-    EXPECT_LE(fig.captured_frames, 3);
+    EXPECT_LE(fig.captured_frames, 1);               // (0 today)
     EXPECT_LE(fig.weight_rmse_other, 0.03);          // frames with every marker held
     fs::remove_all(dir);
 }
