@@ -6,7 +6,8 @@
 // position. With `iterations` > 1 the window is re-centred on that result and the centre of
 // mass taken again, which removes the pull of a dot that was cut by the window edge.
 // A window with less than `min_mass` keyed weight is empty: the marker keeps its last
-// position and is flagged lost.
+// position and is flagged lost; so is a centre of mass that falls in the gap between two
+// dots (adaptive windows: the dot-sized window there holds nothing).
 //
 // Re-acquisition (beyond the thesis), recover(): a lost marker searches a window
 // `reacquire_scale` times its own, centred where it should be. With a calibrated model (the
@@ -15,7 +16,9 @@
 // region, so a lower-lip dot lost in a fast jaw drop is looked for where the jaw and chin say
 // it is. Tracked markers whose motion prediction was further from the model's than their own
 // window (the dot may have left the window, and the window caught the wrong dot or a part of
-// one) search around the model's prediction as well. Without a model, a lost marker expects
+// one) search around the model's prediction as well, and so do contested or untrusted ones
+// more than 3 dot radii from it. (The pipeline adds to each prediction the marker's offset
+// from the model when last seen: Pipeline::updateResiduals.) Without a model, a lost marker expects
 // the offset from rest of the nearest tracked markers of its own region (the global median
 // shift when none of them is tracked): a jaw that drops moves the chin, not the brows.
 // The blobs of its colour inside its window are found by connected components in the keyed
