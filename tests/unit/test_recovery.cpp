@@ -237,6 +237,17 @@ TEST(Recovery, TrackedMarkerTheModelDisagreesWithMovesToTheRightDot) {
     EXPECT_NEAR(out[1].pos.y, 124.0F, 0.1F);
 }
 
+// Three frames of every marker's dot at its rest place (radius px), so the tracker knows the
+// dots' size.
+void trackAtRest(Tracker& t, TestFrame& f, const Layout& l, std::vector<MarkerObservation>& out,
+                 double radius = 5.0) {
+    for (int i = 0; i < 3; ++i) {
+        f.clear();
+        for (const MarkerDef& m : l.markers) f.draw({m.at, radius, paint(m.color)});
+        t.track(f.view(static_cast<std::uint64_t>(i)), out);
+    }
+}
+
 // A lower-lip dot above a chin dot of the same colour, 30 px apart, 24 px windows; and three
 // frames at rest so the tracker knows both dots' size.
 Layout lipAndChin() {
@@ -247,12 +258,7 @@ Layout lipAndChin() {
     return l;
 }
 void trackAtRest(Tracker& t, TestFrame& f, std::vector<MarkerObservation>& out) {
-    for (int i = 0; i < 3; ++i) {
-        f.clear();
-        f.draw({{100, 40}, 5.0, testing::kGreenPaint});
-        f.draw({{101, 70}, 5.0, testing::kGreenPaint});
-        t.track(f.view(i), out);
-    }
+    trackAtRest(t, f, lipAndChin(), out);
 }
 
 // The lower lip's dot comes down onto the chin's in one frame, both seen at a slant (smaller
@@ -345,11 +351,7 @@ TEST(Recovery, MarkersCloseToOneOfTheirColourAreContested) {
     Tracker t(l, TrackingParams{});
     TestFrame f(200, 120);
     std::vector<MarkerObservation> out(4);
-    for (int i = 0; i < 3; ++i) {
-        f.clear();
-        for (const MarkerDef& m : l.markers) f.draw({m.at, 5.0, paint(m.color)});
-        t.track(f.view(i), out);
-    }
+    trackAtRest(t, f, l, out);
     EXPECT_TRUE(t.contested(0));
     EXPECT_TRUE(t.contested(1));
     EXPECT_FALSE(t.contested(2)) << "another colour";
@@ -380,11 +382,7 @@ TEST(Recovery, AContestedMarkerFarFromTheModelSearches) {
     Tracker t(l, TrackingParams{});
     TestFrame f(200, 140);
     std::vector<MarkerObservation> out(2);
-    for (int i = 0; i < 3; ++i) {
-        f.clear();
-        for (const MarkerDef& m : l.markers) f.draw({m.at, 5.0, testing::kGreenPaint});
-        t.track(f.view(i), out);
-    }
+    trackAtRest(t, f, l, out);
     f.clear();
     f.draw({{100, 24}, 5.0, testing::kGreenPaint});  // the lip's dot
     f.draw({{100, 46}, 5.0, testing::kGreenPaint});  // the stray
@@ -413,11 +411,7 @@ TEST(Recovery, ACentreBetweenTwoDotsIsNoDot) {
     Tracker t(l, TrackingParams{});
     TestFrame f(200, 160);
     std::vector<MarkerObservation> out(2);
-    for (int i = 0; i < 3; ++i) {
-        f.clear();
-        for (const MarkerDef& m : l.markers) f.draw({m.at, 5.0, testing::kGreenPaint});
-        t.track(f.view(i), out);
-    }
+    trackAtRest(t, f, l, out);
     f.clear();
     f.draw({{100, 50}, 5.0, testing::kGreenPaint});
     f.draw({{100, 80}, 5.0, testing::kGreenPaint});
@@ -472,11 +466,7 @@ TEST(Recovery, AnUntrustedMarkerFarFromTheModelSearches) {
     Tracker t(l, params);
     TestFrame f(200, 160);
     std::vector<MarkerObservation> out(1);
-    for (int k = 0; k < 3; ++k) {
-        f.clear();
-        f.draw({{100, 40}, 4.5, testing::kGreenPaint});
-        t.track(f.view(k), out);
-    }
+    trackAtRest(t, f, l, out, 4.5);
     f.clear();
     f.draw({{100, 52}, 4.5, testing::kGreenPaint});  // the stray
     f.draw({{100, 68}, 4.5, testing::kGreenPaint});  // its dot
