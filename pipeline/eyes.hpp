@@ -75,6 +75,11 @@ class EyeMeasurer {
 
     // Measures one frame inside `window`. Allocates nothing.
     EyeObservation measure(const FrameView& frame, Rect window);
+    // Adds to `rows` the frame rows the next measure() will read if the window and the pupil
+    // move little: the coarse pass's rows, the box around the pupil and the lids' columns
+    // (nothing before the first measure()). Read first by WarmRows::warm, they are not waited
+    // for one at a time.
+    void rowsToRead(WarmRows& rows) const;
     // Forgets the held pupil and the learnt iris radius.
     void reset();
 
@@ -89,6 +94,9 @@ class EyeMeasurer {
         int c0 = 0, c1 = -1;
         float cx = 0, cy = 0, max_len = 0;
     };
+    EyeObservation measureIn(const FrameView& frame, Rect window);
+    // Every sub-th pixel of every sub-th row for the coarse pass (from the expected iris radius).
+    [[nodiscard]] int subsampling() const;
     [[nodiscard]] Rect clip(const FrameView& frame, Rect window) const;
     Levels coarsePass(const FrameView& frame, Rect window, int sub, int cw, int ch);
     Rect finePass(const FrameView& frame, Rect window, Vec2 centre, const Levels& lv);
@@ -117,6 +125,8 @@ class EyeMeasurer {
     bool learned_ = false;  // iris_ref_ comes from a confident fit
     Vec2 held_{};
     bool have_held_ = false;
+    Rect last_window_{};  // the last measure()'s window, clipped, and the pupil it reported
+    Vec2 last_pupil_{};
 };
 
 }  // namespace facebox

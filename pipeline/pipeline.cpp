@@ -133,6 +133,12 @@ void Pipeline::toProfileSpace() {
 }
 
 void Pipeline::measureEyes(const FrameView& frame, FrameResult& out) {
+    // The rows the eyes will read (where they read last frame), read once first: ~750 cache
+    // lines of a frame fresh from the camera, with all their misses in flight together
+    // (docs/PERFORMANCE.md: the eyes took half as long again without it).
+    eye_rows_.clear();
+    for (const EyeMeasurer& m : eye_measurers_) m.rowsToRead(eye_rows_);
+    warm_sum_ += eye_rows_.warm(frame);
     for (std::size_t e = 0; e < layout_.eyes.size(); ++e) {
         const EyeDef& def = layout_.eyes[e];
         // The anchors' nominal mean moved by the tracked anchors' mean displacement: with all

@@ -128,6 +128,8 @@ private:
     std::vector<char> rigid_use_;             // rigid and tracked this frame
     std::vector<Vec2> stabilised_;            // smoothed positions with the slip removed
     std::vector<EyeMeasurer> eye_measurers_;  // one per Layout::eyes
+    WarmRows eye_rows_;                       // the rows the eyes will read, read first
+    std::uint32_t warm_sum_ = 0;
     EyeSolver eye_solver_;
     std::vector<EyeObservation> last_eyes_;   // each eye's last measured observation
     bool has_rigid_ = false;

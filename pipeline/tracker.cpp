@@ -25,6 +25,8 @@ constexpr float kMerge2 = 4.0F;          // px^2: same-colour markers this close
 // remembered prediction error decays per frame (a fast move keeps windows wide for a while).
 constexpr float kFineMargin = 2.5F;
 constexpr float kErrDecay = 0.85F;
+// Markers whose first window is prefetched ahead of the one being measured.
+constexpr std::size_t kPrefetchAhead = 3;
 // Touching dots (Tracker::splitPair): at least kTwoDots dots' mass between two touching markers
 // is two dots (two 9-px dots 5 px apart, overlapping, key to 1.67 dots). 2-means iterations at
 // most.
@@ -122,6 +124,9 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
         bands = std::max(bands, (h + kBandRows - 1) / kBandRows);
     }
     scratch_bands_.resize(bands);
+    // Room for every read of a frame in steady tracking and a few searches (more are counted
+    // in bytes_read_ and reads_dropped_ only).
+    reads_.resize(markers_.size() * (8 + 2 * bands));
     by_x_.resize(markers_.size());
     for (std::size_t i = 0; i < by_x_.size(); ++i) by_x_[i] = static_cast<int>(i);
     merge_pairs_.resize(markers_.size());
@@ -225,36 +230,79 @@ void Tracker::track(const FrameView& frame, std::span<MarkerObservation> out) {
     recover(frame, {}, out);
 }
 
+void Tracker::noteRead(const Rect& r) {
+    bytes_read_ += windowBytes(r);
+    if (n_reads_ < reads_.size()) {
+        reads_[n_reads_++] = r;
+    } else {
+        ++reads_dropped_;
+    }
+}
+
+bool Tracker::firstWindow(std::size_t i, int& w, int& h) const {
+    const State& s = state_[i];
+    const MarkerDef& m = markers_[i];
+    w = m.window_w;
+    h = m.window_h;
+    if (!params_.adaptive_windows || s.dot_mass <= 0.0F || s.err_x < 0.0F) return false;
+    const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>);
+    w = std::min(m.window_w, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_x)));
+    h = std::min(m.window_h, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_y)));
+    return true;
+}
+
+// A camera's frame arrives in memory, not in the caches: each window's first read misses on
+// every line. The misses of one marker's first window are issued while earlier markers are
+// measured (the kernels' compute hides them); without this a frame's ~1,000 lines are waited
+// for one window at a time (docs/PERFORMANCE.md has the figures).
+void Tracker::prefetchFirstWindow(const FrameView& frame, std::size_t i) const {
+    if (!state_[i].tracked) return;
+    int w = 0;
+    int h = 0;
+    firstWindow(i, w, h);
+    prefetchWindow(frame, centredWindow(motion_[i], w, h, frame.width, frame.height), true);
+}
+
 void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
     bytes_read_ = 0;
+    n_reads_ = 0;
+    reads_dropped_ = 0;
     const std::size_t n = markers_.size();
+    // Every tracked marker's prediction first, so that each marker's first window can be
+    // prefetched while the markers before it are measured (below).
+    for (std::size_t i = 0; i < n; ++i) {
+        const State& s = state_[i];
+        if (!s.tracked) {
+            motion_[i] = steady_[i] = s.p0;
+            continue;
+        }
+        motion_[i] = predict(s);
+        steady_[i] = params_.prediction == Prediction::Acceleration && s.history >= 3
+                         ? s.p0 + (s.p0 - s.p1)
+                         : motion_[i];
+    }
+    for (std::size_t i = 0; i < std::min(n, kPrefetchAhead); ++i) prefetchFirstWindow(frame, i);
     // Pass 1: every marker that was tracked last frame follows its prediction.
     for (std::size_t i = 0; i < n; ++i) {
+        if (i + kPrefetchAhead < n) prefetchFirstWindow(frame, i + kPrefetchAhead);
         State& s = state_[i];
         const MarkerDef& m = markers_[i];
         if (!s.tracked) {
-            motion_[i] = s.p0;
-            steady_[i] = s.p0;
             ++s.lost_frames;
             out[i] = MarkerObservation{s.p0, 0.0F, true};
             continue;
         }
-        const Vec2 p = predict(s);
-        motion_[i] = p;
-        steady_[i] = params_.prediction == Prediction::Acceleration && s.history >= 3
-                         ? s.p0 + (s.p0 - s.p1)
-                         : p;
+        const Vec2 p = motion_[i];
         Vec2 c = p;
         float mass = 0.0F;
         bool found = false;
-        const bool adaptive = params_.adaptive_windows && s.dot_mass > 0.0F && s.err_x >= 0.0F;
+        int w = m.window_w;
+        int h = m.window_h;
+        const bool adaptive = firstWindow(i, w, h);
         bool small = false;  // found in a window not much larger than the dot's own
         if (adaptive) {
             // A window the dot fits in with room for the prediction's recent error; a dot cut
             // by it (or missed) is looked for again in the configured window.
-            const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>);
-            const int w = std::min(m.window_w, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_x)));
-            const int h = std::min(m.window_h, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_y)));
             found = centreOfMass(frame, m, p, w, h, params_.iterations, c, mass);
             if (found && mass < 0.5F * s.dot_mass && (w < m.window_w || h < m.window_h)) {
                 found = false;
@@ -370,7 +418,7 @@ bool Tracker::centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 star
     for (int it = 0; it < passes; ++it) {
         if (r.empty()) break;
         const WindowMoments wm = kernels_->moments(frame, r, keyFor(frame, m.color, r));
-        bytes_read_ += windowBytes(r);
+        noteRead(r);
         if (wm.mass < params_.min_mass) break;
         const Vec2 next{static_cast<float>(wm.sum_x / wm.mass),
                         static_cast<float>(wm.sum_y / wm.mass)};
@@ -527,7 +575,7 @@ bool Tracker::splitPair(const FrameView& frame, std::size_t i, std::size_t j, Re
     float* const weights = scratch_weights_.data();
     const int rw = r.width();
     keyWindow(frame, r, keyFor(frame, markers_[i].color, r), weights, rw);
-    bytes_read_ += windowBytes(r);
+    noteRead(r);
     const float ri = dotRadius(i);
     const float rj = dotRadius(j);
     const float reach_a2 = (ri + kFineMargin) * (ri + kFineMargin);
@@ -856,13 +904,13 @@ bool Tracker::findCandidates(const FrameView& frame, std::size_t mi, int row, Ve
         const Rect t{r.x0, r.y0 + band * kBandRows, r.x1,
                      std::min(r.y1, r.y0 + (band + 1) * kBandRows)};
         const bool live = kernels_->moments(frame, t, key).mass >= 0.5 * kBlobThreshold;
-        bytes_read_ += windowBytes(t);
+        noteRead(t);
         scratch_bands_[static_cast<std::size_t>(band)] = live ? 1 : 0;
         const std::ptrdiff_t first = static_cast<std::ptrdiff_t>(t.y0 - r.y0) * rw;
         const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(t.height()) * rw;
         if (live) {
             keyWindow(frame, t, key, weights + first, rw);
-            bytes_read_ += windowBytes(t);
+            noteRead(t);
             // Labels are only read where the weight reaches the threshold.
             std::fill_n(labels + first, count, 0);
         } else {

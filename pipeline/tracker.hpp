@@ -88,6 +88,11 @@ public:
     // Frame bytes the chroma kernels read for the last frame (follow() and recover(); a
     // window read twice counts twice): what `facebox bench` sets against its floor.
     [[nodiscard]] std::uint64_t bytesRead() const { return bytes_read_; }
+    // The windows those bytes were read from, in the order read (what `facebox bench` times its
+    // floor on), and how many reads did not fit in the preallocated list (0 but for frames of
+    // many searches).
+    [[nodiscard]] std::span<const Rect> windowsRead() const { return {reads_.data(), n_reads_}; }
+    [[nodiscard]] std::size_t windowsDropped() const { return reads_dropped_; }
     // Use a specific kernel set (tests and benchmarks compare them).
     void setKernels(const ChromaKernels& kernels) { kernels_ = &kernels; }
 
@@ -177,7 +182,16 @@ private:
 
     std::vector<MarkerDef> markers_;
     TrackingParams params_;
+    void noteRead(const Rect& r);  // a kernel call's window: bytes_read_ and reads_
+    // Marker i's first window this frame (w x h at motion_[i]): the adaptive one (true), or
+    // the configured one (false).
+    bool firstWindow(std::size_t i, int& w, int& h) const;
+    void prefetchFirstWindow(const FrameView& frame, std::size_t i) const;  // a kernel call's window: bytes_read_ and reads_
+
     std::uint64_t bytes_read_ = 0;
+    std::vector<Rect> reads_;
+    std::size_t n_reads_ = 0;
+    std::size_t reads_dropped_ = 0;
     ChromaKey keys_[2];
     const ChromaKernels* kernels_;
     std::vector<State> state_;

@@ -57,4 +57,37 @@ struct Rect {
 // A w-wide window centred on cx covers the w pixel centres nearest to cx.
 Rect centredWindow(Vec2 centre, int w, int h, int frame_width, int frame_height);
 
+// Hints the CPU to fetch a window's lines of a frame into the caches (the luma, and with
+// `chroma` the chroma too, in whatever planes the format keeps them): a camera's frame is in
+// memory, not in the caches, and a window read later then does not wait for them. Reads
+// nothing and never faults; `r` must lie inside the frame.
+void prefetchWindow(const FrameView& frame, const Rect& r, bool chroma);
+
+// Rows of a frame's luma about to be read by code that reads them a row at a time with work
+// in between (the eyes'): warm() reads one byte of each of their cache lines first, loads
+// that do not depend on each other, so the CPU has many misses in flight at once instead of
+// waiting for each row in turn. (Prefetch hints issued while the markers were tracked did
+// not help: docs/PERFORMANCE.md.) Fixed capacity, allocation-free.
+class WarmRows {
+public:
+    static constexpr std::size_t kCapacity = 8;
+    void clear() { n_ = 0; }
+    // Rows r.y0, r.y0 + row_step, ... of r, which must lie inside the frame (nothing if r is
+    // empty or the set is full).
+    void add(const Rect& r, int row_step);
+    // Reads them; returns a sum of the bytes read (for the caller to keep, so the loads stay).
+    [[nodiscard]] std::uint32_t warm(const FrameView& frame) const;
+    [[nodiscard]] std::size_t size() const { return n_; }
+    [[nodiscard]] Rect rect(std::size_t i) const { return items_[i].r; }
+    [[nodiscard]] int step(std::size_t i) const { return items_[i].step; }
+
+private:
+    struct Item {
+        Rect r;
+        int step = 1;
+    };
+    Item items_[kCapacity];
+    std::size_t n_ = 0;
+};
+
 }  // namespace facebox

@@ -15,7 +15,9 @@
 // run: each marker's configured window centred where the pipeline tracked it, its bytes
 // summed eight at a time (the loop the compiler vectorises; nothing is keyed). The tracker is
 // reported as a multiple of that floor, with the bytes it read per frame (Tracker::bytesRead,
-// every kernel call counted) against the configured windows' bytes.
+// every kernel call counted) against the configured windows' bytes, and as a multiple of the
+// floor of the windows it really read (Tracker::windowsRead: each kernel call's window, as
+// often as it was read, summed the same way on the same frames).
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -196,6 +198,10 @@ int runBench(const BenchArgs& a) {
     const std::size_t n_markers = config.layout.markers.size();
     std::vector<Rect> windows(frames.size() * n_markers);
     std::vector<double> bytes_read;
+    // The windows the tracker read, frame by frame (reads[fi] .. reads[fi + 1] in read_rects).
+    std::vector<Rect> read_rects;
+    std::vector<std::size_t> reads{0};
+    std::size_t reads_dropped = 0;
     double window_bytes = 0;
     for (std::size_t fi = 0; fi < frames.size(); ++fi) {
         const FrameView& f = frames[fi];
@@ -208,6 +214,10 @@ int runBench(const BenchArgs& a) {
         smooth.push_back(static_cast<double>(result.smooth_ns));
         solve.push_back(static_cast<double>(result.solve_ns));
         bytes_read.push_back(static_cast<double>(pipeline.tracker().bytesRead()));
+        const auto rects = pipeline.tracker().windowsRead();
+        read_rects.insert(read_rects.end(), rects.begin(), rects.end());
+        reads.push_back(read_rects.size());
+        reads_dropped += pipeline.tracker().windowsDropped();
         for (std::size_t i = 0; i < n_markers; ++i) {
             const MarkerDef& m = config.layout.markers[i];
             const Rect r = centredWindow(result.markers[i].pos, m.window_w, m.window_h, f.width, f.height);
@@ -225,6 +235,17 @@ int runBench(const BenchArgs& a) {
             for (std::size_t i = 0; i < n_markers; ++i) s += sumWindow(frames[fi], windows[fi * n_markers + i]);
             sink = sink + s;
             if (pass == 1) floor.push_back(static_cast<double>(nowNs() - t0));
+        }
+    }
+    // The floor of the windows the tracker really read, each as often as it read it.
+    std::vector<double> floor_read;
+    for (int pass = 0; pass < 2; ++pass) {
+        for (std::size_t fi = 0; fi < frames.size(); ++fi) {
+            const std::int64_t t0 = nowNs();
+            std::uint64_t s = 0;
+            for (std::size_t k = reads[fi]; k < reads[fi + 1]; ++k) s += sumWindow(frames[fi], read_rects[k]);
+            sink = sink + s;
+            if (pass == 1) floor_read.push_back(static_cast<double>(nowNs() - t0));
         }
     }
     NaiveOpenCv reference(config.layout, config.pipeline.tracking, *profile);
@@ -245,10 +266,8 @@ int runBench(const BenchArgs& a) {
     const Stat st_markers = statOf(markers_only);
     const double speedup_markers =
         st_markers.median_us > 0 ? st_naive.median_us / st_markers.median_us : 0.0;
-    // The floor scaled to the bytes the tracker really read (a per-byte estimate: the floor
-    // of its own, smaller windows would also pay per-window costs this leaves out).
-    const double floor_read_us =
-        window_bytes > 0 ? st_floor.median_us * bytes_median / window_bytes : 0.0;
+    const Stat st_floor_read = statOf(floor_read);
+    const double floor_read_us = st_floor_read.median_us;
     const double of_floor_read = floor_read_us > 0 ? st_track.median_us / floor_read_us : 0.0;
     const std::pair<const char*, Stat> stages[] = {{"track", st_track},
                                                    {"eyes", statOf(eyes)},
@@ -269,6 +288,10 @@ int runBench(const BenchArgs& a) {
                                  {"of_windows",
                                   window_bytes > 0 ? bytes_median / window_bytes : 0.0},
                                  {"floor_us", floor_read_us},
+                                 {"floor_p99_us", st_floor_read.p99_us},
+                                 {"windows", static_cast<double>(read_rects.size()) /
+                                                 static_cast<double>(frames.size())},
+                                 {"windows_not_listed", reads_dropped},
                                  {"track_over_floor", of_floor_read}};
         std::printf("%s\n", j.dump().c_str());
         return kExitOk;
@@ -289,8 +312,10 @@ int runBench(const BenchArgs& a) {
                 "tracker read %.0f bytes per frame (median), %.0f %% of those\n",
                 of_floor, window_bytes, bytes_median,
                 window_bytes > 0 ? 100.0 * bytes_median / window_bytes : 0.0);
-    std::printf("track %.2fx the floor scaled to the bytes it read (%.2f us)\n", of_floor_read,
-                floor_read_us);
+    std::printf("track %.2fx the floor of the windows it read (%.2f us, %.1f windows a frame%s)\n",
+                of_floor_read, floor_read_us,
+                static_cast<double>(read_rects.size()) / static_cast<double>(frames.size()),
+                reads_dropped > 0 ? ", some not listed" : "");
     return kExitOk;
 }
 

@@ -105,6 +105,73 @@ TEST(EyeMeasure, FindsADrawnEyeAndHoldsItWhenGone) {
     EXPECT_EQ(gone.aperture, 0.0F);
 }
 
+// WarmRows reads one byte of every cache line of the rows it holds (the eyes' rows, read before
+// the eyes measure them), and no more.
+TEST(EyeMeasure, WarmRowsReadEachLineOfTheirRowsOnce) {
+    std::vector<std::uint8_t> buf(2560 * 20, 1);
+    FrameView f;
+    f.width = 1280;
+    f.height = 20;
+    f.plane[0] = buf.data();
+    f.stride[0] = 2560;
+    WarmRows rows;
+    rows.add({10, 2, 50, 8}, 2);    // rows 2, 4, 6; bytes 20 .. 99 of each
+    rows.add({100, 0, 101, 1}, 1);  // one pixel
+    rows.add({5, 5, 5, 9}, 1);      // empty: ignored
+    ASSERT_EQ(rows.size(), 2U);
+    std::uint32_t lines = 0;
+    const auto linesOf = [&](int y, int b0, int b1) {
+        const auto a = reinterpret_cast<std::uintptr_t>(buf.data() + y * 2560);
+        return static_cast<std::uint32_t>((a + b1 - 1) / 64 - (a + b0) / 64 + 1);
+    };
+    for (int y = 2; y < 8; y += 2) lines += linesOf(y, 20, 100);
+    lines += linesOf(0, 200, 202);
+    EXPECT_EQ(rows.warm(f), lines);
+    rows.clear();
+    EXPECT_EQ(rows.size(), 0U);
+    EXPECT_EQ(rows.warm(f), 0U);
+}
+
+// The rows the next measurement will read: the coarse pass's (the frame's multiples of its
+// subsampling, inside the window), the box around the pupil and the lids' columns through it.
+TEST(EyeMeasure, NamesTheRowsItWillRead) {
+    testing::TestFrame canvas(320, 160);
+    EyeMeasurer m;
+    WarmRows rows;
+    m.rowsToRead(rows);
+    EXPECT_EQ(rows.size(), 0U) << "nothing before the first measurement";
+    const Rect window{100, 47, 220, 112};
+    canvas.draw({{160.0F, 80.0F}, 28.0, {235, 228, 222}});
+    canvas.draw({{160.3F, 80.6F}, 11.5, {95, 65, 45}});
+    canvas.draw({{160.3F, 80.6F}, 4.8, {22, 16, 16}});
+    EyeObservation o;
+    for (int i = 0; i < 3; ++i) o = m.measure(canvas.view(), window);
+    ASSERT_TRUE(o.found);
+    m.rowsToRead(rows);
+    ASSERT_EQ(rows.size(), 3U);
+    const int sub = rows.step(0);
+    EXPECT_EQ(sub, 3) << "iris radius " << m.expectedIrisRadius();
+    EXPECT_EQ(rows.rect(0).y0 % sub, 0);
+    EXPECT_LT(rows.rect(0).y0 - window.y0, sub);
+    EXPECT_EQ(rows.rect(0).x0, window.x0);
+    EXPECT_EQ(rows.rect(0).x1, window.x1);
+    EXPECT_EQ(rows.rect(0).y1, window.y1);
+    for (std::size_t i = 1; i < 3; ++i) {
+        const Rect r = rows.rect(i);
+        EXPECT_EQ(rows.step(i), 1);
+        EXPECT_TRUE(r.x0 <= o.pupil.x && o.pupil.x < r.x1 && r.y0 <= o.pupil.y && o.pupil.y < r.y1);
+        EXPECT_TRUE(r.x0 >= window.x0 && r.x1 <= window.x1 && r.y0 >= window.y0 && r.y1 <= window.y1);
+    }
+    // The box reaches past the iris; the lids' columns run the window's height.
+    EXPECT_LE(rows.rect(1).y0, o.pupil.y - 1.5F * m.expectedIrisRadius());
+    EXPECT_EQ(rows.rect(2).y0, window.y0);
+    EXPECT_EQ(rows.rect(2).y1, window.y1);
+    m.reset();
+    rows.clear();
+    m.rowsToRead(rows);
+    EXPECT_EQ(rows.size(), 0U) << "reset forgets the window";
+}
+
 // The frame's format does not matter (only the Y plane is read), and a window cut by the frame's
 // edge, too small, or larger than the buffers is measured (or refused) without reading outside.
 TEST(EyeMeasure, AnyLumaLayoutAndAnyWindow) {

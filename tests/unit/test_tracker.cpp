@@ -297,6 +297,49 @@ TEST(Tracker, AdaptiveWindowsReadLessWhenSteady) {
     }
 }
 
+// The windows the tracker lists as read (what `facebox bench` times its floor on) are every
+// byte it counts, inside the frame, and in steady tracking one window a marker around its dot;
+// a lost marker's search adds its widened window, band by band.
+TEST(Tracker, ListsTheWindowsItReads) {
+    std::vector<std::pair<Vec2, MarkerColor>> at;
+    for (int k = 0; k < 4; ++k) at.push_back({{30.0F + 40.0F * k, 40.0F}, MarkerColor::Blue});
+    const Layout l = layoutOf(at, 32);
+    Tracker t(l, TrackingParams{});
+    TestFrame f(200, 80);
+    std::vector<MarkerObservation> out(4);
+    const auto listed = [&] {
+        std::uint64_t bytes = 0;
+        for (const Rect& r : t.windowsRead()) {
+            EXPECT_TRUE(r.x0 >= 0 && r.y0 >= 0 && r.x1 <= 200 && r.y1 <= 80 && !r.empty());
+            bytes += 2ULL * static_cast<std::uint64_t>(r.width() * r.height());
+        }
+        return bytes;
+    };
+    for (int i = 0; i < 12; ++i) {
+        f.clear();
+        const float dx = 0.3F * static_cast<float>(i);
+        // The last dot is wiped from frame 8 on: its marker is lost and searches.
+        for (int k = 0; k < (i >= 8 ? 3 : 4); ++k) {
+            f.draw({{30.0F + 40.0F * k + dx, 40.0F}, 5.0, testing::kBluePaint});
+        }
+        t.track(f.view(i), out);
+        EXPECT_EQ(t.windowsDropped(), 0U);
+        EXPECT_EQ(listed(), t.bytesRead()) << "frame " << i;
+        if (i >= 5 && i < 8) {
+            ASSERT_EQ(t.windowsRead().size(), 4U) << "frame " << i;
+            for (int k = 0; k < 4; ++k) {
+                const Rect& r = t.windowsRead()[static_cast<std::size_t>(k)];
+                const float x = 30.0F + 40.0F * k + dx;
+                EXPECT_TRUE(r.x0 < x && x < r.x1 && r.y0 < 40.0F && 40.0F < r.y1) << "marker " << k;
+            }
+        }
+        if (i == 8) {
+            ASSERT_TRUE(out[3].lost);
+            EXPECT_GT(t.windowsRead().size(), 5U) << "the lost marker's search is listed";
+        }
+    }
+}
+
 // A dot at rest for a while (windows shrunk to it) that suddenly jumps by more than the
 // shrunk window but less than the configured one: found again in the configured window.
 TEST(Tracker, AdaptiveWindowGrowsBackForASuddenJump) {
