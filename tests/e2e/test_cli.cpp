@@ -216,9 +216,15 @@ TEST(Cli, BenchJsonHasItsFigures) {
     const auto& read = j.at("track_bytes_read");
     EXPECT_GT(read.at("median").get<double>(), 0.0);
     EXPECT_LE(read.at("of_windows").get<double>(), 1.0);
-    EXPECT_NEAR(read.at("floor_us").get<double>(),
-                j.at("floor").at("median_us").get<double>() * read.at("of_windows").get<double>(),
-                1e-9 + 1e-6 * read.at("floor_us").get<double>());
+    // The floor of the windows the tracker read, measured: at least one window a marker a
+    // frame, every one listed, and the ratio is the track median over it.
+    EXPECT_GT(read.at("floor_us").get<double>(), 0.0);
+    EXPECT_GE(read.at("windows").get<double>(), 2.0);
+    EXPECT_EQ(read.at("windows_not_listed").get<int>(), 0);
+    EXPECT_NEAR(read.at("track_over_floor").get<double>(),
+                j.at("stages").at("track").at("median_us").get<double>() /
+                    read.at("floor_us").get<double>(),
+                1e-6 * read.at("track_over_floor").get<double>());
 }
 
 // A profile records the [camera.lens] it was calibrated through: used through another lens
