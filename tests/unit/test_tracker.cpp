@@ -273,11 +273,16 @@ TEST(Tracker, AdaptiveWindowIsNotPulledByANeighbourDot) {
     }
 }
 
-// Steady tracking reads far less than the configured windows, with the same accuracy.
-TEST(Tracker, AdaptiveWindowsReadLessWhenSteady) {
+// Four blue markers 40 px apart on a row at y = 40 (x = 30, 70, 110, 150), 32-px windows.
+Layout fourBlueInARow() {
     std::vector<std::pair<Vec2, MarkerColor>> at;
     for (int k = 0; k < 4; ++k) at.push_back({{30.0F + 40.0F * k, 40.0F}, MarkerColor::Blue});
-    const Layout l = layoutOf(at, 32);
+    return layoutOf(at, 32);
+}
+
+// Steady tracking reads far less than the configured windows, with the same accuracy.
+TEST(Tracker, AdaptiveWindowsReadLessWhenSteady) {
+    const Layout l = fourBlueInARow();
     Tracker t(l, TrackingParams{});
     TestFrame f(200, 80);
     std::vector<MarkerObservation> out(4);
@@ -301,9 +306,7 @@ TEST(Tracker, AdaptiveWindowsReadLessWhenSteady) {
 // byte it counts, inside the frame, and in steady tracking one window a marker around its dot;
 // a lost marker's search adds its widened window, band by band.
 TEST(Tracker, ListsTheWindowsItReads) {
-    std::vector<std::pair<Vec2, MarkerColor>> at;
-    for (int k = 0; k < 4; ++k) at.push_back({{30.0F + 40.0F * k, 40.0F}, MarkerColor::Blue});
-    const Layout l = layoutOf(at, 32);
+    const Layout l = fourBlueInARow();
     Tracker t(l, TrackingParams{});
     TestFrame f(200, 80);
     std::vector<MarkerObservation> out(4);
