@@ -76,7 +76,6 @@ void EyeMeasurer::reset() {
     have_held_ = false;
     held_ = {};
     last_window_ = {};
-    last_pupil_ = {};
 }
 
 EyeMeasurer::Levels EyeMeasurer::levels(int count) const {
@@ -432,29 +431,19 @@ int EyeMeasurer::subsampling() const {
 }
 
 void EyeMeasurer::rowsToRead(WarmRows& rows) const {
+    // Every row of the last window: the coarse pass reads every sub-th row of the window, whose
+    // phase changes when the window moves by a pixel, and the fine box and the lids' columns lie
+    // inside it. Measured on the rig clip, reading all its rows costs no more than reading only
+    // those (docs/PERFORMANCE.md); aligning the coarse grid to the frame instead (session 10)
+    // cost the rig's gaze 0.55 -> 0.79 deg RMS yaw.
     const Rect& w = last_window_;
     if (w.width() < 8 || w.height() < 8) return;
-    const int sub = subsampling();
-    // The coarse rows (the window will have moved by a pixel or so: the same frame rows).
-    rows.add({w.x0, w.y0 + (sub - w.y0 % sub) % sub, w.x1, w.y1}, sub);
-    // The fine box around the pupil, with room for a saccade, and the lids' columns.
-    const float half = 1.5F * iris_ref_ + 3.0F + 4.0F;
-    const Vec2 p = last_pupil_;
-    const auto inside = [&](Rect r) {
-        return Rect{std::max(r.x0, w.x0), std::max(r.y0, w.y0), std::min(r.x1, w.x1),
-                    std::min(r.y1, w.y1)};
-    };
-    const int px = static_cast<int>(std::lround(p.x));
-    const int py = static_cast<int>(std::lround(p.y));
-    const int hh = static_cast<int>(std::ceil(half));
-    rows.add(inside({px - hh, py - hh, px + hh + 1, py + hh + 1}), 1);
-    rows.add(inside({px - 3, w.y0, px + 4, w.y1}), 1);
+    rows.add(w, 1);
 }
 
 EyeObservation EyeMeasurer::measure(const FrameView& frame, Rect window) {
     const EyeObservation out = measureIn(frame, window);
     last_window_ = clip(frame, window);
-    last_pupil_ = out.pupil;
     return out;
 }
 
@@ -470,13 +459,10 @@ EyeObservation EyeMeasurer::measureIn(const FrameView& frame, Rect window) {
 
     // 1. Levels, from a subsampled copy (the iris is still several subsampled pixels wide:
     // every third pixel of every third row for irises of 9 px radius and more).
-    // Its rows are the frame's multiples of sub (not the window's), so that they are the rows
-    // rowsToRead() named while the window moves by a pixel or two.
     const int sub = subsampling();
-    const Rect grid{window.x0, window.y0 + (sub - window.y0 % sub) % sub, window.x1, window.y1};
-    const int cw = (grid.width() + sub - 1) / sub;
-    const int ch = (grid.height() + sub - 1) / sub;
-    const Levels lv = coarsePass(frame, grid, sub, cw, ch);
+    const int cw = (window.width() + sub - 1) / sub;
+    const int ch = (window.height() + sub - 1) / sub;
+    const Levels lv = coarsePass(frame, window, sub, cw, ch);
 
     // 2. Coarse iris.
     const Blob coarse = findBlob(coarse_.data(), cw, ch, lv, 1.5F, static_cast<float>(sub));
@@ -497,8 +483,8 @@ EyeObservation EyeMeasurer::measureIn(const FrameView& frame, Rect window) {
     }
 
     // 3. Full resolution around it: the limbus and the ellipse through it.
-    const Vec2 at{static_cast<float>(grid.x0) + coarse.cx * static_cast<float>(sub),
-                  static_cast<float>(grid.y0) + coarse.cy * static_cast<float>(sub)};
+    const Vec2 at{static_cast<float>(window.x0) + coarse.cx * static_cast<float>(sub),
+                  static_cast<float>(window.y0) + coarse.cy * static_cast<float>(sub)};
     const Rect roi = finePass(frame, window, at, lv);
     const int fw = roi.width();
     const int fh = roi.height();

@@ -75,10 +75,9 @@ class EyeMeasurer {
 
     // Measures one frame inside `window`. Allocates nothing.
     EyeObservation measure(const FrameView& frame, Rect window);
-    // Adds to `rows` the frame rows the next measure() will read if the window and the pupil
-    // move little: the coarse pass's rows, the box around the pupil and the lids' columns
-    // (nothing before the first measure()). Read first by WarmRows::warm, they are not waited
-    // for one at a time.
+    // Adds to `rows` the frame rows the next measure() will read if the window moves little:
+    // every row of the last window (nothing before the first measure()). Read first by
+    // WarmRows::warm, they are not waited for one at a time.
     void rowsToRead(WarmRows& rows) const;
     // Forgets the held pupil and the learnt iris radius.
     void reset();
@@ -125,8 +124,7 @@ class EyeMeasurer {
     bool learned_ = false;  // iris_ref_ comes from a confident fit
     Vec2 held_{};
     bool have_held_ = false;
-    Rect last_window_{};  // the last measure()'s window, clipped, and the pupil it reported
-    Vec2 last_pupil_{};
+    Rect last_window_{};  // the last measure()'s window, clipped
 };
 
 }  // namespace facebox

@@ -51,6 +51,7 @@ struct Rect {
     [[nodiscard]] bool empty() const { return x1 <= x0 || y1 <= y0; }
     [[nodiscard]] int width() const { return x1 - x0; }
     [[nodiscard]] int height() const { return y1 - y0; }
+    friend bool operator==(const Rect&, const Rect&) = default;
 };
 
 // Search window of a given size centred on a (sub-pixel) point, clipped to the frame.

@@ -148,24 +148,17 @@ TEST(EyeMeasure, NamesTheRowsItWillRead) {
     for (int i = 0; i < 3; ++i) o = m.measure(canvas.view(), window);
     ASSERT_TRUE(o.found);
     m.rowsToRead(rows);
-    ASSERT_EQ(rows.size(), 3U);
-    const int sub = rows.step(0);
-    EXPECT_EQ(sub, 3) << "iris radius " << m.expectedIrisRadius();
-    EXPECT_EQ(rows.rect(0).y0 % sub, 0);
-    EXPECT_LT(rows.rect(0).y0 - window.y0, sub);
-    EXPECT_EQ(rows.rect(0).x0, window.x0);
-    EXPECT_EQ(rows.rect(0).x1, window.x1);
-    EXPECT_EQ(rows.rect(0).y1, window.y1);
-    for (std::size_t i = 1; i < 3; ++i) {
-        const Rect r = rows.rect(i);
-        EXPECT_EQ(rows.step(i), 1);
-        EXPECT_TRUE(r.x0 <= o.pupil.x && o.pupil.x < r.x1 && r.y0 <= o.pupil.y && o.pupil.y < r.y1);
-        EXPECT_TRUE(r.x0 >= window.x0 && r.x1 <= window.x1 && r.y0 >= window.y0 && r.y1 <= window.y1);
-    }
-    // The box reaches past the iris; the lids' columns run the window's height.
-    EXPECT_LE(rows.rect(1).y0, o.pupil.y - 1.5F * m.expectedIrisRadius());
-    EXPECT_EQ(rows.rect(2).y0, window.y0);
-    EXPECT_EQ(rows.rect(2).y1, window.y1);
+    // Every row of the window: the coarse pass's every third row changes phase when the window
+    // moves by a pixel, and the fine box round the pupil and the lids' columns lie inside it.
+    ASSERT_EQ(rows.size(), 1U);
+    EXPECT_EQ(rows.step(0), 1);
+    EXPECT_EQ(rows.rect(0), window);
+    // A window cut by the frame's edge is named as it was read, inside the frame.
+    m.measure(canvas.view(), Rect{250, 100, 400, 200});
+    rows.clear();
+    m.rowsToRead(rows);
+    ASSERT_EQ(rows.size(), 1U);
+    EXPECT_EQ(rows.rect(0), (Rect{250, 100, 320, 160}));
     m.reset();
     rows.clear();
     m.rowsToRead(rows);

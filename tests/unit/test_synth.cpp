@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "firmware-app/cli/commands.hpp"
@@ -431,17 +432,51 @@ TEST(DemoSource, OneShotEndsAfterTheSession) {
 
 TEST(DemoSource, RealtimePacesFramesAtTheRate) {
     const Layout l = tinyLayout();
-    DemoSource source(demoOptions(l, true, true), shortSynth());
+    DemoSource source(demoOptions(l, true, true), shortSynth());  // 100 fps
     FrameView f;
     const auto start = std::chrono::steady_clock::now();
     std::int64_t first_stamp = 0;
+    std::int64_t last_stamp = 0;
     for (int i = 0; i < 6; ++i) {
         ASSERT_EQ(source.read(f), ReadStatus::Ok);
         if (i == 0) first_stamp = f.timestamp_ns;
+        if (i > 0) {
+            EXPECT_GE(f.timestamp_ns - last_stamp, 10'000'000) << "frame " << i;
+        }
+        last_stamp = f.timestamp_ns;
     }
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_GE(elapsed, 0.049);  // frames 1..5 are due 10 ms apart
-    EXPECT_EQ(f.timestamp_ns - first_stamp, 50'000'000);
+    const std::int64_t span = f.timestamp_ns - first_stamp;
+    // A read more than two periods late restarts the clock (the next test), and that needs the
+    // five reads to take 20 ms longer than their 50: on a loaded machine (tests run in parallel)
+    // it can happen, and then the stamps span more than 50 ms but never more than the wall clock.
+    if (elapsed < 0.070) {
+        EXPECT_EQ(span, 50'000'000);
+    } else {
+        EXPECT_GE(span, 50'000'000);
+        EXPECT_LE(static_cast<double>(span) * 1e-9, elapsed + 0.001);
+    }
+}
+
+// A consumer that stalls gets the frame due now, not a burst of the frames it missed, and the
+// stamps jump by the stall (a camera would have dropped those frames) and then keep the rate.
+TEST(DemoSource, AStalledConsumerRestartsTheClockInsteadOfBursting) {
+    const Layout l = tinyLayout();
+    DemoSource source(demoOptions(l, true, true), shortSynth());  // 100 fps
+    FrameView f;
+    ASSERT_EQ(source.read(f), ReadStatus::Ok);
+    const std::int64_t first = f.timestamp_ns;
+    std::this_thread::sleep_for(std::chrono::milliseconds(120));
+    ASSERT_EQ(source.read(f), ReadStatus::Ok);
+    const std::int64_t after_stall = f.timestamp_ns;
+    EXPECT_GE(after_stall - first, 110'000'000) << "the stamp follows the wall clock over the stall";
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < 3; ++i) ASSERT_EQ(source.read(f), ReadStatus::Ok);
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_GE(elapsed, 0.020) << "three more frames are paced (30 ms less one render): no burst";
+    EXPECT_GE(f.timestamp_ns - after_stall, 30'000'000);
+    EXPECT_EQ(f.sequence, 4U) << "sequence counts frames handed out, not frames missed";
 }
 
 TEST(DemoSource, OpenSourceMakesADemoCamera) {
