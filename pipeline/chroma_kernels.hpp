@@ -7,8 +7,11 @@
 // samples and, from a second load one sample further on, those of their right neighbours;
 // even pixels take D_k, odd pixels (D_k + D_k+1) / 2; then clamp, mask the group's pixels to
 // the window (first and last group only), and sum w and w * o in float, o being the pixel's
-// offset from the strip's first even pixel (small, so the products stay accurate). Each row's
-// float sums are added into double accumulators. A group whose loads would run past the end
+// offset from the strip's first even pixel (small, so the products stay accurate). Rows are
+// summed in float in blocks that add at most kBlockTerms terms into a float lane (blockRows),
+// w * y with y counted from the block's first row (small again), and each block's sums are
+// added into double accumulators: a tracker window is a block or two, so the fold to double is
+// paid once a window, not once a row. A group whose loads would run past the end
 // of the row takes a scalar slow path (edgeWeights), which is also where the last pixel of a
 // row repeats its own sample.
 //
@@ -45,6 +48,18 @@ namespace {
 // strip stay below 257 and the float products w * o lose nothing that matters (a tracker
 // window is a single strip).
 constexpr int kStripSamples = 128;
+
+// Terms a float lane adds in a block of rows before the block goes into the double
+// accumulators: each at most 1 (w) or 256 (w * o), so a block's float sums are exact to a few
+// parts in a million at worst (the tests allow 1e-5 of the mass).
+constexpr int kBlockTerms = 64;
+
+// Rows (or 4:2:0 row pairs) of a block when a row adds `terms` terms to each lane of its float
+// sums (a group's vectors that are added into one lane).
+inline int blockRows(int terms) {
+    const int rows = kBlockTerms / terms;
+    return rows < 1 ? 1 : rows;
+}
 
 // Chroma sample k of a row: U at u[k * step], V at v[k * step].
 struct SampleRow {

@@ -143,8 +143,7 @@ struct Avx2 {
     }
 
     // 8 floats folded to 4 in float, then widened to double.
-    static __m256d fold(__m256 a, __m256 b) {
-        const __m256 x = _mm256_add_ps(a, b);
+    static __m256d fold(__m256 x) {
         return _mm256_cvtps_pd(_mm_add_ps(_mm256_castps256_ps128(x), _mm256_extractf128_ps(x, 1)));
     }
 
@@ -163,20 +162,33 @@ struct Avx2 {
         __m256d mass = _mm256_setzero_pd();
         __m256d sum_o = _mm256_setzero_pd();
         __m256d sum_y = _mm256_setzero_pd();
+        const int block = chroma_detail::blockRows(2 * groups);  // lo and hi into one lane
         for (int y = s.y0; y < s.y1;) {
-            const bool pair = chroma_detail::kPairedRows<F> && (y & 1) == 0 && y + 1 < s.y1;
-            const RowSums r = row<F>(key, chroma_detail::sampleRow<F>(f, y), s, groups, fast, e);
-            __m256d m = fold(r.mass_lo, r.mass_hi);
-            __m256d o = fold(r.sum_lo, r.sum_hi);
-            if (pair) {  // rows y and y + 1: twice the sums, at mean height y + 0.5
-                m = _mm256_add_pd(m, m);
-                o = _mm256_add_pd(o, o);
+            // A block of rows summed in float, heights from its first row (chroma_kernels.hpp).
+            const int yb = y;
+            __m256 bm = _mm256_setzero_ps();
+            __m256 bo = _mm256_setzero_ps();
+            __m256 by = _mm256_setzero_ps();
+            for (int n = 0; n < block && y < s.y1; ++n) {
+                const bool pair = chroma_detail::kPairedRows<F> && (y & 1) == 0 && y + 1 < s.y1;
+                const SampleRow sr = chroma_detail::sampleRow<F>(f, y);
+                const RowSums r = row<F>(key, sr, s, groups, fast, e);
+                __m256 m = _mm256_add_ps(r.mass_lo, r.mass_hi);
+                __m256 o = _mm256_add_ps(r.sum_lo, r.sum_hi);
+                if (pair) {  // rows y and y + 1: twice the sums, at mean height y + 0.5
+                    m = _mm256_add_ps(m, m);
+                    o = _mm256_add_ps(o, o);
+                }
+                const float at = static_cast<float>(y - yb) + (pair ? 0.5F : 0.0F);
+                bm = _mm256_add_ps(bm, m);
+                bo = _mm256_add_ps(bo, o);
+                by = _mm256_fmadd_ps(_mm256_set1_ps(at), m, by);
+                y += pair ? 2 : 1;
             }
-            const double at = pair ? y + 0.5 : y;
-            mass = _mm256_add_pd(mass, m);
-            sum_o = _mm256_add_pd(sum_o, o);
-            sum_y = _mm256_fmadd_pd(_mm256_set1_pd(at), m, sum_y);
-            y += pair ? 2 : 1;
+            const __m256d bmd = fold(bm);
+            mass = _mm256_add_pd(mass, bmd);
+            sum_o = _mm256_add_pd(sum_o, fold(bo));
+            sum_y = _mm256_add_pd(sum_y, _mm256_fmadd_pd(_mm256_set1_pd(yb), bmd, fold(by)));
         }
         return {sum4(mass), sum4(sum_o), sum4(sum_y)};
     }

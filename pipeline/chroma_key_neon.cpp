@@ -143,8 +143,7 @@ struct Neon {
     }
 
     // 4 floats folded to 2 in float, then widened to double.
-    static float64x2_t fold(float32x4_t a, float32x4_t b) {
-        const float32x4_t x = vaddq_f32(a, b);
+    static float64x2_t fold(float32x4_t x) {
         return vcvt_f64_f32(vadd_f32(vget_low_f32(x), vget_high_f32(x)));
     }
 
@@ -158,20 +157,33 @@ struct Neon {
         float64x2_t mass = vdupq_n_f64(0.0);
         float64x2_t sum_o = vdupq_n_f64(0.0);
         float64x2_t sum_y = vdupq_n_f64(0.0);
+        const int block = chroma_detail::blockRows(4 * groups);  // four quarters into one lane
         for (int y = s.y0; y < s.y1;) {
-            const bool pair = chroma_detail::kPairedRows<F> && (y & 1) == 0 && y + 1 < s.y1;
-            const RowSums r = row<F>(key, chroma_detail::sampleRow<F>(f, y), s, groups, fast, e);
-            float64x2_t m = fold(r.mass[0], r.mass[1]);
-            float64x2_t o = fold(r.sum[0], r.sum[1]);
-            if (pair) {  // rows y and y + 1: twice the sums, at mean height y + 0.5
-                m = vaddq_f64(m, m);
-                o = vaddq_f64(o, o);
+            // A block of rows summed in float, heights from its first row (chroma_kernels.hpp).
+            const int yb = y;
+            float32x4_t bm = vdupq_n_f32(0.0F);
+            float32x4_t bo = vdupq_n_f32(0.0F);
+            float32x4_t by = vdupq_n_f32(0.0F);
+            for (int n = 0; n < block && y < s.y1; ++n) {
+                const bool pair = chroma_detail::kPairedRows<F> && (y & 1) == 0 && y + 1 < s.y1;
+                const SampleRow sr = chroma_detail::sampleRow<F>(f, y);
+                const RowSums r = row<F>(key, sr, s, groups, fast, e);
+                float32x4_t m = vaddq_f32(r.mass[0], r.mass[1]);
+                float32x4_t o = vaddq_f32(r.sum[0], r.sum[1]);
+                if (pair) {  // rows y and y + 1: twice the sums, at mean height y + 0.5
+                    m = vaddq_f32(m, m);
+                    o = vaddq_f32(o, o);
+                }
+                const float at = static_cast<float>(y - yb) + (pair ? 0.5F : 0.0F);
+                bm = vaddq_f32(bm, m);
+                bo = vaddq_f32(bo, o);
+                by = vfmaq_n_f32(by, m, at);
+                y += pair ? 2 : 1;
             }
-            const double at = pair ? y + 0.5 : y;
-            mass = vaddq_f64(mass, m);
-            sum_o = vaddq_f64(sum_o, o);
-            sum_y = vfmaq_f64(sum_y, m, vdupq_n_f64(at));
-            y += pair ? 2 : 1;
+            const float64x2_t bmd = fold(bm);
+            mass = vaddq_f64(mass, bmd);
+            sum_o = vaddq_f64(sum_o, fold(bo));
+            sum_y = vaddq_f64(sum_y, vfmaq_n_f64(fold(by), bmd, static_cast<double>(yb)));
         }
         return {vaddvq_f64(mass), vaddvq_f64(sum_o), vaddvq_f64(sum_y)};
     }

@@ -138,10 +138,7 @@ struct Sse41 {
     }
 
     // 4 floats folded to 2 in float, then widened to double.
-    static __m128d fold(__m128 a, __m128 b) {
-        const __m128 x = _mm_add_ps(a, b);
-        return _mm_cvtps_pd(_mm_add_ps(x, _mm_movehl_ps(x, x)));
-    }
+    static __m128d fold(__m128 x) { return _mm_cvtps_pd(_mm_add_ps(x, _mm_movehl_ps(x, x))); }
 
     static double sum2(__m128d x) { return _mm_cvtsd_f64(_mm_add_sd(x, _mm_unpackhi_pd(x, x))); }
 
@@ -155,20 +152,33 @@ struct Sse41 {
         __m128d mass = _mm_setzero_pd();
         __m128d sum_o = _mm_setzero_pd();
         __m128d sum_y = _mm_setzero_pd();
+        const int block = chroma_detail::blockRows(2 * groups);  // lo and hi into one lane
         for (int y = s.y0; y < s.y1;) {
-            const bool pair = chroma_detail::kPairedRows<F> && (y & 1) == 0 && y + 1 < s.y1;
-            const RowSums r = row<F>(key, chroma_detail::sampleRow<F>(f, y), s, groups, fast, e);
-            __m128d m = fold(r.mass_lo, r.mass_hi);
-            __m128d o = fold(r.sum_lo, r.sum_hi);
-            if (pair) {  // rows y and y + 1: twice the sums, at mean height y + 0.5
-                m = _mm_add_pd(m, m);
-                o = _mm_add_pd(o, o);
+            // A block of rows summed in float, heights from its first row (chroma_kernels.hpp).
+            const int yb = y;
+            __m128 bm = _mm_setzero_ps();
+            __m128 bo = _mm_setzero_ps();
+            __m128 by = _mm_setzero_ps();
+            for (int n = 0; n < block && y < s.y1; ++n) {
+                const bool pair = chroma_detail::kPairedRows<F> && (y & 1) == 0 && y + 1 < s.y1;
+                const SampleRow sr = chroma_detail::sampleRow<F>(f, y);
+                const RowSums r = row<F>(key, sr, s, groups, fast, e);
+                __m128 m = _mm_add_ps(r.mass_lo, r.mass_hi);
+                __m128 o = _mm_add_ps(r.sum_lo, r.sum_hi);
+                if (pair) {  // rows y and y + 1: twice the sums, at mean height y + 0.5
+                    m = _mm_add_ps(m, m);
+                    o = _mm_add_ps(o, o);
+                }
+                const float at = static_cast<float>(y - yb) + (pair ? 0.5F : 0.0F);
+                bm = _mm_add_ps(bm, m);
+                bo = _mm_add_ps(bo, o);
+                by = _mm_add_ps(by, _mm_mul_ps(_mm_set1_ps(at), m));
+                y += pair ? 2 : 1;
             }
-            const double at = pair ? y + 0.5 : y;
-            mass = _mm_add_pd(mass, m);
-            sum_o = _mm_add_pd(sum_o, o);
-            sum_y = _mm_add_pd(sum_y, _mm_mul_pd(_mm_set1_pd(at), m));
-            y += pair ? 2 : 1;
+            const __m128d bmd = fold(bm);
+            mass = _mm_add_pd(mass, bmd);
+            sum_o = _mm_add_pd(sum_o, fold(bo));
+            sum_y = _mm_add_pd(sum_y, _mm_add_pd(_mm_mul_pd(_mm_set1_pd(yb), bmd), fold(by)));
         }
         return {sum2(mass), sum2(sum_o), sum2(sum_y)};
     }

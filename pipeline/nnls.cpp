@@ -27,6 +27,11 @@ Nnls::Nnls(int max_n)
       passive_(static_cast<std::size_t>(max_n_), kActive),
       index_(static_cast<std::size_t>(max_n_), 0),
       chol_(max_n_, max_n_),
+      chol_t_(max_n_, max_n_),
+      inv_diag_(max_n_),
+      fact_g_(max_n_, max_n_),
+      fact_index_(static_cast<std::size_t>(max_n_), -1),
+      placed_(static_cast<std::size_t>(max_n_), 0),
       z_(max_n_),
       rhs_(max_n_),
       grad_(max_n_) {}
@@ -34,55 +39,95 @@ Nnls::Nnls(int max_n)
 void Nnls::reset() {
     std::fill(passive_.begin(), passive_.end(), kActive);
     last_n_ = -1;
+    fact_k_ = 0;
 }
 
 // Solves G_PP z_P = g_P by Cholesky into z_ (zero outside P). False if G_PP is not
 // numerically positive definite.
 //
-// The factorisation is right-looking: after column c is final, its outer product is taken off
-// the trailing columns at once. Every entry still receives G - L(r,0) L(c,0) - L(r,1) L(c,1)
-// - ... in the same order as in the textbook (left-looking) form, so the factor is the same
-// to the bit, but the updates run down contiguous columns with no dependency between them,
-// which the compiler vectorises; the left-looking form is one long chain of dependent
-// multiply-adds per entry. The forward substitution is column-oriented for the same reason.
+// The factor is kept from solve to solve and grown, not redone: the passive set changes by a
+// variable or two at a time (the warm start drops some, the main loop adds one), and the
+// leading rows of a Cholesky factor depend only on the leading block of the matrix. So the
+// order of P is the last factor's order with the variables that left taken out, then the
+// variables that joined; the rows before the first one that left are kept if their entries of
+// G are unchanged (compared exactly), and each further row r is appended: its entries
+// L(r, c) = (G(r, c) - L(r, 0) L(c, 0) - ... - L(r, c-1) L(c, c-1)) / L(c, c), by a forward
+// substitution down the contiguous columns of L (dividing by L(c, c) as a product with its
+// reciprocal), and L(r, r) = sqrt(G(r, r) - sum L(r, c)^2). Every entry sees the same operations
+// in the same order as a full factorisation of G_PP in that order would, so the factor is the
+// same to the bit whichever rows were kept. Appending a
+// variable costs O(k^2), where factorising anew costs O(k^3) with a divide and a square root
+// chained on every column.
 bool Nnls::solvePassive(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                        const Eigen::Ref<const Eigen::VectorXd>& g, int n) {
+                        const Eigen::Ref<const Eigen::VectorXd>& g, int n, NnlsStats& stats) {
+    // This solve's order: the factor's variables that are still passive, then the others.
     int k = 0;
+    int keep = 0;  // rows of the factor that are still its leading rows
+    for (int i = 0; i < n; ++i) placed_[i] = 0;
+    for (int c = 0; c < fact_k_; ++c) {
+        const int i = fact_index_[c];
+        if (i >= n || passive_[i] != kPassive) continue;
+        if (keep == k && k == c) keep = k + 1;
+        index_[k++] = i;
+        placed_[i] = 1;
+    }
     for (int i = 0; i < n; ++i) {
         z_[i] = 0.0;
-        if (passive_[i] == kPassive) index_[k++] = i;
+        if (passive_[i] == kPassive && placed_[i] == 0) index_[k++] = i;
     }
-    for (int c = 0; c < k; ++c) {  // lower triangle of G_PP
-        double* const col = &chol_(0, c);
-        const int ic = index_[c];
-        for (int r = c; r < k; ++r) col[r] = G(index_[r], ic);
-    }
-    for (int c = 0; c < k; ++c) {
-        double* const col = &chol_(0, c);
-        const double pivot = col[c];
-        if (!(pivot > kPivotTolerance * std::abs(G(index_[c], index_[c])))) return false;
-        const double d = std::sqrt(pivot);
-        col[c] = d;
-        for (int r = c + 1; r < k; ++r) col[r] = col[r] / d;
-        for (int c2 = c + 1; c2 < k; ++c2) {
-            double* const dst = &chol_(0, c2);
-            const double f = col[c2];
-            for (int r = c2; r < k; ++r) dst[r] -= col[r] * f;
+    // Kept rows must have been factorised from the same entries of G.
+    for (int r = 0; r < keep; ++r) {
+        const int ir = index_[r];
+        for (int c = 0; c <= r; ++c) {
+            if (fact_g_(r, c) != G(ir, index_[c])) {
+                keep = r;
+                break;
+            }
         }
     }
+    for (int r = keep; r < k; ++r) {  // append row r
+        const int ir = index_[r];
+        double* const x = rhs_.data();
+        for (int c = 0; c < r; ++c) {
+            x[c] = G(ir, index_[c]);
+            fact_g_(r, c) = x[c];
+        }
+        fact_g_(r, r) = G(ir, ir);
+        double pivot = G(ir, ir);
+        for (int p = 0; p < r; ++p) {  // L(0..r-1, 0..r-1) x = G(r, 0..r-1), column by column
+            const double* const col = &chol_(0, p);
+            x[p] = x[p] * inv_diag_[p];
+            for (int c = p + 1; c < r; ++c) x[c] -= col[c] * x[p];
+            pivot -= x[p] * x[p];
+        }
+        if (!(pivot > kPivotTolerance * std::abs(G(ir, ir)))) {
+            std::copy(index_.begin(), index_.begin() + r, fact_index_.begin());
+            fact_k_ = r;  // the rows before r are a factor of their block
+            return false;
+        }
+        double* const row = &chol_t_(0, r);  // row r of L, contiguous, for L^T z = y
+        for (int c = 0; c < r; ++c) chol_(r, c) = row[c] = x[c];
+        chol_(r, r) = row[r] = std::sqrt(pivot);
+        inv_diag_[r] = 1.0 / chol_(r, r);
+        ++stats.rows_factored;
+    }
+    std::copy(index_.begin(), index_.begin() + k, fact_index_.begin());
+    fact_k_ = k;
+    // Both substitutions column by column (each step a contiguous update of the entries still
+    // to come, which vectorises), by the diagonal's reciprocals (no divide in the chain).
     for (int r = 0; r < k; ++r) rhs_[r] = g[index_[r]];
     for (int p = 0; p < k; ++p) {  // L y = g_P
         const double* const col = &chol_(0, p);
-        const double y = rhs_[p] / col[p];
+        const double y = rhs_[p] * inv_diag_[p];
         rhs_[p] = y;
         for (int r = p + 1; r < k; ++r) rhs_[r] -= col[r] * y;
     }
-    for (int r = k - 1; r >= 0; --r) {  // L^T z = y (column r of L is contiguous already)
-        const double* const col = &chol_(0, r);
-        double s = rhs_[r];
-        for (int p = r + 1; p < k; ++p) s -= col[p] * rhs_[p];
-        rhs_[r] = s / col[r];
-        z_[index_[r]] = rhs_[r];
+    for (int r = k - 1; r >= 0; --r) {  // L^T z = y, by the rows of L
+        const double* const row = &chol_t_(0, r);
+        const double zr = rhs_[r] * inv_diag_[r];
+        rhs_[r] = zr;
+        for (int p = 0; p < r; ++p) rhs_[p] -= row[p] * zr;
+        z_[index_[r]] = zr;
     }
     return true;
 }
@@ -119,7 +164,7 @@ void Nnls::warmStart(const Eigen::Ref<const Eigen::MatrixXd>& G,
             return;
         }
         ++stats.solves;
-        if (!solvePassive(G, g, n)) {
+        if (!solvePassive(G, g, n, stats)) {
             std::fill(passive_.begin(), passive_.begin() + n, kActive);
             return;
         }
@@ -177,7 +222,7 @@ bool Nnls::innerLoop(const Eigen::Ref<const Eigen::MatrixXd>& G,
                      const Eigen::Ref<const Eigen::VectorXd>& g, int n, int t,
                      Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats) {
     ++stats.solves;
-    if (!solvePassive(G, g, n) || z_[t] <= 0.0) return false;
+    if (!solvePassive(G, g, n, stats) || z_[t] <= 0.0) return false;
     for (int i = 0; i < n; ++i) {
         if (passive_[i] == kRejected) passive_[i] = kActive;
     }
@@ -205,7 +250,7 @@ bool Nnls::innerLoop(const Eigen::Ref<const Eigen::MatrixXd>& G,
         ++stats.solves;
         // A subset of a factorisable set has pivots at least as large, so this cannot fail
         // short of round-off; w is feasible, let the main loop carry on from it.
-        if (!solvePassive(G, g, n)) {
+        if (!solvePassive(G, g, n, stats)) {
             stats.converged = false;
             return true;
         }

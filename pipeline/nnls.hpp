@@ -19,6 +19,7 @@ namespace facebox {
 struct NnlsStats {
     int iterations = 0;      // outer (add-a-variable) iterations
     int solves = 0;          // Cholesky solves performed
+    int rows_factored = 0;   // rows of the Cholesky factor computed (the others were kept)
     bool converged = true;   // false if the iteration cap was hit
 };
 
@@ -38,7 +39,7 @@ public:
 
 private:
     bool solvePassive(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                      const Eigen::Ref<const Eigen::VectorXd>& g, int n);
+                      const Eigen::Ref<const Eigen::VectorXd>& g, int n, NnlsStats& stats);
     void warmStart(const Eigen::Ref<const Eigen::MatrixXd>& G,
                    const Eigen::Ref<const Eigen::VectorXd>& g, int n,
                    Eigen::Ref<Eigen::VectorXd> w, NnlsStats& stats);
@@ -53,7 +54,16 @@ private:
     int last_n_ = -1;               // n of the previous solve (the warm start's size)
     std::vector<char> passive_;     // 1 passive (free), 0 active (at zero), 2 rejected (nnls.cpp)
     std::vector<int> index_;        // passive indices, compacted
-    Eigen::MatrixXd chol_;          // max_n x max_n scratch for the Cholesky factor
+    Eigen::MatrixXd chol_;          // max_n x max_n: the Cholesky factor L (lower triangle)
+    Eigen::MatrixXd chol_t_;        // ... and its transpose (L's rows as contiguous columns)
+    Eigen::VectorXd inv_diag_;      // 1 / L(r, r)
+    // The factor in chol_ is of G_PP for the passive variables fact_index_[0 .. fact_k_), in
+    // that order, whose entries of G (lower triangle, in that order) are fact_g_: the next
+    // solve keeps its leading rows that still apply (nnls.cpp, solvePassive).
+    Eigen::MatrixXd fact_g_;
+    std::vector<int> fact_index_;
+    int fact_k_ = 0;
+    std::vector<char> placed_;      // scratch: variables already in this solve's order
     Eigen::VectorXd z_;             // solution on the passive set (full length, 0 elsewhere)
     Eigen::VectorXd rhs_;           // scratch
     Eigen::VectorXd grad_;          // g - G w

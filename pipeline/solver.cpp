@@ -53,9 +53,11 @@ BlendshapeSolver::BlendshapeSolver(const Layout& layout, const SolverParams& par
         const auto n = r.basis.cols();
         const double trace = r.basis.squaredNorm();  // trace(B^T B)
         r.lambda2 = n > 0 && trace > 0.0 ? std::max(params.regularization, 0.0) * trace / n : 0.0;
-        r.gram = r.basis.transpose() * r.basis;
-        r.gram.diagonal().array() += r.lambda2;
-        r.lost_mask.assign(r.markers.size(), 0);
+        for (Fit* f : {&r.solving, &r.predicting}) {
+            f->gram = r.basis.transpose() * r.basis;
+            f->gram.diagonal().array() += r.lambda2;
+            f->lost_mask.assign(r.markers.size(), 0);
+        }
         r.offset = Eigen::VectorXd::Zero(rows);
         r.rhs = Eigen::VectorXd::Zero(n);
         r.w = Eigen::VectorXd::Zero(n);
@@ -63,19 +65,20 @@ BlendshapeSolver::BlendshapeSolver(const Layout& layout, const SolverParams& par
     }
 }
 
-void BlendshapeSolver::rebuildGram(Region& r, std::span<const MarkerObservation> observations) {
+void BlendshapeSolver::rebuildGram(const Region& r, Fit& f,
+                                   std::span<const MarkerObservation> observations) {
     for (std::size_t i = 0; i < r.markers.size(); ++i) {
-        r.lost_mask[i] = isLost(observations, r.markers[i]) ? 1 : 0;
+        f.lost_mask[i] = isLost(observations, r.markers[i]) ? 1 : 0;
     }
     // gram(b, a) for b >= a, accumulated marker by marker into column a: each entry gets the
     // same terms in the same order as a dot product per entry would, but the entries of a
     // column are independent, so the work is not one long chain of dependent additions.
     const Eigen::Index n = r.basis.cols();
     for (Eigen::Index a = 0; a < n; ++a) {
-        double* const col = r.gram.col(a).data();
+        double* const col = f.gram.col(a).data();
         for (Eigen::Index b = a; b < n; ++b) col[b] = a == b ? r.lambda2 : 0.0;
         for (std::size_t i = 0; i < r.markers.size(); ++i) {
-            if (r.lost_mask[i]) continue;
+            if (f.lost_mask[i]) continue;
             const auto row = static_cast<Eigen::Index>(2 * i);
             const double xa = r.basis(row, a);
             const double ya = r.basis(row + 1, a);
@@ -83,39 +86,36 @@ void BlendshapeSolver::rebuildGram(Region& r, std::span<const MarkerObservation>
                 col[b] += xa * r.basis(row, b) + ya * r.basis(row + 1, b);
             }
         }
-        for (Eigen::Index b = a + 1; b < n; ++b) r.gram(a, b) = col[b];
+        for (Eigen::Index b = a + 1; b < n; ++b) f.gram(a, b) = col[b];
     }
 }
 
-void BlendshapeSolver::solveRegion(Region& r, std::span<const Vec2> positions,
+void BlendshapeSolver::solveRegion(Region& r, Fit& f, std::span<const Vec2> positions,
                                     std::span<const MarkerObservation> observations) {
     const std::size_t m = r.markers.size();
     const Eigen::Index n = r.basis.cols();
     bool changed = false;
     for (std::size_t i = 0; i < m && !changed; ++i) {
-        changed = (r.lost_mask[i] != 0) != isLost(observations, r.markers[i]);
+        changed = (f.lost_mask[i] != 0) != isLost(observations, r.markers[i]);
     }
-    if (changed) rebuildGram(r, observations);
+    if (changed) rebuildGram(r, f, observations);
 
     // O over tracked rows; lost rows are zero so they drop out of B^T O and the residual.
     int rows = 0;
     for (std::size_t i = 0; i < m; ++i) {
         const auto row = static_cast<Eigen::Index>(2 * i);
         const int mk = r.markers[i];
-        const bool lost = r.lost_mask[i] != 0;
+        const bool lost = f.lost_mask[i] != 0;
         r.offset(row) = lost ? 0.0 : static_cast<double>(positions[mk].x) - rest_[mk].x;
         r.offset(row + 1) = lost ? 0.0 : static_cast<double>(positions[mk].y) - rest_[mk].y;
         rows += lost ? 0 : 2;
     }
     r.rows = rows;
-    for (Eigen::Index k = 0; k < n; ++k) {
-        double s = 0.0;
-        for (Eigen::Index row = 0; row < r.basis.rows(); ++row) {
-            s += r.basis(row, k) * r.offset(row);
-        }
-        r.rhs(k) = s;
-    }
-    r.nnls.solve(r.gram, r.rhs, r.w);
+    // B^T O by Eigen's matrix-vector product (a dot product a column, in several independent
+    // sums: the single running sum it replaced was one chain of dependent additions per
+    // blendshape, most of a 50-shape prediction's time). No temporary: O is contiguous.
+    r.rhs.noalias() = r.basis.transpose() * r.offset;
+    f.nnls.solve(f.gram, r.rhs, r.w);
 
     // B w column by column (contiguous, vectorised; each row sums its terms in the same
     // order as a row-wise dot product).
@@ -135,12 +135,12 @@ void BlendshapeSolver::solve(std::span<const Vec2> positions,
     assert(positions.size() >= rest_.size());
     for (std::size_t ri = 0; ri < regions_.size(); ++ri) {
         Region& r = regions_[ri];
-        solveRegion(r, positions, observations);
+        solveRegion(r, r.solving, positions, observations);
         // The residual over the tracked rows.
         const double* const fit = r.fit.data();
         double sq = 0.0;
         for (std::size_t i = 0; i < r.markers.size(); ++i) {
-            if (r.lost_mask[i]) continue;
+            if (r.solving.lost_mask[i]) continue;
             for (Eigen::Index row = 2 * static_cast<Eigen::Index>(i), e = row + 2; row < e; ++row) {
                 const double f = fit[row];
                 sq += (r.offset(row) - f) * (r.offset(row) - f);
@@ -162,13 +162,13 @@ void BlendshapeSolver::predict(std::span<const Vec2> positions,
     assert(positions.size() >= rest_.size() && predicted.size() >= rest_.size());
     for (Vec2& p : predicted) p = Vec2{NAN, NAN};
     for (Region& r : regions_) {
-        solveRegion(r, positions, observations);
+        solveRegion(r, r.predicting, positions, observations);
         if (r.rows == 0) continue;  // nothing tracked in the region: no prediction
         // What the model does not explain, on average over the tracked markers (the head or
         // helmet moving, a pose between calibrated ones), moves every prediction alike.
         double ex = 0.0, ey = 0.0;
         for (std::size_t i = 0; i < r.markers.size(); ++i) {
-            if (r.lost_mask[i]) continue;
+            if (r.predicting.lost_mask[i]) continue;
             const auto row = static_cast<Eigen::Index>(2 * i);
             ex += r.offset(row) - r.fit(row);
             ey += r.offset(row + 1) - r.fit(row + 1);

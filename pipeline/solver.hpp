@@ -51,24 +51,34 @@ public:
     [[nodiscard]] std::size_t regionCount() const { return regions_.size(); }
 
 private:
+    // A Gram matrix for one lost set and the NNLS that solves on it. The solve and the
+    // prediction have one each: their lost sets can differ (the prediction leaves out markers
+    // it does not trust), and so can the blendshapes their raw and smoothed positions leave at
+    // zero; shared, each would rebuild the matrix and restart from the other's passive set,
+    // and factorise, every frame.
+    struct Fit {
+        Eigen::MatrixXd gram;         // n x n, B^T B + lambda^2 I over tracked rows
+        std::vector<char> lost_mask;  // the lost set gram was built for
+        Nnls nnls;
+        explicit Fit(int n) : nnls(n) {}
+    };
     struct Region {
         std::vector<int> markers;      // layout marker indices
         std::vector<int> blendshapes;  // layout blendshape indices
         Eigen::MatrixXd basis;         // 2m x n
-        Eigen::MatrixXd gram;          // n x n, B^T B + lambda^2 I over tracked rows
         double lambda2 = 0.0;
-        std::vector<char> lost_mask;   // the lost set gram was built for
         Eigen::VectorXd offset;        // 2m, O
         Eigen::VectorXd rhs;           // n, B^T O
         Eigen::VectorXd w;             // n
         Eigen::VectorXd fit;           // 2m, B w
         int rows = 0;                  // tracked rows in the last solve
-        Nnls nnls;
-        explicit Region(int n) : nnls(n) {}
+        Fit solving;
+        Fit predicting;
+        explicit Region(int n) : solving(n), predicting(n) {}
     };
-    void rebuildGram(Region& r, std::span<const MarkerObservation> observations);
-    // w and B w of one region (offset, rows and the lost mask updated).
-    void solveRegion(Region& r, std::span<const Vec2> positions,
+    void rebuildGram(const Region& r, Fit& f, std::span<const MarkerObservation> observations);
+    // w and B w of one region by `f` (offset, rows and f's lost mask updated).
+    void solveRegion(Region& r, Fit& f, std::span<const Vec2> positions,
                      std::span<const MarkerObservation> observations);
 
     std::vector<Vec2> rest_;

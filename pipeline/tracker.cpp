@@ -135,6 +135,7 @@ Tracker::Tracker(const Layout& layout, const TrackingParams& params)
     const std::size_t n = markers_.size();
     motion_.resize(n);
     steady_.resize(n);
+    first_.resize(n);
     neighbours_.resize(n);
     search_.resize(n);
     expected_.resize(n);
@@ -239,16 +240,18 @@ void Tracker::noteRead(const Rect& r) {
     }
 }
 
-bool Tracker::firstWindow(std::size_t i, int& w, int& h) const {
+Tracker::FirstWindow Tracker::firstWindow(const FrameView& frame, std::size_t i) const {
     const State& s = state_[i];
     const MarkerDef& m = markers_[i];
-    w = m.window_w;
-    h = m.window_h;
-    if (!params_.adaptive_windows || s.dot_mass <= 0.0F || s.err_x < 0.0F) return false;
-    const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>);
-    w = std::min(m.window_w, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_x)));
-    h = std::min(m.window_h, 2 * static_cast<int>(std::ceil(r + kFineMargin + 2.0F * s.err_y)));
-    return true;
+    FirstWindow f{{}, m.window_w, m.window_h, false};
+    if (params_.adaptive_windows && s.dot_mass > 0.0F && s.err_x >= 0.0F) {
+        const float r = std::sqrt(s.dot_mass / std::numbers::pi_v<float>) + kFineMargin;
+        f.w = std::min(m.window_w, 2 * static_cast<int>(std::ceil(r + 2.0F * s.err_x)));
+        f.h = std::min(m.window_h, 2 * static_cast<int>(std::ceil(r + 2.0F * s.err_y)));
+        f.adaptive = true;
+    }
+    f.r = centredWindow(motion_[i], f.w, f.h, frame.width, frame.height);
+    return f;
 }
 
 // A camera's frame arrives in memory, not in the caches: each window's first read misses on
@@ -256,11 +259,7 @@ bool Tracker::firstWindow(std::size_t i, int& w, int& h) const {
 // measured (the kernels' compute hides them); without this a frame's ~1,000 lines are waited
 // for one window at a time (docs/PERFORMANCE.md has the figures).
 void Tracker::prefetchFirstWindow(const FrameView& frame, std::size_t i) const {
-    if (!state_[i].tracked) return;
-    int w = 0;
-    int h = 0;
-    firstWindow(i, w, h);
-    prefetchWindow(frame, centredWindow(motion_[i], w, h, frame.width, frame.height), true);
+    if (state_[i].tracked) prefetchWindow(frame, first_[i].r, true);
 }
 
 void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
@@ -280,6 +279,7 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         steady_[i] = params_.prediction == Prediction::Acceleration && s.history >= 3
                          ? s.p0 + (s.p0 - s.p1)
                          : motion_[i];
+        first_[i] = firstWindow(frame, i);
     }
     for (std::size_t i = 0; i < std::min(n, kPrefetchAhead); ++i) prefetchFirstWindow(frame, i);
     // Pass 1: every marker that was tracked last frame follows its prediction.
@@ -296,14 +296,14 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         Vec2 c = p;
         float mass = 0.0F;
         bool found = false;
-        int w = m.window_w;
-        int h = m.window_h;
-        const bool adaptive = firstWindow(i, w, h);
+        const FirstWindow& first = first_[i];
+        const int w = first.w;
+        const int h = first.h;
         bool small = false;  // found in a window not much larger than the dot's own
-        if (adaptive) {
+        if (first.adaptive) {
             // A window the dot fits in with room for the prediction's recent error; a dot cut
             // by it (or missed) is looked for again in the configured window.
-            found = centreOfMass(frame, m, p, w, h, params_.iterations, c, mass);
+            found = centreOfMass(frame, m, p, w, h, params_.iterations, c, mass, &first.r);
             if (found && mass < 0.5F * s.dot_mass && (w < m.window_w || h < m.window_h)) {
                 found = false;
             }
@@ -311,7 +311,8 @@ void Tracker::follow(const FrameView& frame, std::span<MarkerObservation> out) {
         }
         if (!found) {
             c = p;
-            found = centreOfMass(frame, m, p, m.window_w, m.window_h, params_.iterations, c, mass);
+            found = centreOfMass(frame, m, p, m.window_w, m.window_h, params_.iterations, c, mass,
+                                 first.adaptive ? nullptr : &first.r);
         }
         if (found && params_.adaptive_windows) {
             if (s.dot_ref <= 0.0F) {
@@ -408,13 +409,13 @@ void Tracker::markContested(std::span<const MarkerObservation> out) {
 }
 
 bool Tracker::centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 start, int w, int h,
-                           int passes, Vec2& c, float& mass) {
+                           int passes, Vec2& c, float& mass, const Rect* first) {
     const auto windowAt = [&](Vec2 at) {
         return centredWindow(at, w, h, frame.width, frame.height);
     };
     bool found = false;
     c = start;
-    Rect r = windowAt(c);
+    Rect r = first != nullptr ? *first : windowAt(c);
     for (int it = 0; it < passes; ++it) {
         if (r.empty()) break;
         const WindowMoments wm = kernels_->moments(frame, r, keyFor(frame, m.color, r));

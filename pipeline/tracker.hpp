@@ -113,9 +113,10 @@ private:
         float err_y = -1.0F;
     };
     // The centre of mass of one marker's dot from `start`, passes in a w x h window: whether
-    // mass was found, and where (c) with how much (mass).
+    // mass was found, and where (c) with how much (mass). `first`, when given, is the w x h
+    // window at `start` already computed.
     bool centreOfMass(const FrameView& frame, const MarkerDef& m, Vec2 start, int w, int h,
-                      int passes, Vec2& c, float& mass);
+                      int passes, Vec2& c, float& mass, const Rect* first = nullptr);
     // The side of marker m's dot-sized window (adaptive windows), or its configured window's
     // when the dot is not known yet.
     [[nodiscard]] int fineWidth(std::size_t m) const;
@@ -183,10 +184,18 @@ private:
     std::vector<MarkerDef> markers_;
     TrackingParams params_;
     void noteRead(const Rect& r);  // a kernel call's window: bytes_read_ and reads_
-    // Marker i's first window this frame (w x h at motion_[i]): the adaptive one (true), or
-    // the configured one (false).
-    bool firstWindow(std::size_t i, int& w, int& h) const;
-    void prefetchFirstWindow(const FrameView& frame, std::size_t i) const;  // a kernel call's window: bytes_read_ and reads_
+    // Marker i's first window this frame, w x h at motion_[i] (r): the adaptive size
+    // (adaptive), or the configured one. Computed once a frame for every tracked marker, before
+    // pass 1, which prefetches it a few markers ahead and then reads it.
+    struct FirstWindow {
+        Rect r;
+        int w = 0;
+        int h = 0;
+        bool adaptive = false;
+    };
+    [[nodiscard]] FirstWindow firstWindow(const FrameView& frame, std::size_t i) const;
+    void prefetchFirstWindow(const FrameView& frame, std::size_t i) const;
+    std::vector<FirstWindow> first_;
 
     std::uint64_t bytes_read_ = 0;
     std::vector<Rect> reads_;

@@ -239,6 +239,74 @@ TEST(NnlsTest, WarmStartMatchesColdStartOnSlowlyVaryingProblems) {
     EXPECT_LT(warm_solves, cold_solves / 2);
 }
 
+// The Cholesky factor is kept from solve to solve: a solve on the last one's passive set and
+// entries of G computes no row of it, one that adds a variable computes that row alone, and
+// whatever was kept, the answer is the one a fresh solver gives for the same order (to the bit)
+// and the optimum (to round-off). G changed in place is factorised again.
+TEST(NnlsTest, TheFactorIsKeptAndGrownNotRedone) {
+    std::mt19937 rng(4);
+    const int n = 7;
+    const Eigen::MatrixXd A = randomMatrix(rng, 14, n);
+    Eigen::MatrixXd G = A.transpose() * A;
+    G.diagonal().array() += 1e-3 * A.squaredNorm() / n;
+    // A diagonal-dominant variant whose optimum has every variable positive.
+    const Eigen::VectorXd g = G * Eigen::VectorXd::LinSpaced(n, 1.0, 2.0);
+    Nnls nnls(n);
+    Eigen::VectorXd w(n), again(n);
+    const NnlsStats first = nnls.solve(G, g, w, false);
+    EXPECT_EQ(first.iterations, n) << "every variable is positive at the optimum";
+    EXPECT_EQ(first.rows_factored, n) << "cold: one row appended per variable added, none redone";
+    for (int i = 0; i < n; ++i) EXPECT_NEAR(w(i), 1.0 + i / (n - 1.0), 1e-9);
+    const NnlsStats second = nnls.solve(G, g, again);
+    EXPECT_EQ(second.solves, 1);
+    EXPECT_EQ(second.rows_factored, 0) << "same passive set, same G";
+    EXPECT_EQ(again, w);
+    // The same entries of G in another buffer count as the same.
+    const Eigen::MatrixXd copy = G;
+    EXPECT_EQ(nnls.solve(copy, g, again).rows_factored, 0);
+    // An entry of G changed in place: the rows from the first one that uses it are redone (where
+    // that row is depends on the order the variables joined in), and the answer is the new
+    // optimum.
+    G(n - 2, n - 2) *= 1.5;
+    const NnlsStats changed = nnls.solve(G, g, again);
+    EXPECT_GE(changed.rows_factored, 1);
+    expectKkt(G, g, again);
+    Nnls fresh(n);
+    Eigen::VectorXd cold(n);
+    fresh.solve(G, g, cold, false);
+    for (int i = 0; i < n; ++i) EXPECT_NEAR(again(i), cold(i), 1e-12) << i;
+    // reset() forgets it.
+    nnls.reset();
+    EXPECT_EQ(nnls.solve(G, g, again).rows_factored, n);
+}
+
+// A variable leaving the passive set and another joining (targets moving through the span):
+// the kept-and-grown factor gives the optimum on every frame, as a solver that starts cold each
+// time does, while computing far fewer rows.
+TEST(NnlsTest, AGrownFactorFollowsAChangingPassiveSet) {
+    std::mt19937 rng(21);
+    const int n = 9;
+    const Eigen::MatrixXd A = randomMatrix(rng, 18, n);
+    const Eigen::MatrixXd dirs = randomMatrix(rng, 18, 3);
+    Eigen::MatrixXd G = A.transpose() * A;
+    G.diagonal().array() += 1e-3 * A.squaredNorm() / n;
+    Nnls warm(n);
+    Eigen::VectorXd ww(n), wc(n);
+    int rows = 0, cold_rows = 0;
+    for (int frame = 0; frame < 300; ++frame) {
+        const double t = 0.02 * frame;
+        const Eigen::VectorXd b = std::cos(t) * dirs.col(0) + std::sin(1.3 * t) * dirs.col(1) +
+                                  std::sin(0.4 * t) * dirs.col(2);
+        const Eigen::VectorXd g = A.transpose() * b;
+        rows += warm.solve(G, g, ww, true).rows_factored;
+        Nnls cold(n);
+        cold_rows += cold.solve(G, g, wc, false).rows_factored;
+        for (int i = 0; i < n; ++i) ASSERT_NEAR(ww(i), wc(i), 1e-10) << "frame " << frame;
+        expectKkt(G, g, ww);
+    }
+    EXPECT_LT(rows, cold_rows / 4);
+}
+
 TEST(NnlsTest, WarmStartSurvivesAChangeOfSize) {
     Nnls nnls(5);
     Eigen::VectorXd w5(5), w3(3);
