@@ -128,6 +128,10 @@ struct Avx2 {
             if (g + 1 < fast) {  // the next group's weights are needed anyway: shift them in
                 following = load8<F>(key, sr, k + 8);
                 next = shiftIn(even, following);
+            } else if (g < fast && g == groups - 1 && (s.o_end & 15) != 0) {
+                // The last group without its last pixel: its odd pixels' neighbours are its
+                // own samples 1 .. 7 (lane 7, pixel 15's, is masked off): no load.
+                next = _mm256_permutevar8x32_ps(even, _mm256_setr_epi32(1, 2, 3, 4, 5, 6, 7, 7));
             } else if (g < fast) {  // the last fast group: one more load, one sample on
                 next = load8<F>(key, sr, k + 1);
             } else {

@@ -128,6 +128,10 @@ struct Neon {
             if (g + 1 < fast) {  // the next group's weights are needed anyway: shift them in
                 following = load8<F>(key, sr, k + 8);
                 next = shiftIn(even, following);
+            } else if (g < fast && g == groups - 1 && (s.o_end & 15) != 0) {
+                // The last group without its last pixel: its odd pixels' neighbours are its
+                // own samples 1 .. 7 (lane 7, pixel 15's, is masked off): no load.
+                next = {vextq_f32(even.lo, even.hi, 1), vextq_f32(even.hi, even.hi, 1)};
             } else if (g < fast) {  // the last fast group: one more load, one sample on
                 next = load8<F>(key, sr, k + 1);
             } else {

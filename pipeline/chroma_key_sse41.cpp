@@ -123,6 +123,10 @@ struct Sse41 {
             if (g + 1 < fast) {  // the next group's weights are needed anyway: shift them in
                 following = load4<F>(key, sr, k + 4);
                 next = shiftIn(even, following);
+            } else if (g < fast && g == groups - 1 && (s.o_end & 7) != 0) {
+                // The last group without its last pixel: its odd pixels' neighbours are its
+                // own samples 1 .. 3 (lane 3, pixel 7's, is masked off): no load.
+                next = _mm_shuffle_ps(even, even, _MM_SHUFFLE(3, 3, 2, 1));
             } else if (g < fast) {  // the last fast group: one more load, one sample on
                 next = load4<F>(key, sr, k + 1);
             } else {
