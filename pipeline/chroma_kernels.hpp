@@ -4,7 +4,9 @@
 // A kernel walks the window in vertical strips of at most kStripSamples chroma samples (one
 // strip for any tracker window) and each strip row by row. A row is done in groups of
 // vector-width chroma samples: the unclamped weights D_k = (a*U_k + b*V_k) + c of the group's
-// samples and, from a second load one sample further on, those of their right neighbours;
+// samples and, from a second load one sample further on, those of their right neighbours (the
+// next group's load shifted in; for a row's last group without its last pixel, its own samples
+// shifted down a lane, the last lane masked off anyway);
 // even pixels take D_k, odd pixels (D_k + D_k+1) / 2; then clamp, mask the group's pixels to
 // the window (first and last group only), and sum w and w * o in float, o being the pixel's
 // offset from the strip's first even pixel (small, so the products stay accurate). Rows are

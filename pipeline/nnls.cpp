@@ -55,9 +55,8 @@ void Nnls::reset() {
 // substitution down the contiguous columns of L (dividing by L(c, c) as a product with its
 // reciprocal), and L(r, r) = sqrt(G(r, r) - sum L(r, c)^2). Every entry sees the same operations
 // in the same order as a full factorisation of G_PP in that order would, so the factor is the
-// same to the bit whichever rows were kept. Appending a
-// variable costs O(k^2), where factorising anew costs O(k^3) with a divide and a square root
-// chained on every column.
+// same to the bit whichever rows were kept. Appending a variable costs O(k^2), where
+// factorising anew costs O(k^3) with a divide and a square root chained on every column.
 bool Nnls::solvePassive(const Eigen::Ref<const Eigen::MatrixXd>& G,
                         const Eigen::Ref<const Eigen::VectorXd>& g, int n, NnlsStats& stats) {
     // This solve's order: the factor's variables that are still passive, then the others.

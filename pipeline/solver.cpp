@@ -112,8 +112,8 @@ void BlendshapeSolver::solveRegion(Region& r, Fit& f, std::span<const Vec2> posi
     }
     r.rows = rows;
     // B^T O by Eigen's matrix-vector product (a dot product a column, in several independent
-    // sums: the single running sum it replaced was one chain of dependent additions per
-    // blendshape, most of a 50-shape prediction's time). No temporary: O is contiguous.
+    // sums, where a single running sum is one chain of dependent additions per blendshape).
+    // No temporary: O is contiguous.
     r.rhs.noalias() = r.basis.transpose() * r.offset;
     f.nnls.solve(f.gram, r.rhs, r.w);
 
