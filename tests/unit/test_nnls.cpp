@@ -57,6 +57,31 @@ Eigen::MatrixXd randomMatrix(std::mt19937& rng, int rows, int cols) {
     return m;
 }
 
+// A^T A with a small ridge (1e-3 of the mean squared column norm), positive definite.
+Eigen::MatrixXd ridgedGram(const Eigen::MatrixXd& A) {
+    Eigen::MatrixXd G = A.transpose() * A;
+    G.diagonal().array() += 1e-3 * A.squaredNorm() / static_cast<double>(A.cols());
+    return G;
+}
+
+// A fixed random basis and targets that move slowly through the span of three directions and
+// beyond it, so variables keep entering and leaving the passive set: g(t) = A^T b(t).
+struct MovingTargets {
+    Eigen::MatrixXd A, dirs, G;
+    double f1, f2;
+    MovingTargets(unsigned seed, int rows, int n, double f1_, double f2_) : f1(f1_), f2(f2_) {
+        std::mt19937 rng(seed);
+        A = randomMatrix(rng, rows, n);
+        dirs = randomMatrix(rng, rows, 3);
+        G = ridgedGram(A);
+    }
+    [[nodiscard]] Eigen::VectorXd g(double t) const {
+        const Eigen::VectorXd b = std::cos(t) * dirs.col(0) + std::sin(f1 * t) * dirs.col(1) +
+                                  std::sin(f2 * t) * dirs.col(2);
+        return A.transpose() * b;
+    }
+};
+
 // Karush-Kuhn-Tucker conditions of min 1/2 w^T G w - g^T w, w >= 0.
 void expectKkt(const Eigen::MatrixXd& G, const Eigen::VectorXd& g, const Eigen::VectorXd& w) {
     const Eigen::VectorXd grad = g - G * w;
@@ -209,23 +234,15 @@ TEST(NnlsTest, StatsCountIterationsAndSolves) {
 }
 
 TEST(NnlsTest, WarmStartMatchesColdStartOnSlowlyVaryingProblems) {
-    // Targets rotate slowly through the span of a fixed basis and beyond, so variables keep
-    // entering and leaving the passive set.
-    std::mt19937 rng(9);
     const int n = 6;
-    const Eigen::MatrixXd A = randomMatrix(rng, 12, n);
-    const Eigen::MatrixXd dirs = randomMatrix(rng, 12, 3);
-    Eigen::MatrixXd G = A.transpose() * A;
-    G.diagonal().array() += 1e-3 * A.squaredNorm() / n;
+    const MovingTargets targets(9, 12, n, 1.7, 0.3);
+    const Eigen::MatrixXd& G = targets.G;
     Nnls warm(n);
     Nnls cold(n);
     Eigen::VectorXd ww(n), wc(n), previous = Eigen::VectorXd::Zero(n);
     int warm_solves = 0, cold_solves = 0, set_changes = 0;
     for (int frame = 0; frame < 600; ++frame) {
-        const double t = 0.01 * frame;
-        const Eigen::VectorXd b = std::cos(t) * dirs.col(0) + std::sin(1.7 * t) * dirs.col(1) +
-                                  std::sin(0.3 * t) * dirs.col(2);
-        const Eigen::VectorXd g = A.transpose() * b;
+        const Eigen::VectorXd g = targets.g(0.01 * frame);
         warm_solves += warm.solve(G, g, ww, true).solves;
         cold_solves += cold.solve(G, g, wc, false).solves;
         for (int i = 0; i < n; ++i) {
@@ -247,8 +264,7 @@ TEST(NnlsTest, TheFactorIsKeptAndGrownNotRedone) {
     std::mt19937 rng(4);
     const int n = 7;
     const Eigen::MatrixXd A = randomMatrix(rng, 14, n);
-    Eigen::MatrixXd G = A.transpose() * A;
-    G.diagonal().array() += 1e-3 * A.squaredNorm() / n;
+    Eigen::MatrixXd G = ridgedGram(A);
     // A diagonal-dominant variant whose optimum has every variable positive.
     const Eigen::VectorXd g = G * Eigen::VectorXd::LinSpaced(n, 1.0, 2.0);
     Nnls nnls(n);
@@ -284,20 +300,14 @@ TEST(NnlsTest, TheFactorIsKeptAndGrownNotRedone) {
 // the kept-and-grown factor gives the optimum on every frame, as a solver that starts cold each
 // time does, while computing far fewer rows.
 TEST(NnlsTest, AGrownFactorFollowsAChangingPassiveSet) {
-    std::mt19937 rng(21);
     const int n = 9;
-    const Eigen::MatrixXd A = randomMatrix(rng, 18, n);
-    const Eigen::MatrixXd dirs = randomMatrix(rng, 18, 3);
-    Eigen::MatrixXd G = A.transpose() * A;
-    G.diagonal().array() += 1e-3 * A.squaredNorm() / n;
+    const MovingTargets targets(21, 18, n, 1.3, 0.4);
+    const Eigen::MatrixXd& G = targets.G;
     Nnls warm(n);
     Eigen::VectorXd ww(n), wc(n);
     int rows = 0, cold_rows = 0;
     for (int frame = 0; frame < 300; ++frame) {
-        const double t = 0.02 * frame;
-        const Eigen::VectorXd b = std::cos(t) * dirs.col(0) + std::sin(1.3 * t) * dirs.col(1) +
-                                  std::sin(0.4 * t) * dirs.col(2);
-        const Eigen::VectorXd g = A.transpose() * b;
+        const Eigen::VectorXd g = targets.g(0.02 * frame);
         rows += warm.solve(G, g, ww, true).rows_factored;
         Nnls cold(n);
         cold_rows += cold.solve(G, g, wc, false).rows_factored;
